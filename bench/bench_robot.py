@@ -23,7 +23,7 @@ from robot.record import record
 from robot.replay import replay
 from robot.scan import Scan, beam_ranges
 
-NEATO = Path(__file__).resolve().parents[2] / "shared" / "data" / "bags" / "neato_drive_square"
+NEATO = Path(__file__).resolve().parents[1] / "tests/data/bags/neato_drive_square"
 
 
 def per_call(fn, repeat: int = 2000) -> float:
@@ -89,14 +89,13 @@ def run(tmp: Path) -> None:
     out = replay(tmp / "train_bag", tmp / "export", tmp / "train.csv")
     t_rep = time.perf_counter() - t
     print(f"replay: {len(out.rows)} scans in {t_rep:.2f} s = {len(out.rows) / t_rep:.0f} scans/s")
-    if NEATO.is_dir():
-        t = time.perf_counter()
-        out = replay(NEATO, tmp / "export", tmp / "neato.csv", goal=(1.0, 0.0))
-        t_rep = time.perf_counter() - t
-        print(
-            f"replay neato_drive_square: {len(out.rows)} scans in {t_rep:.2f} s "
-            f"= {len(out.rows) / t_rep:.0f} scans/s; {out.agreement.summary(out.cmd_topic)}"
-        )
+    t = time.perf_counter()
+    out = replay(NEATO, tmp / "export", tmp / "neato.csv", goal=(1.0, 0.0))
+    t_rep = time.perf_counter() - t
+    print(
+        f"replay neato_drive_square: {len(out.rows)} scans in {t_rep:.2f} s "
+        f"= {len(out.rows) / t_rep:.0f} scans/s; {out.agreement.summary(out.cmd_topic)}"
+    )
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from robot.replay import replay
 from sim import NavEnv
 from sim.episode import record_episode
 
-BAGS = Path(__file__).resolve().parents[2] / "shared" / "data" / "bags"
+BAGS = Path(__file__).parent / "data" / "bags"  # licences: tests/data/bags/README.md
 ROOM = """
 name: room
 description: a 5 x 3 m room with one box
@@ -66,6 +66,20 @@ def goal_seeker_state() -> dict[str, torch.Tensor]:
     }
 
 
+NEAREST_TURNS = tuple(np.linspace(-2.3, 2.3, 24))  # 24 actions at 0.15 m/s, one per beam
+
+
+def nearest_beam_state() -> dict[str, torch.Tensor]:
+    """A QNetwork (27 -> 24 -> 24) with Q(a) = -(range of beam a / range_max): its action is the
+    index of the beam that reads the nearest obstacle (the first of equals)."""
+    return {
+        "net.0.weight": torch.eye(24, 27),
+        "net.0.bias": torch.zeros(24),
+        "net.2.weight": -torch.eye(24),
+        "net.2.bias": torch.zeros(24),
+    }
+
+
 @pytest.fixture(scope="module")
 def root(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("bags")
@@ -74,6 +88,8 @@ def root(tmp_path_factory) -> Path:
     save_policy(root / "seeker", goal_seeker_state(), five_actions)
     torch.manual_seed(11)
     save_policy(root / "random", QNetwork(27, 5, [32, 32]).state_dict(), five_actions)
+    per_beam = {"env": {"linear_speeds": [0.15], "angular_rates": list(NEAREST_TURNS)}}
+    save_policy(root / "nearest", nearest_beam_state(), TrainConfig.model_validate(per_beam))
     return root
 
 
@@ -87,11 +103,12 @@ def recorded(root):
     return res, episode
 
 
-def read_bag(path: Path) -> dict[str, list]:
-    """topic -> [(bag time, message)] with rosbags alone."""
+def read_bag(path: Path, topics: tuple[str, ...] | None = None) -> dict[str, list]:
+    """topic -> [(bag time, message)] with rosbags alone (every topic, or ``topics``)."""
     out: dict[str, list] = {}
     with AnyReader([path], default_typestore=HUMBLE) as reader:
-        for conn, stamp, raw in reader.messages():
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, stamp, raw in reader.messages(connections=conns):
             out.setdefault(conn.topic, []).append((stamp, reader.deserialize(raw, conn.msgtype)))
         types = {c.topic: c.msgtype for c in reader.connections}
     out["types"] = types
@@ -220,32 +237,85 @@ def test_record_replay_among_moving_obstacles_with_sqlite3(root):
     np.testing.assert_array_equal(copy["/scan"][3][1].ranges, original["/scan"][3][1].ranges)
 
 
-@pytest.fixture(scope="module")
-def real_bags():
-    if not BAGS.is_dir():
-        pytest.skip(f"{BAGS} is absent")
-    return BAGS
+def neato_beams(ranges: np.ndarray) -> np.ndarray:
+    """The 24 agent beams of a neato scan by hand: the bag's layout is 361 samples from -pi in
+    steps of 1 degree, so the beam at 15 k degrees is sample 180 + 15 k (mod 360), and the beam
+    straight behind (180 degrees) is samples 0 and 360 both, the nearer one. A sample reads if it
+    is finite and within the scan's [0.02, 5.0] m; otherwise the beam sees nothing (inf)."""
+    valid = np.where(np.isfinite(ranges) & (ranges >= 0.02) & (ranges <= 5.0), ranges, np.inf)
+    beams = np.array([valid[(180 + 15 * k) % 360] for k in range(24)])
+    beams[12] = min(valid[0], valid[360])
+    return beams
 
 
-def test_neato_bag_replays_with_its_agreement(real_bags, root):
+def test_neato_bag_replays_its_scans_odometry_and_commands(root):
+    bag = BAGS / "neato_drive_square"
     out = replay(
-        real_bags / "neato_drive_square",
-        root / "random",
-        root / "neato.csv",
-        goal=(1.0, 0.0),
-        write_bag=root / "neato_copy",
+        bag, root / "nearest", root / "neato.csv", goal=(1.0, 0.0), write_bag=root / "neato_copy"
     )
-    assert len(out.rows) == 185 == len(pd.read_csv(root / "neato.csv"))
-    assert (out.scan_topic, out.odom_topic, out.cmd_topic) == ("/scan", "/odom", "/cmd_vel")
+    topics = ("/scan", "/odom", "/cmd_vel")
+    raw = read_bag(bag, topics)
+    scans, odoms, cmds = (raw[t] for t in topics)
+    # the bag as its README describes it
+    assert (len(scans), len(odoms), len(cmds)) == (185, 194, 365)
+    layout = (361, np.float32(-math.pi), np.float32(math.pi / 180), np.float32(0.02), 5.0)
+    for _, m in scans:
+        assert (len(m.ranges), m.angle_min, m.angle_increment, m.range_min, m.range_max) == layout
+    assert np.isinf([m.ranges for _, m in scans]).mean() > 0.5
+
+    rows = out.rows
+    assert rows.equals(pd.read_csv(root / "neato.csv"))
+    assert (out.scan_topic, out.odom_topic, out.cmd_topic) == topics
+    np.testing.assert_array_equal(rows.time, [t * 1e-9 for t, _ in scans])
+
+    # each scan is decided at the latest odometry at or before it: "goal" within 0.2 m of (1, 0),
+    # else the policy's action, the nearest of the 24 beams
+    odom_t = np.array([t for t, _ in odoms])
+    odom_xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for _, m in odoms])
+    latest = [np.flatnonzero(odom_t <= t).max() for t, _ in scans]
+    at_goal = np.hypot(*(odom_xy[latest] - (1.0, 0.0)).T) < 0.2
+    np.testing.assert_array_equal(rows.reason, np.where(at_goal, "goal", "policy"))
+    assert 0 < at_goal.sum() < 30
+    ranges = np.array([neato_beams(np.asarray(m.ranges, dtype=np.float64)) for _, m in scans])
+    nearest = np.argmin(np.clip(ranges, 0.12, 3.5), axis=1)
+    np.testing.assert_array_equal(rows.action, np.where(at_goal, STOP, nearest))
+    assert len(set(nearest[~at_goal])) >= 6  # the scans point the policy many ways
+    policy_w = np.where(at_goal, 0.0, np.array(NEAREST_TURNS)[nearest])
+    np.testing.assert_allclose(rows[["v", "w"]], np.stack([0.15 * ~at_goal, policy_w], axis=1))
+
+    # each scan is paired with the recorded command nearest in time
+    cmd_t = np.array([t for t, _ in cmds])
+    cmd_vw = np.array([(m.linear.x, m.angular.z) for _, m in cmds])
+    paired = cmd_vw[[np.abs(cmd_t - t).argmin() for t, _ in scans]]
+    np.testing.assert_array_equal(rows[["recorded_v", "recorded_w"]], paired)
+    # both twists map to the nearest of the 24 actions (or a stop) in v/0.22, w/2.84 units
+    table = [(0.15, w) for w in NEAREST_TURNS] + [(0.0, 0.0)]
+
+    def action_of(v: float, w: float) -> int:
+        d = [((v - a) / 0.22) ** 2 + ((w - b) / 2.84) ** 2 for a, b in table]
+        return STOP if int(np.argmin(d)) == 24 else int(np.argmin(d))
+
+    agree = [action_of(*p) == action_of(*r) for p, r in zip(rows[["v", "w"]].to_numpy(), paired)]
+    np.testing.assert_array_equal(rows.agree, agree)
     a = out.agreement
-    assert a.scans == 185 and 0.0 <= a.share <= 1.0 and a.mean_dv >= 0 and a.mean_dw >= 0
-    assert a.share == pytest.approx(out.rows.agree.mean())
+    assert (a.scans, a.share) == (185, pytest.approx(np.mean(agree)))
+    assert a.mean_dv == pytest.approx(np.abs(rows.v - paired[:, 0]).mean())
+    assert a.mean_dw == pytest.approx(np.abs(rows.w - paired[:, 1]).mean())
+
+    # the copy: the policy's commands on /cmd_vel, the recorded ones renamed, custom types left out
     assert out.skipped_topics == ("/accel", "/bump")
-    assert set(out.rows.reason) <= {"policy", "goal"}
+    copy = read_bag(root / "neato_copy")
+    assert {"/accel", "/bump"}.isdisjoint(copy) and len(copy["/scan"]) == 185
+    assert [(t, m.linear.x, m.angular.z) for t, m in copy["/cmd_vel"]] == [
+        (t, v, w) for (t, _), v, w in zip(scans, rows.v, rows.w)
+    ]
+    assert [(t, m.linear.x, m.angular.z) for t, m in copy["/cmd_vel_recorded"]] == [
+        (t, *vw) for (t, _), vw in zip(cmds, cmd_vw.tolist())
+    ]
 
 
-def test_hokuyo_bag_without_odometry(real_bags, root):
-    bag = real_bags / "hokuyo_demo.bag"
+def test_hokuyo_bag_without_odometry(root):
+    bag = BAGS / "hokuyo_demo.bag"
     with pytest.raises(InputError, match="odometry"):
         replay(bag, root / "random", root / "hokuyo.csv")
     assert not (root / "hokuyo.csv").exists()
