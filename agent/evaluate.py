@@ -1,4 +1,4 @@
-"""The evaluation protocol (SPEC.md §1, §4): ``repeats`` independent repeats of ``episodes``.
+"""The evaluation protocol (docs/files.md): ``repeats`` independent repeats of ``episodes``.
 
 Each repeat steps ``episodes`` worlds of the evaluation scenario as one batch, from the
 scenario's start pose, with its own seed derived from the run's seed; the first episode of every

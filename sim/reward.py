@@ -1,4 +1,4 @@
-"""The five partial rewards r1..r5 of SPEC.md Eqs. (2)-(7), unweighted.
+"""The five partial rewards r1..r5 of Eqs. (2)-(7) in docs/reward.md, unweighted.
 
 The total reward of a step is ``parts @ (a1, ..., a5) + collision_penalty * collision``
 (:func:`total`); keeping the parts separate lets any weights be applied afterwards.

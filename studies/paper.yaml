@@ -1,4 +1,4 @@
-# The original study: a 2^5 full factorial over the reward weights a1..a5 of Eq. (1) (SPEC.md §1),
+# The original study: a 2^5 full factorial over the reward weights a1..a5 of Eq. (1) (docs/reward.md),
 # one training seed per design point (32 trainings), each agent trained on `train` and evaluated on
 # the unseen `test` scenario with TrainConfig's protocol (3 repeats x 1000 episodes).
 # Budgets (dqn, train, eval) are TrainConfig's defaults.
