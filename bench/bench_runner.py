@@ -25,9 +25,9 @@ from pathlib import Path
 import yaml
 from rich.console import Console
 
-from doe.run_backends import pool_spec
-from doe.runner import run_study
-from doe.spec import StudySpec
+from doe.design.spec import StudySpec
+from doe.run.backends import pool_spec
+from doe.run.runner import run_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 

@@ -2,10 +2,11 @@
 
     .venv/bin/python bench/bench_stats.py
 
-Prints, per case, the median time of our whole analysis (``doe.analysis.analyze``: estimability,
-fit, every adjusted sum of squares, Lenth, recommendation, GLM), of the baseline (statsmodels
-``ols`` formula fit + ``anova_lm(typ=3)``; the fit alone for a saturated model, where statsmodels
-has no ANOVA), the speed-up (baseline time / ours), and the time to draw and encode the six plots.
+Prints, per case, the median time of our whole analysis (``doe.stats.analysis.analyze``:
+estimability, fit, every adjusted sum of squares, Lenth, recommendation, GLM), of the baseline
+(statsmodels ``ols`` formula fit + ``anova_lm(typ=3)``; the fit alone for a saturated model,
+where statsmodels has no ANOVA), the speed-up (baseline time / ours), and the time to draw and
+encode the six plots.
 """
 
 from __future__ import annotations
@@ -21,11 +22,11 @@ import pandas as pd
 import statsmodels.formula.api as smf
 from statsmodels.stats.anova import anova_lm
 
-from doe.analysis import Options, analyze
-from doe.dataset import from_results, from_table
-from doe.design import full_factorial
-from doe.plots import draw_plots
-from doe.spec import StudySpec
+from doe.design.factorial import full_factorial
+from doe.design.spec import StudySpec
+from doe.stats.analysis import Options, analyze
+from doe.stats.dataset import from_results, from_table
+from doe.stats.plots import draw_plots
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 

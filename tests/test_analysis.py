@@ -21,11 +21,11 @@ import statsmodels.api as sm
 import statsmodels.formula.api as smf
 from statsmodels.stats.anova import anova_lm
 
-from doe.analysis import Options, analyze, lenth
-from doe.dataset import analysis_input, from_results, from_table
-from doe.design import full_factorial
-from doe.model import Fit, Frame, candidate_terms
-from doe.spec import StudySpec
+from doe.design.factorial import full_factorial
+from doe.design.spec import StudySpec
+from doe.stats.analysis import Options, analyze, lenth
+from doe.stats.dataset import analysis_input, from_results, from_table
+from doe.stats.model import Fit, Frame, candidate_terms
 from navdoe.errors import InputError
 
 DATA = Path(__file__).parent / "data"

@@ -232,7 +232,7 @@ def test_analyze_replicate_columns_with_out(tmp_path):
 
 def write_results(folder: Path, study: Path, rates: dict[int, float]) -> None:
     """results.csv of a planned study: one agent per job, two repeats, given success rates."""
-    from doe.spec import StudySpec
+    from doe.design.spec import StudySpec
 
     spec = StudySpec.load(study)
     rows = []

@@ -18,10 +18,10 @@ import yaml
 from doe_cli import TINY, run
 from scipy import stats
 
-from doe.analysis import Options, analyze
-from doe.confirm import Prediction, judge
-from doe.dataset import from_results
-from doe.spec import StudySpec
+from doe.design.spec import StudySpec
+from doe.run.confirm import Prediction, judge
+from doe.stats.analysis import Options, analyze
+from doe.stats.dataset import from_results
 
 
 @pytest.fixture(scope="module")

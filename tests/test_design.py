@@ -10,7 +10,7 @@ import itertools
 import numpy as np
 import pytest
 
-from doe.design import (
+from doe.design.factorial import (
     Generator,
     fraction_by_resolution,
     fractional_factorial,

@@ -20,7 +20,7 @@ import yaml
 from doe_cli import TINY, run
 from PIL import Image
 
-from doe.report_tables import Table, format_value, latex_escape, to_latex, to_markdown
+from doe.report.tables import Table, format_value, latex_escape, to_latex, to_markdown
 from sim import list_scenarios
 
 MAZES = [s for s in list_scenarios() if s not in ("train", "test")]

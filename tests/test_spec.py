@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from doe.spec import StudySpec
+from doe.design.spec import StudySpec
 from navdoe.errors import InputError
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"

@@ -21,17 +21,9 @@ import pandas as pd
 
 from agent.evaluate import ProgressFn
 from agent.policy import POLICY_FILE
-from doe.confirm import agent_dir, read_confirmation, verdict_of
-from doe.dataset import read_csv
-from doe.design import word_letters
-from doe.report_data import (
-    ANALYSIS_DIR,
-    ensure_analysis,
-    read_analysis,
-    read_results,
-    training_logs,
-)
-from doe.report_document import (
+from doe.design.factorial import word_letters
+from doe.design.spec import StudySpec
+from doe.report.document import (
     Block,
     Bullets,
     Code,
@@ -42,8 +34,8 @@ from doe.report_document import (
     to_html_document,
     to_markdown_document,
 )
-from doe.report_figures import TRAJECTORY_CSV, TRAJECTORY_PNG, learning_curves, save_png
-from doe.report_tables import (
+from doe.report.figures import TRAJECTORY_CSV, TRAJECTORY_PNG, learning_curves, save_png
+from doe.report.tables import (
     Table,
     aliases_table,
     analysis_table,
@@ -51,7 +43,15 @@ from doe.report_tables import (
     factors_table,
     results_table,
 )
-from doe.spec import StudySpec
+from doe.run.confirm import agent_dir, read_confirmation, verdict_of
+from doe.run.study import (
+    ANALYSIS_DIR,
+    ensure_analysis,
+    read_analysis,
+    read_results,
+    training_logs,
+)
+from doe.stats.dataset import read_csv
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
 
@@ -79,7 +79,7 @@ def write_report(spec: StudySpec, folder: Path, policy: Path | None = None, gif:
     ``policy``: a trained policy folder whose trajectories the report shows (default: the first
     confirmation agent, if any); ``gif`` adds an animated GIF per scenario.
     """
-    from doe.report_figures import trajectory_figures
+    from doe.report.figures import trajectory_figures
 
     results = read_results(folder)
     if policy is not None and not (policy / POLICY_FILE).is_file():

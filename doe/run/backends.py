@@ -1,6 +1,6 @@
 """The process pools `doe run` runs its packs on: joblib's loky pool, or a Dask cluster.
 
-Both run the same function (``doe.run_worker.run_pack``) through ``joblib.Parallel``; the
+Both run the same function (``doe.run.worker.run_pack``) through ``joblib.Parallel``; the
 study folder is the only channel between the workers and `doe run`, so for a cluster it must
 live on a filesystem every worker sees. Dask is an optional extra (``navdoe[dask]``).
 """

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 
 from agent.config import TrainConfig
 from agent.evaluate import ProgressFn
-from doe.spec import Job
+from doe.design.spec import Job
 from navdoe.atomic import write_with
 from sim import list_scenarios, load_scenario, render
 from sim.episode import Episode

@@ -20,8 +20,8 @@ from typing import Any
 
 from agent.config import TrainConfig
 from agent.train import train_many
-from doe.run_jobs import JobFolder, State
-from doe.run_lock import job_lock
+from doe.run.jobs import JobFolder, State
+from doe.run.lock import job_lock
 
 PROGRESS_INTERVAL = 0.5  # seconds between progress.json writes of one phase
 _STARTED_BY = os.getppid()  # in a pool worker (imported at its first task): who started it

@@ -1,5 +1,5 @@
-"""`doe report`, `doe confirm` and `doe trajectories`: thin commands over doe.report,
-doe.confirm and doe.report_figures."""
+"""`doe report`, `doe confirm` and `doe trajectories`: thin commands over doe.report.build,
+doe.run.confirm and doe.report.figures."""
 
 from __future__ import annotations
 
@@ -23,9 +23,9 @@ def report_command(
     episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes drawn per scenario."),
 ) -> None:
     """Write DIR/report/: report.md, report.html, tables (CSV, LaTeX) and figures."""
-    from doe.cli_train import progress_bar, rich_progress
-    from doe.report import write_report
-    from doe.report_data import load_study
+    from doe.cli.train import progress_bar, rich_progress
+    from doe.report.build import write_report
+    from doe.run.study import load_study
 
     spec, folder = load_study(source, out)
     console = Console(emoji=False)
@@ -45,8 +45,8 @@ def confirm_command(
     Writes DIR/confirm.csv and DIR/confirm/agent-<k>/ (resumable). Exit status 1 when agents
     failed to train.
     """
-    from doe.confirm import confirm
-    from doe.report_data import load_study
+    from doe.run.confirm import confirm
+    from doe.run.study import load_study
 
     spec, folder = load_study(source, out)
     console = Console(emoji=False)
@@ -85,8 +85,8 @@ def trajectories_command(
     Writes one multi-panel PNG, a PNG (and GIF) per scenario, and trajectories.csv with each
     episode's outcome.
     """
-    from doe.cli_train import progress_bar, rich_progress
-    from doe.report_figures import trajectory_figures
+    from doe.cli.train import progress_bar, rich_progress
+    from doe.report.figures import trajectory_figures
 
     console = Console(emoji=False)
     with progress_bar(console) as progress:

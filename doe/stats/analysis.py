@@ -1,6 +1,6 @@
 """`doe analyze`: effects, ANOVA, Lenth's method, a binomial GLM and the recommended settings.
 
-The steps, on the units of a ``doe.dataset.Dataset`` (one per trained agent for a study):
+The steps, on the units of a ``doe.stats.dataset.Dataset`` (one per trained agent for a study):
 
 1. Response: the unit mean, optionally transformed (``logit``: the empirical logit
    log((S + 0.5) / (N - S + 0.5)) when success counts are known; ``arcsine``: asin(sqrt(p))).
@@ -32,8 +32,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from doe.dataset import Dataset
-from doe.model import Fit, Frame, Term, block_columns, candidate_terms, closure, term_label
+from doe.stats.dataset import Dataset
+from doe.stats.model import Fit, Frame, Term, block_columns, candidate_terms, closure, term_label
 from navdoe.atomic import write_text, write_with
 
 PREDICTION_LEVEL = 0.95

@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
-from doe.analysis import Analysis
+from doe.stats.analysis import Analysis
 from navdoe.atomic import write_with
 
 SIGNIFICANT, OTHER = "#c0392b", "#2c3e50"

@@ -12,7 +12,7 @@ import html
 import re
 from dataclasses import dataclass
 
-from doe.report_tables import Table, to_html, to_markdown
+from doe.report.tables import Table, to_html, to_markdown
 
 _INLINE = re.compile(r"`([^`]+)`|\[([^\]]+)\]\(([^)\s]+)\)")
 

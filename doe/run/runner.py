@@ -4,7 +4,7 @@
     report = run_study(study, Path("runs/smoke"), pool_spec("loky", jobs=2, scheduler=None))
 
 ``run_study`` plans the study (design.csv, study.yaml), takes the study's lock, and runs one job
-per (design run, training seed) in ``<out>/jobs/<job_id>/`` (see ``doe.run_jobs``): finished
+per (design run, training seed) in ``<out>/jobs/<job_id>/`` (see ``doe.run.jobs``): finished
 jobs are reused, interrupted ones resume from their checkpoints, jobs whose resolved config
 changed rerun from scratch, failed ones stay failed unless retried. When every job is done it
 writes ``<out>/results.csv``.
@@ -27,9 +27,10 @@ from joblib import Parallel, delayed
 from rich.console import Console
 from rich.live import Live
 
-from doe.run_backends import PoolSpec, open_pool
-from doe.run_display import StudyProgress, format_seconds
-from doe.run_jobs import (
+from doe.design.spec import Job, StudySpec, estimate_seconds, training_seconds
+from doe.run.backends import PoolSpec, open_pool
+from doe.run.display import StudyProgress, format_seconds
+from doe.run.jobs import (
     JOBS_DIR,
     JobFolder,
     JobStatus,
@@ -39,9 +40,8 @@ from doe.run_jobs import (
     config_json,
     job_status,
 )
-from doe.run_lock import lock_holder, study_lock
-from doe.run_worker import Outcome, Task, run_pack
-from doe.spec import Job, StudySpec, estimate_seconds, training_seconds
+from doe.run.lock import lock_holder, study_lock
+from doe.run.worker import Outcome, Task, run_pack
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 

@@ -28,7 +28,7 @@ if TYPE_CHECKING:  # torch is imported only when a command runs
 def load_train_config(study: Path, set_options: list[str]) -> TrainConfig:
     """The study's base config (``base:``, seeded with the study's ``seed``) with ``--set``
     overrides applied and validated."""
-    from doe.spec import StudySpec
+    from doe.design.spec import StudySpec
 
     spec = StudySpec.load(study)
     return resolve_config(

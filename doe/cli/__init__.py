@@ -11,7 +11,12 @@ import sys
 import typer
 from rich.console import Console
 
-from doe import cli_report, cli_robot, cli_run, cli_scenario, cli_stats, cli_train
+from doe.cli import report as cli_report
+from doe.cli import robot as cli_robot
+from doe.cli import run as cli_run
+from doe.cli import scenario as cli_scenario
+from doe.cli import stats as cli_stats
+from doe.cli import train as cli_train
 from navdoe.errors import InputError
 
 app = typer.Typer(

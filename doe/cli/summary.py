@@ -15,10 +15,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from doe.analysis import Analysis
-from doe.design import letter, roman, word_letters, word_name
-from doe.run_display import format_seconds
-from doe.spec import StudySpec
+from doe.design.factorial import letter, roman, word_letters, word_name
+from doe.design.spec import StudySpec
+from doe.run.display import format_seconds
+from doe.stats.analysis import Analysis
 
 
 def _num(x: float, digits: int = 4) -> str:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from doe.spec import StudySpec
+from doe.design.spec import StudySpec
 from navdoe.errors import InputError
 
 RESULTS_KEYS = ("std_order", "seed", "repeat")

@@ -19,7 +19,7 @@ from rich.progress import (
 )
 from rich.table import Table
 
-from doe.run_jobs import JobFolder, JobStatus, State
+from doe.run.jobs import JobFolder, JobStatus, State
 
 PHASES = {"train": "training", "evaluate": "evaluating", "waiting": "waiting for a previous run"}
 

@@ -27,7 +27,7 @@ from agent.checkpoint import checkpoint_steps
 from agent.config import TrainConfig
 from agent.policy import POLICY_FILE
 from agent.train import LOG_FILE as TRAIN_LOG_FILE
-from doe.run_lock import LOCK_FILE
+from doe.run.lock import LOCK_FILE
 from navdoe.atomic import write_text
 
 JOBS_DIR = "jobs"

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from doe.design import letter, roman, word_name
-from doe.spec import StudySpec
+from doe.design.factorial import letter, roman, word_name
+from doe.design.spec import StudySpec
 from navdoe.atomic import write_text, write_with
 
 DIGITS = 4

@@ -8,7 +8,7 @@ The settings come from ``analysis/recommended.csv`` (coded levels, turned into t
 actual levels), set on the study's base config. Agent ``k`` (1, 2, ...) is trained with the seed
 of ``numpy.random.SeedSequence(study seed, spawn_key=(2, k))``: stream 2, apart from the run order
 (0) and the study's trainings (1, point, replicate), and the same for agent k whatever N is. Each
-agent is a runner job in ``DIR/confirm/agent-<k>/`` (``doe.run_worker.run_pack``): finished
+agent is a runner job in ``DIR/confirm/agent-<k>/`` (``doe.run.worker.run_pack``): finished
 agents are reused, interrupted ones resume, and changed settings retrain. It is evaluated with the
 study's protocol (``eval`` of its config).
 
@@ -36,13 +36,13 @@ from rich.console import Console
 from rich.live import Live
 
 from agent.config import TrainConfig, resolve_config
-from doe.dataset import DEFAULT_RESPONSE, read_csv
-from doe.report_data import ensure_analysis, read_results
-from doe.run_display import StudyProgress
-from doe.run_jobs import JobFolder, State, config_hash, config_json
-from doe.run_lock import study_lock
-from doe.run_worker import Task, run_pack
-from doe.spec import StudySpec, training_seconds
+from doe.design.spec import StudySpec, training_seconds
+from doe.run.display import StudyProgress
+from doe.run.jobs import JobFolder, State, config_hash, config_json
+from doe.run.lock import study_lock
+from doe.run.study import ensure_analysis, read_results
+from doe.run.worker import Task, run_pack
+from doe.stats.dataset import DEFAULT_RESPONSE, read_csv
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pandas as pd
 
 from agent.train import LOG_FILE
-from doe.dataset import from_results, read_csv
-from doe.runner import RESULTS_FILE, plan_jobs
-from doe.spec import Job, StudySpec
+from doe.design.spec import Job, StudySpec
+from doe.run.runner import RESULTS_FILE, plan_jobs
+from doe.stats.dataset import from_results, read_csv
 from navdoe.errors import InputError
 
 ANALYSIS_DIR = "analysis"
@@ -39,8 +39,8 @@ def read_results(folder: Path) -> pd.DataFrame:
 def ensure_analysis(spec: StudySpec, folder: Path) -> tuple[Path, bool]:
     """``folder/analysis``, analysed now with the spec's settings if it lacks a file the report
     needs or is older than results.csv; returns the folder and whether it was analysed now."""
-    from doe.analysis import Options, analyze
-    from doe.plots import draw_plots, save_plots
+    from doe.stats.analysis import Options, analyze
+    from doe.stats.plots import draw_plots, save_plots
 
     target, results = folder / ANALYSIS_DIR, folder / RESULTS_FILE
     table = read_results(folder)

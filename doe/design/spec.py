@@ -41,7 +41,7 @@ from pydantic import (
 )
 
 from agent.config import TrainConfig, is_config_path, resolve_config
-from doe.design import (
+from doe.design.factorial import (
     TwoLevelDesign,
     fraction_by_resolution,
     fractional_factorial,
@@ -304,7 +304,7 @@ class StudySpec(StrictModel):
 
     @cached_property
     def runs(self) -> pd.DataFrame:
-        """The run plan (see ``doe.design.run_plan``) plus each factor's actual level."""
+        """The run plan (see ``doe.design.factorial.run_plan``) plus each factor's actual level."""
         d = self.design
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(0,)))
         table = run_plan(self.two_level_design, d.center_points, d.replicates, d.blocks,

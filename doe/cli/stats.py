@@ -1,4 +1,4 @@
-"""`doe plan` and `doe analyze`: thin commands over doe.spec, doe.dataset, doe.analysis.
+"""`doe plan` and `doe analyze`: thin commands over doe.design and doe.stats.
 
 The statistics stack (scipy, statsmodels, matplotlib) is imported inside the commands, so that
 `doe --help` and the other commands start fast.
@@ -19,8 +19,8 @@ def plan(
     out: Path | None = typer.Option(None, "--out", help="Output folder (default: runs/<name>)."),
 ) -> None:
     """Build the study's design and write DIR/design.csv (and a copy of the spec, study.yaml)."""
-    from doe.spec import StudySpec
-    from doe.summary import print_plan
+    from doe.cli.summary import print_plan
+    from doe.design.spec import StudySpec
 
     spec = StudySpec.load(study)
     design_csv = spec.write_plan(out or Path("runs") / spec.name)
@@ -52,11 +52,11 @@ def analyze_command(
                                        help="Hierarchical backward elimination of inactive terms."),
 ) -> None:
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
-    from doe.analysis import Options, analyze
-    from doe.dataset import analysis_input
-    from doe.plots import draw_plots, save_plots
-    from doe.spec import TRANSFORMS, AnalysisSpec
-    from doe.summary import print_analysis
+    from doe.cli.summary import print_analysis
+    from doe.design.spec import TRANSFORMS, AnalysisSpec
+    from doe.stats.analysis import Options, analyze
+    from doe.stats.dataset import analysis_input
+    from doe.stats.plots import draw_plots, save_plots
 
     if alpha is not None and not 0 < alpha < 1:
         raise InputError("--alpha", None, f"a number between 0 and 1 (got {alpha})")

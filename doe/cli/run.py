@@ -1,4 +1,4 @@
-"""`doe run` and `doe status`: thin commands over doe.runner.
+"""`doe run` and `doe status`: thin commands over doe.run.runner.
 
 Exit status of `doe run`: 0 when every job is done (results.csv written, then analysed), 1 when
 jobs failed (listed), 2 for bad input or a study another `doe run` holds, 130 on Ctrl-C.
@@ -28,10 +28,10 @@ def run_command(
                                  "the end (as `doe analyze DIR`)."),
 ) -> None:
     """Plan the study, train and evaluate every job (resumable), write results.csv, analyse it."""
-    from doe.cli_stats import analyze_command
-    from doe.run_backends import pool_spec
-    from doe.runner import run_study
-    from doe.spec import StudySpec
+    from doe.cli.stats import analyze_command
+    from doe.design.spec import StudySpec
+    from doe.run.backends import pool_spec
+    from doe.run.runner import run_study
 
     spec = StudySpec.load(study)
     pool = pool_spec(backend, jobs, scheduler)
@@ -57,10 +57,10 @@ def status_command(
                                     "(default: runs/<name>)."),
 ) -> None:
     """Show every job of a study (pending / running / done / failed), its success rate and time."""
-    from doe.run_display import status_table
-    from doe.run_lock import lock_holder
-    from doe.runner import RESULTS_FILE, study_statuses
-    from doe.spec import StudySpec
+    from doe.design.spec import StudySpec
+    from doe.run.display import status_table
+    from doe.run.lock import lock_holder
+    from doe.run.runner import RESULTS_FILE, study_statuses
 
     if source.is_dir():
         if not (source / "study.yaml").is_file():

@@ -1,0 +1,1 @@
+"""The study report: tables, figures and the Markdown/HTML document."""

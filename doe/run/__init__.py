@@ -1,0 +1,1 @@
+"""Running a study: jobs and their folders, workers, pools, locks, progress, confirmation."""

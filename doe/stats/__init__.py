@@ -1,0 +1,1 @@
+"""The statistics of a study: datasets, the factorial model, the analysis and its plots."""
