@@ -17,8 +17,9 @@ class Stream(IntEnum):
     ROLLOUT = 4  # drawn episode k uses (ROLLOUT, k)
 
 
-def derive_seed(seed: int, stream: Stream, *index: int) -> int:
-    """A 32-bit seed for ``stream`` (and ``index``) of the run seeded with ``seed``."""
+def derive_seed(seed: int, stream: IntEnum, *index: int) -> int:
+    """A 32-bit seed for ``stream`` (and ``index``) of the run seeded with ``seed`` (a
+    :class:`Stream`, or another component's stream enum such as a study's)."""
     ss = np.random.SeedSequence(seed, spawn_key=(int(stream), *index))
     return int(ss.generate_state(1)[0])
 

@@ -27,6 +27,7 @@ from rich.console import Console
 
 from doe.design.spec import StudySpec
 from doe.run.backends import pool_spec
+from doe.run.folder import StudyFolder
 from doe.run.runner import run_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
@@ -44,7 +45,7 @@ def timed_run(spec: StudySpec, workers: int) -> tuple[float, bytes]:
     """Seconds of a fresh run on ``workers`` loky workers, and its results.csv."""
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        report = run_study(spec, Path(tmp), pool_spec("loky", workers, None),
+        report = run_study(spec, StudyFolder(Path(tmp)), pool_spec("loky", workers, None),
                            console=Console(file=io.StringIO()))
         seconds = time.perf_counter() - start
         assert report.results is not None, report.failed

@@ -153,7 +153,6 @@ def test_rollout_draws_trajectories(trained, doe_here, tmp_path):
         "--out",
         png,
         "--gif",
-        gif,
         "--set",
         "env.max_steps=8",
     )

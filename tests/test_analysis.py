@@ -24,7 +24,7 @@ from statsmodels.stats.anova import anova_lm
 from doe.design.factorial import full_factorial
 from doe.design.spec import StudySpec
 from doe.stats.analysis import Options, analyze, lenth
-from doe.stats.dataset import analysis_input, from_results, from_table
+from doe.stats.dataset import from_results, from_table, load_dataset
 from doe.stats.model import Fit, Frame, candidate_terms
 from navdoe.errors import InputError
 
@@ -33,7 +33,7 @@ STUDIES = Path(__file__).resolve().parents[1] / "studies"
 
 
 def load(name, factors, **kw):
-    return analysis_input(DATA / name, factors, **kw)[0]
+    return load_dataset(DATA / name, None, factors, **kw)
 
 
 def by_term(table, column):

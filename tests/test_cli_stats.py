@@ -260,11 +260,14 @@ def test_analyze_study_yaml_and_study_folder(tmp_path, monkeypatch):
     code, _ = run("analyze", tmp_path / "runs" / "smoke", "--out", tmp_path / "again",
                   "--transform", "logit")
     assert code == 0 and (tmp_path / "again" / "analysis" / "effects.csv").exists()
-    # a study planned and run with --out is analysed from there
+    # a study planned and run with --out is analysed as its folder; --out is where analysis/ goes
     assert run("plan", study, "--out", tmp_path / "elsewhere")[0] == 0
     write_results(tmp_path / "elsewhere", study, {1: 20, 2: 70, 3: 30, 4: 80})
-    assert run("analyze", study, "--out", tmp_path / "elsewhere")[0] == 0
+    assert run("analyze", tmp_path / "elsewhere")[0] == 0
     assert (tmp_path / "elsewhere" / "analysis" / "anova.csv").exists()
+    assert run("analyze", study, "--out", tmp_path / "third")[0] == 0
+    third = pd.read_csv(tmp_path / "third" / "analysis" / "effects.csv").set_index("term")
+    assert third.loc["a2", "effect"] == pytest.approx(50)  # read from runs/smoke
 
 
 def test_analyze_plain_results_csv_takes_factors_from_its_layout(tmp_path):

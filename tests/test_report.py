@@ -236,7 +236,7 @@ def test_notes_of_the_analysis_are_reported(study, tmp_path):
 
 def test_trajectories_command_writes_the_chosen_scenarios_and_gifs(study, tmp_path):
     code, out = run("trajectories", study / "jobs" / "p001-r1", "--out", tmp_path, "--gif",
-                    "--scenarios", "lab,E2-4", "--episodes", "2")
+                    "--scenario", "lab", "--scenario", "E2-4", "--episodes", "2")
     assert code == 0, out
     outcomes = pd.read_csv(tmp_path / "trajectories.csv")
     assert list(zip(outcomes.scenario, outcomes.episode)) == \
@@ -247,7 +247,7 @@ def test_trajectories_command_writes_the_chosen_scenarios_and_gifs(study, tmp_pa
     assert sorted(p.name for p in tmp_path.iterdir()) == \
         ["E2-4.gif", "E2-4.png", "lab.gif", "lab.png", "trajectories.csv", "trajectories.png"]
     code, out = run("trajectories", study / "jobs" / "p001-r1", "--out", tmp_path / "bad",
-                    "--scenarios", "lab,nowhere")
+                    "--scenario", "lab", "--scenario", "nowhere")
     assert code == 2 and "nowhere" in out and "E1-1" in out
     assert not (tmp_path / "bad").exists()
 

@@ -24,6 +24,7 @@ from doe_cli import run
 import doe.run.worker
 from agent.train import train
 from doe.design.spec import StudySpec
+from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder
 from doe.run.lock import study_lock
 from doe.run.runner import job_packs, plan_jobs
@@ -139,7 +140,7 @@ def test_packs_follow_standard_order_and_never_mix_dqn_settings(tmp_path):
     factors = {**TINY["factors"], "lr": {"low": 0.001, "high": 0.002, "path": "dqn.lr"}}
     spec = StudySpec.load(write_study(tmp_path / "s.yaml", factors=factors,
                                       design={"type": "full"}, **{"run.pack": 3}))
-    packs = job_packs(spec, plan_jobs(spec, tmp_path))
+    packs = job_packs(spec, plan_jobs(spec, StudyFolder(tmp_path)))
     # std orders 1-8 have lr low, 9-16 lr high (the last factor changes slowest)
     assert sorted([p.job.std_order for p in pack] for pack in packs) == \
         [[1, 2, 3], [4, 5, 6], [7, 8], [9, 10, 11], [12, 13, 14], [15, 16]]
@@ -269,8 +270,9 @@ def test_changed_spec_reruns_exactly_the_changed_jobs(reference, tmp_path):
     assert set(new[~kept].std_order) == set(old[old.a5 == 2].std_order)
 
 
-def test_status_shows_every_state(study, reference, tmp_path):
-    folder = tmp_path / "tiny"
+def test_status_shows_every_state(study, reference, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    folder = tmp_path / "runs" / "tiny"  # the default folder of a STUDY.yaml named tiny
     shutil.copytree(reference, folder)
     jobs = {j: JobFolder(folder / "jobs" / j) for j in JOB_IDS}
     failed = jobs["p001-r1"]
@@ -292,7 +294,7 @@ def test_status_shows_every_state(study, reference, tmp_path):
     assert "1 done, 1 running, 1 pending, 1 failed" in out and "`doe run` is running it" in out
 
     changed = write_study(tmp_path / "changed.yaml", **{"factors.a5.high": 1.5})
-    code, out = run("status", changed, "--out", folder)
+    code, out = run("status", changed)
     assert code == 0 and out.count("config changed: reruns") == 2
 
 

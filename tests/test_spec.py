@@ -106,9 +106,12 @@ def test_integer_config_keys_keep_integer_levels():
 
 
 def test_write_plan_writes_design_and_a_copy_of_the_spec(tmp_path):
+    from doe.run.folder import StudyFolder
+
     spec = StudySpec.load(STUDIES / "smoke.yaml")
-    path = spec.write_plan(tmp_path / "out")
+    path = StudyFolder(tmp_path / "out").write_plan(spec)
     assert path == tmp_path / "out" / "design.csv"
+    assert (tmp_path / "out" / "study.yaml").read_text() == (STUDIES / "smoke.yaml").read_text()
     copy = StudySpec.load(tmp_path / "out" / "study.yaml")
     assert copy.model_dump() == spec.model_dump()
 

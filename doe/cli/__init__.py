@@ -1,7 +1,8 @@
 """The ``doe`` command line: a thin layer over the Python API of sim, agent, doe and robot.
 
-Each command group lives in its own module and registers itself here. Bad input raises
-``navdoe.errors.InputError``; ``main`` turns it into one message on stderr and exit status 2.
+Each command group lives in its own module and registers itself here. Bad input -- an
+``navdoe.errors.InputError`` from a command, or a flag, argument or command that click refuses --
+is one line ``error: ...`` on stderr and exit status 2 (``main``).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from doe.cli import report as cli_report
 from doe.cli import robot as cli_robot
@@ -18,6 +20,12 @@ from doe.cli import scenario as cli_scenario
 from doe.cli import stats as cli_stats
 from doe.cli import train as cli_train
 from navdoe.errors import InputError
+
+# click's exception types, from the click typer runs on (recent typer vendors its own copy and
+# re-exports only BadParameter, a UsageError)
+_CLICK = {c.__name__: c for c in typer.BadParameter.__mro__}
+UsageError: type[Exception] = _CLICK["UsageError"]
+ClickException: type[Exception] = _CLICK["ClickException"]
 
 app = typer.Typer(
     name="doe",
@@ -47,16 +55,36 @@ def _root(
     """Find the reward weights of a DQN robot navigator by Design of Experiments."""
 
 
+def error(message: str) -> None:
+    """Print ``error: message`` on stderr, as every refused input is reported."""
+    Console(stderr=True).print(f"[bold red]error:[/] {escape(message)}", highlight=False,
+                               soft_wrap=True)
+
+
 def main() -> None:
     """Entry point of the ``doe`` console script."""
     try:
-        app()
+        code = app(standalone_mode=False)
+    except UsageError as err:
+        ctx = getattr(err, "ctx", None)
+        if type(err).__name__ == "NoArgsIsHelpError":  # `doe`, `doe robot`: their help
+            help_text = err.format_message()  # rich help is printed already
+            if help_text:
+                typer.echo(help_text)
+            sys.exit(2)
+        where = f" (see `{ctx.command_path} --help`)" if ctx else ""
+        error(f"{err.format_message()}{where}")
+        code = 2
+    except ClickException as err:
+        error(err.format_message())  # type: ignore[attr-defined]
+        code = err.exit_code  # type: ignore[attr-defined]
     except InputError as err:
-        Console(stderr=True).print(f"[bold red]error:[/] {err}", highlight=False, soft_wrap=True)
-        sys.exit(2)
-    except KeyboardInterrupt:
+        error(str(err))
+        code = 2
+    except (KeyboardInterrupt, typer.Abort):
         Console(stderr=True).print("interrupted")
-        sys.exit(130)
+        code = 130
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

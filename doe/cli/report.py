@@ -9,13 +9,12 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-SOURCE_HELP = "A study folder (as `doe run` writes it) or STUDY.yaml."
-OUT_HELP = "For STUDY.yaml: its study folder (default: runs/<name>)."
+from doe.cli.progress import progress_bar, rich_progress
+from doe.cli.run import STUDY_HELP
 
 
 def report_command(
-    source: Path = typer.Argument(..., help=SOURCE_HELP),
-    out: Path | None = typer.Option(None, "--out", help=OUT_HELP),
+    source: Path = typer.Argument(..., help=STUDY_HELP),
     policy: Path | None = typer.Option(None, "--policy", help="A trained policy folder whose "
                                        "trajectories to show (default: the first agent of "
                                        "`doe confirm`, if it ran)."),
@@ -23,11 +22,10 @@ def report_command(
     episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes drawn per scenario."),
 ) -> None:
     """Write DIR/report/: report.md, report.html, tables (CSV, LaTeX) and figures."""
-    from doe.cli.train import progress_bar, rich_progress
     from doe.report.build import write_report
-    from doe.run.study import load_study
+    from doe.run.folder import StudyFolder
 
-    spec, folder = load_study(source, out)
+    spec, folder = StudyFolder.open(source)
     console = Console(emoji=False)
     with progress_bar(console) as progress:
         html = write_report(spec, folder, policy, gif, episodes, rich_progress(progress))
@@ -36,8 +34,7 @@ def report_command(
 
 
 def confirm_command(
-    source: Path = typer.Argument(..., help=SOURCE_HELP),
-    out: Path | None = typer.Option(None, "--out", help=OUT_HELP),
+    source: Path = typer.Argument(..., help=STUDY_HELP),
     seeds: int = typer.Option(3, "--seeds", help="Agents (training seeds) to train."),
 ) -> None:
     """Train agents at the recommended settings and check them against the prediction interval.
@@ -46,15 +43,15 @@ def confirm_command(
     failed to train.
     """
     from doe.run.confirm import confirm
-    from doe.run.study import load_study
+    from doe.run.folder import StudyFolder
 
-    spec, folder = load_study(source, out)
+    spec, folder = StudyFolder.open(source)
     console = Console(emoji=False)
     result = confirm(spec, folder, seeds, console)
     if result.failed:
         for job_id, error in result.failed.items():
-            console.print(f"[red]failed[/] {job_id}: {error} (see {folder}/confirm/{job_id}/"
-                          "error.txt)", highlight=False)
+            console.print(f"[red]failed[/] {job_id}: {error} (see {folder.path}/confirm/"
+                          f"{job_id}/error.txt)", highlight=False)
         raise typer.Exit(1)
     table = Table(title=f"Confirmation of study {spec.name}", title_justify="left")
     for col in ("agent", "seed", "success % per repeat", "mean %", "in PI"):
@@ -76,22 +73,21 @@ def trajectories_command(
     out: Path = typer.Option(..., "--out", help="Folder for the figures."),
     gif: bool = typer.Option(False, "--gif", help="Also an animated GIF per scenario."),
     episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes drawn per scenario."),
-    scenarios: str | None = typer.Option(None, "--scenarios", help="Comma-separated scenario "
-                                         "names or YAML files (default: the policy's evaluation "
-                                         "scenario and every maze)."),
+    scenarios: list[str] = typer.Option([], "--scenario", help="A scenario name or YAML file, "
+                                        "repeatable (default: the policy's evaluation scenario "
+                                        "and every maze)."),
 ) -> None:
     """Draw a policy's paths in the test scenario and every maze (PNG, optionally GIF).
 
     Writes one multi-panel PNG, a PNG (and GIF) per scenario, and trajectories.csv with each
     episode's outcome.
     """
-    from doe.cli.train import progress_bar, rich_progress
     from doe.report.figures import trajectory_figures
 
     console = Console(emoji=False)
     with progress_bar(console) as progress:
-        names = [s.strip() for s in scenarios.split(",") if s.strip()] if scenarios else None
-        written = trajectory_figures(policy, out, episodes, gif, names, rich_progress(progress))
+        written = trajectory_figures(policy, out, episodes, gif, scenarios or None,
+                                     rich_progress(progress))
     console.print(f"Wrote {len(written)} files to {out}: {written[0].name}, one PNG"
                   + (" and GIF" if gif else "") + " per scenario, trajectories.csv",
                   highlight=False)

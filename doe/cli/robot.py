@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from doe.cli.progress import progress_bar, rich_progress
 from navdoe.errors import InputError
 
 robot_app = typer.Typer(
@@ -72,7 +73,6 @@ def record_command(
     ),
 ) -> None:
     """Roll a policy out in the simulator and record /scan, /odom, /tf, /goal_pose, /cmd_vel."""
-    from doe.cli.train import progress_bar, rich_progress
     from robot.record import record
 
     console = Console()
@@ -110,7 +110,6 @@ def replay_command(
     storage: str = typer.Option("mcap", "--storage", help=STORAGE_HELP + " (--write-bag)"),
 ) -> None:
     """Run a policy on every LaserScan of a bag; compare with the recorded /cmd_vel."""
-    from doe.cli.train import progress_bar, rich_progress
     from robot.replay import replay
 
     console = Console()

@@ -12,7 +12,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from navdoe.errors import InputError
+STUDY_HELP = "STUDY.yaml (its folder runs/<name>) or a study folder."
 
 
 def run_command(
@@ -28,14 +28,16 @@ def run_command(
                                  "the end (as `doe analyze DIR`)."),
 ) -> None:
     """Plan the study, train and evaluate every job (resumable), write results.csv, analyse it."""
-    from doe.cli.stats import analyze_command
+    from doe.cli.summary import print_analysis
     from doe.design.spec import StudySpec
     from doe.run.backends import pool_spec
+    from doe.run.folder import StudyFolder
     from doe.run.runner import run_study
+    from doe.run.study import analyze_study
 
     spec = StudySpec.load(study)
     pool = pool_spec(backend, jobs, scheduler)
-    folder = out or Path("runs") / spec.name
+    folder = StudyFolder.of(spec, out)
     console = Console(emoji=False)
     report = run_study(spec, folder, pool, retry_failed=retry_failed, console=console)
     if report.results is None:
@@ -43,47 +45,36 @@ def run_command(
         for job_id, error in failed.items():
             console.print(f"[red]failed[/] {job_id}: {error}", highlight=False)
         console.print(f"{len(failed)} of {len(report.statuses)} jobs failed (tracebacks in "
-                      f"{folder}/jobs/<job>/error.txt); results.csv needs every job: fix the cause "
-                      "and rerun with --retry-failed", highlight=False)
+                      f"{folder.path}/jobs/<job>/error.txt); results.csv needs every job: fix the "
+                      "cause and rerun with --retry-failed", highlight=False)
         raise typer.Exit(1)
     if analyze:
-        analyze_command(folder, out=None, factors=None, response=None, replicates=None,
-                        alpha=None, max_order=None, transform=None, reduce=None)
+        print_analysis(console, *analyze_study(spec, folder))
 
 
 def status_command(
-    source: Path = typer.Argument(..., help="STUDY.yaml or a study folder."),
-    out: Path | None = typer.Option(None, "--out", help="For STUDY.yaml: its study folder "
-                                    "(default: runs/<name>)."),
+    source: Path = typer.Argument(..., help=STUDY_HELP),
 ) -> None:
     """Show every job of a study (pending / running / done / failed), its success rate and time."""
-    from doe.design.spec import StudySpec
     from doe.run.display import status_table
+    from doe.run.folder import StudyFolder
     from doe.run.lock import lock_holder
-    from doe.run.runner import RESULTS_FILE, study_statuses
+    from doe.run.runner import study_statuses
 
-    if source.is_dir():
-        if not (source / "study.yaml").is_file():
-            raise InputError(source, None, "a study folder with a study.yaml (as `doe plan` or "
-                             "`doe run` write it), or a study YAML file")
-        spec, folder = StudySpec.load(source / "study.yaml"), source
-    else:
-        spec = StudySpec.load(source)
-        folder = out or Path("runs") / spec.name
+    spec, folder = StudyFolder.open(source)
     planned, statuses = study_statuses(spec, folder)
     console = Console(emoji=False)
     rows = [(statuses[p.job_id], p.folder, p.job.levels) for p in planned]
-    console.print(status_table(f"Study {spec.name} ({folder}), jobs in run order", rows))
+    console.print(status_table(f"Study {spec.name} ({folder.path}), jobs in run order", rows))
     counts = Counter(s.state.value for s in statuses.values())
     console.print(f"{len(planned)} jobs: " + ", ".join(
         f"{counts[k]} {k}" for k in ("done", "running", "pending", "failed")), highlight=False)
-    holder = lock_holder(folder)
+    holder = lock_holder(folder.path)
     if holder is not None:
         console.print(f"`doe run` is running it: pid {holder.get('pid', '?')} on "
                       f"{holder.get('host', '?')}", highlight=False)
-    results = folder / RESULTS_FILE
-    if results.is_file():
-        console.print(f"Results: {results}", highlight=False)
+    if folder.results_file.is_file():
+        console.print(f"Results: {folder.results_file}", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -42,9 +42,8 @@ def show_command(
         ..., help="A scenario name (see `doe scenario list`) or a YAML file."
     ),
     out: Path | None = typer.Option(None, "--out", help="PNG to write (default: NAME.png)."),
-    gif: Path | None = typer.Option(
-        None, "--gif", help="Also write an animated GIF of one episode."
-    ),
+    gif: bool = typer.Option(False, "--gif", help="Also an animated GIF of one episode, beside "
+                             "the PNG (same name, .gif)."),
     seed: int = typer.Option(
         0, "--seed", help="Seed of the episode (obstacles' phases and speeds)."
     ),
@@ -59,12 +58,11 @@ def show_command(
     out = out or Path(f"{Path(name).stem}.png")
     if out.suffix.lower() != ".png":
         raise InputError("--out", None, f"a file name ending in .png (got {str(out)!r})")
-    if gif is not None and gif.suffix.lower() != ".gif":
-        raise InputError("--gif", None, f"a file name ending in .gif (got {str(gif)!r})")
     scenario = load_scenario(name)
     console = Console(emoji=False)
     trajectories = []
-    if gif is not None:
+    if gif:
+        gif_path = out.with_suffix(".gif")
         env = NavEnv(scenario)
         episode = record_episode(env, toward_goal(env), seed=seed)
         trajectories = [episode.poses]
@@ -72,7 +70,7 @@ def show_command(
             task = progress.add_task(f"GIF of {scenario.name}", total=None)
             render.episode_gif(
                 scenario,
-                gif,
+                gif_path,
                 episode.poses,
                 episode.obstacle_positions,
                 episode.ranges,
@@ -80,7 +78,7 @@ def show_command(
                 every=every,
                 on_frame=lambda done, total: progress.update(task, completed=done, total=total),
             )
-        console.print(f"wrote {gif} ({len(episode.rewards)} steps, {episode.outcome})")
+        console.print(f"wrote {gif_path} ({len(episode.rewards)} steps, {episode.outcome})")
     render.scenario_png(scenario, out, trajectories)
     console.print(f"wrote {out}")
 

@@ -16,30 +16,33 @@ from navdoe.errors import InputError
 
 def plan(
     study: Path = typer.Argument(..., help="Study spec (YAML)."),
-    out: Path | None = typer.Option(None, "--out", help="Output folder (default: runs/<name>)."),
+    out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>)."),
 ) -> None:
     """Build the study's design and write DIR/design.csv (and a copy of the spec, study.yaml)."""
     from doe.cli.summary import print_plan
     from doe.design.spec import StudySpec
+    from doe.run.folder import StudyFolder
 
     spec = StudySpec.load(study)
-    design_csv = spec.write_plan(out or Path("runs") / spec.name)
+    design_csv = StudyFolder.of(spec, out).write_plan(spec)
     print_plan(Console(emoji=False), spec, design_csv)
 
 
-def _names(value: str | None, flag: str) -> list[str] | None:
+def names(value: str | None, flag: str) -> list[str] | None:
+    """The comma-separated names of a flag's value (None stays None)."""
     if value is None:
         return None
-    names = [n.strip() for n in value.split(",") if n.strip()]
-    if not names or len(set(names)) != len(names):
+    found = [n.strip() for n in value.split(",") if n.strip()]
+    if not found or len(set(found)) != len(found):
         raise InputError(flag, None, f"comma-separated distinct column names (got {value!r})")
-    return names
+    return found
 
 
 def analyze_command(
-    source: Path = typer.Argument(..., help="STUDY.yaml, a study folder, or any CSV."),
+    source: Path = typer.Argument(..., help="STUDY.yaml (its folder runs/<name>), a study "
+                                  "folder, or any CSV."),
     out: Path | None = typer.Option(None, "--out", help="Folder whose analysis/ gets the results "
-                                    "(for STUDY.yaml: the run folder, default runs/<name>)."),
+                                    "(default: the study folder, or the CSV's folder)."),
     factors: str | None = typer.Option(None, "--factors", help="Factor columns, e.g. A,B,C."),
     response: str | None = typer.Option(None, "--response", help="Response column "
                                         "(default: success_rate)."),
@@ -53,10 +56,10 @@ def analyze_command(
 ) -> None:
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
     from doe.cli.summary import print_analysis
-    from doe.design.spec import TRANSFORMS, AnalysisSpec
-    from doe.stats.analysis import Options, analyze
-    from doe.stats.dataset import analysis_input
-    from doe.stats.plots import draw_plots, save_plots
+    from doe.design.spec import TRANSFORMS
+    from doe.run.folder import ANALYSIS_DIR, RESULTS_FILE, STUDY_FILE, StudyFolder
+    from doe.run.study import analysis_options, analyze_study, write_analysis
+    from doe.stats.dataset import load_dataset
 
     if alpha is not None and not 0 < alpha < 1:
         raise InputError("--alpha", None, f"a number between 0 and 1 (got {alpha})")
@@ -64,22 +67,20 @@ def analyze_command(
         raise InputError("--max-order", None, f"a positive integer (got {max_order})")
     if transform is not None and transform not in TRANSFORMS:
         raise InputError("--transform", None, f"one of {', '.join(TRANSFORMS)} (got {transform!r})")
-    data, spec, folder = analysis_input(source, _names(factors, "--factors"), response,
-                                        _names(replicates, "--replicates"), run_folder=out)
-    defaults = spec.analysis if spec else AnalysisSpec()
-    options = Options(
-        alpha=defaults.alpha if alpha is None else alpha,
-        max_order=(spec.max_order if spec else None) if max_order is None else max_order,
-        transform=transform or defaults.transform,
-        reduce=defaults.reduce if reduce is None else reduce,
-    )
-    try:
-        result = analyze(data, options)
-    except ValueError as err:
-        raise InputError(data.source, data.response, str(err)) from None
-    figures = draw_plots(result)
-    target = (out or folder) / "analysis"
-    written = result.write(target) + save_plots(figures, target)
+    columns, repeated = names(factors, "--factors"), names(replicates, "--replicates")
+    target = out / ANALYSIS_DIR if out else None
+    if source.suffix.lower() in (".yaml", ".yml") or (source / STUDY_FILE).is_file():
+        if repeated:
+            raise InputError("--replicates", None, "a plain CSV; a study's results.csv has one "
+                             "row per evaluation repeat already (use --response)")
+        spec, folder = StudyFolder.open(source)
+        options = analysis_options(spec, alpha, max_order, transform, reduce)
+        result, written = analyze_study(spec, folder, options, columns, response, target)
+    else:
+        csv = source / RESULTS_FILE if source.is_dir() else source
+        data = load_dataset(csv, None, columns, response, repeated)
+        options = analysis_options(None, alpha, max_order, transform, reduce)
+        result, written = write_analysis(data, options, target or csv.parent / ANALYSIS_DIR)
     print_analysis(Console(emoji=False), result, written)
 
 

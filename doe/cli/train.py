@@ -8,55 +8,38 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 from rich.table import Table
 
 from agent.config import TrainConfig, config_paths, parse_set_options, resolve_config
+from doe.cli.progress import progress_bar, rich_progress
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:  # torch is imported only when a command runs
-    from agent.evaluate import EvalResult, ProgressFn
+    from agent.evaluate import EvalResult
+
+CONFIG_KEYS = "Config keys for --set: " + ", ".join(config_paths())
+SET_HELP = "Override a config key, e.g. --set reward.a3=0.5 (repeatable)."
+SEED_HELP = "Seed of every random draw of the run (default: the config's seed)."
+SCENARIO_HELP = "Scenario name or YAML file (default: the config's scenario.eval)."
 
 
-def load_train_config(study: Path, set_options: list[str]) -> TrainConfig:
-    """The study's base config (``base:``, seeded with the study's ``seed``) with ``--set``
-    overrides applied and validated."""
+def overrides(set_options: list[str], seed: int | None) -> dict[str, Any]:
+    """The ``--set`` overrides, with ``--seed`` as the config's seed (the one way to set it)."""
+    values = parse_set_options(set_options)
+    if "seed" in values:
+        raise InputError("--set", "seed", "a config key other than seed (the seed is --seed N)")
+    return values if seed is None else {**values, "seed": seed}
+
+
+def load_train_config(study: Path, set_options: list[str], seed: int | None = None
+                      ) -> TrainConfig:
+    """The study's base config (``base:``, seeded with the study's ``seed``) with ``--set`` and
+    ``--seed`` applied and validated."""
     from doe.design.spec import StudySpec
 
     spec = StudySpec.load(study)
-    return resolve_config(
-        spec.base, {"seed": spec.seed, **parse_set_options(set_options)}, source="--set"
-    )
-
-
-def rich_progress(progress: Progress) -> ProgressFn:
-    """A :data:`ProgressFn` that drives one rich task per phase."""
-    tasks: dict[str, Any] = {}
-
-    def update(phase: str, done: int, total: int) -> None:
-        if phase not in tasks:
-            tasks[phase] = progress.add_task(phase, total=total)
-        progress.update(tasks[phase], completed=done, total=total)
-
-    return update
-
-
-def progress_bar(console: Console) -> Progress:
-    return Progress(
-        TextColumn("{task.description:>9}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=console,
-    )
+    return resolve_config(spec.base, {"seed": spec.seed, **overrides(set_options, seed)},
+                          source="--set")
 
 
 def eval_table(title: str, result: EvalResult) -> Table:
@@ -65,15 +48,9 @@ def eval_table(title: str, result: EvalResult) -> Table:
     for col in ("repeat", "episodes", "success", "collision", "timeout", "success %", "Wilson 95%"):
         table.add_column(col, justify="right")
     for r in result.repeats.itertuples():
-        table.add_row(
-            str(r.repeat),
-            str(r.episodes),
-            str(r.successes),
-            str(r.collisions),
-            str(r.timeouts),
-            f"{r.success_rate:.1f}",
-            f"{r.wilson_low:.1f}-{r.wilson_high:.1f}",
-        )
+        table.add_row(str(r.repeat), str(r.episodes), str(r.successes), str(r.collisions),
+                      str(r.timeouts), f"{r.success_rate:.1f}",
+                      f"{r.wilson_low:.1f}-{r.wilson_high:.1f}")
     return table
 
 
@@ -85,170 +62,137 @@ def comparison_table(title: str, results: dict[str, EvalResult]) -> Table:
     for name, res in results.items():
         r = res.repeats
         n = r.episodes.sum()
-        table.add_row(
-            name,
-            str(n),
-            f"{r.success_rate.mean():.1f}",
-            f"{r.wilson_low.mean():.1f}-{r.wilson_high.mean():.1f}",
-            f"{100 * r.collisions.sum() / n:.1f}",
-            f"{100 * r.timeouts.sum() / n:.1f}",
-        )
+        table.add_row(name, str(n), f"{r.success_rate.mean():.1f}",
+                      f"{r.wilson_low.mean():.1f}-{r.wilson_high.mean():.1f}",
+                      f"{100 * r.collisions.sum() / n:.1f}", f"{100 * r.timeouts.sum() / n:.1f}")
     return table
+
+
+def train_command(
+    study: Path = typer.Argument(..., help="Study YAML; its `base:` config is trained."),
+    out: Path = typer.Option(..., "--out", help="Folder for the log, policy and eval.csv."),
+    set_options: list[str] = typer.Option([], "--set", help=SET_HELP),
+    seed: int | None = typer.Option(None, "--seed", help="Training seed (default: the study's)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted run in --out."),
+    baselines: bool = typer.Option(True, "--baselines/--no-baselines",
+                                   help="Also evaluate the DWA and oracle planners."),
+) -> None:
+    """Train one agent with the study's base config and evaluate it (docs/reward.md)."""
+    from agent.baselines import BASELINES, evaluate_baseline
+    from agent.train import train
+
+    config = load_train_config(study, set_options, seed)
+    console = Console()
+    with progress_bar(console) as progress:
+        update = rich_progress(progress)
+        result = train(config, out, resume=resume, progress=update)
+        others = {
+            name: evaluate_baseline(name, config,
+                                    progress=lambda _, d, t, n=name: update(n, d, t))
+            for name in (BASELINES if baselines else ())
+        }
+    evaluation = result.evaluation
+    console.print(eval_table(f"{config.scenario.eval}: greedy policy, seed {config.seed}",
+                             evaluation))
+    console.print(evaluation.summary())
+    for name, res in others.items():
+        res.write(out / "baselines" / name)
+    if others:
+        console.print(comparison_table(f"{config.scenario.eval}: agent and baselines",
+                                       {"agent": evaluation, **others}))
+    console.print(f"wrote {out}/eval.csv, train_log.csv, learning_curve.png, policy.pt, "
+                  "config.yaml" + (", baselines/" if others else ""))
+
+
+def baseline_command(
+    name: str = typer.Argument(..., help="dwa (Dynamic Window Approach) or oracle "
+                               "(privileged planner)."),
+    scenario: str | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
+    study: Path | None = typer.Option(None, "--study", help="Study YAML whose `base:` config "
+                                      "to use."),
+    set_options: list[str] = typer.Option([], "--set", help=SET_HELP),
+    seed: int | None = typer.Option(None, "--seed", help=SEED_HELP),
+    out: Path | None = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here."),
+) -> None:
+    """Evaluate a planner with the agent's evaluation protocol on a scenario."""
+    from agent.baselines import evaluate_baseline
+
+    config = (load_train_config(study, set_options, seed) if study
+              else resolve_config(None, overrides(set_options, seed), source="--set"))
+    console = Console()
+    with progress_bar(console) as progress:
+        result = evaluate_baseline(name, config, scenario, progress=rich_progress(progress))
+    if out:
+        result.write(out)
+    console.print(eval_table(f"{scenario or config.scenario.eval}: {name}", result))
+    console.print(result.summary())
+
+
+def evaluate_command(
+    run: Path = typer.Argument(..., help="A `doe train` output folder (policy.pt, config.yaml)."),
+    scenario: str | None = typer.Option(None, "--scenario", help="Scenario name or YAML file "
+                                        "(default: the run's scenario.eval)."),
+    set_options: list[str] = typer.Option([], "--set", help="Override a config key, e.g. "
+                                          "eval.episodes=200 (repeatable)."),
+    seed: int | None = typer.Option(None, "--seed", help="Seed of the evaluation repeats "
+                                    "(default: the run's seed)."),
+    out: Path | None = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here."),
+) -> None:
+    """Evaluate a trained policy with the protocol on any scenario."""
+    from agent.evaluate import evaluate, greedy_policy
+    from agent.policy import load_policy
+
+    net, saved = load_policy(run)
+    config = resolve_config(saved.model_dump(mode="json"), overrides(set_options, seed),
+                            source="--set")
+    console = Console()
+    with progress_bar(console) as progress:
+        result = evaluate(greedy_policy(net), config, scenario, progress=rich_progress(progress))
+    if out:
+        result.write(out)
+    console.print(eval_table(f"{scenario or config.scenario.eval}: {run}", result))
+    console.print(result.summary())
+
+
+def rollout_command(
+    policy: str = typer.Argument(..., help="A `doe train` output folder (policy.pt), or dwa or "
+                                 "oracle."),
+    scenario: str | None = typer.Option(None, "--scenario", help=SCENARIO_HELP),
+    out: Path = typer.Option(..., "--out", help="PNG of the trajectories."),
+    gif: bool = typer.Option(False, "--gif", help="Also an animated GIF of the first episode, "
+                             "beside the PNG (same name, .gif)."),
+    episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes to draw."),
+    set_options: list[str] = typer.Option([], "--set", help=SET_HELP),
+    seed: int | None = typer.Option(None, "--seed", help="Seed of the drawn episodes "
+                                    "(default: the config's seed)."),
+) -> None:
+    """Roll a trained policy (or a planner) out on a scenario and draw its trajectories."""
+    from agent.baselines import BASELINES
+    from agent.evaluate import greedy_policy
+    from agent.policy import load_policy
+    from agent.rollout import draw_rollouts, rollout
+
+    if out.suffix.lower() != ".png":
+        raise InputError("--out", None, f"a file name ending in .png (got {str(out)!r})")
+    values = overrides(set_options, seed)
+    if policy in BASELINES:
+        config = resolve_config(None, values, source="--set")
+        act = BASELINES[policy](config.env)
+    else:
+        net, saved = load_policy(policy)
+        config = resolve_config(saved.model_dump(mode="json"), values, source="--set")
+        act = greedy_policy(net)
+    scenario = scenario or config.scenario.eval
+    recorded = rollout(act, config, scenario, episodes)
+    gif_path = out.with_suffix(".gif") if gif else None
+    draw_rollouts(recorded, scenario, out, gif_path, title=f"{scenario}: {policy}")
+    outcomes = ", ".join(f"{e.outcome} in {len(e.rewards)} steps" for e in recorded)
+    Console().print(f"wrote {out}{f' and {gif_path}' if gif_path else ''}: {outcomes}")
 
 
 def register(app: typer.Typer) -> None:
     """Add `train`, `evaluate`, `baseline` and `rollout` to the `doe` app."""
-
-    @app.command("train", epilog="Config keys for --set: " + ", ".join(config_paths()))
-    def train_command(
-        study: Path = typer.Argument(..., help="Study YAML; its `base:` config is trained."),
-        out: Path = typer.Option(..., "--out", help="Folder for the log, policy and eval.csv."),
-        set_options: list[str] = typer.Option(
-            [], "--set", help="Override a config key, e.g. --set reward.a3=0.5 (repeatable)."
-        ),
-        resume: bool = typer.Option(
-            False, "--resume", help="Continue an interrupted run in --out."
-        ),
-        baselines: bool = typer.Option(
-            True, "--baselines/--no-baselines", help="Also evaluate the DWA and oracle planners."
-        ),
-    ) -> None:
-        """Train one agent with the study's base config and evaluate it (SPEC.md §5)."""
-        from agent.baselines import BASELINES, evaluate_baseline
-        from agent.train import train
-
-        config = load_train_config(study, set_options)
-        console = Console()
-        with progress_bar(console) as progress:
-            update = rich_progress(progress)
-            result = train(config, out, resume=resume, progress=update)
-            others = {
-                name: evaluate_baseline(
-                    name, config, progress=lambda _, d, t, n=name: update(n, d, t)
-                )
-                for name in (BASELINES if baselines else ())
-            }
-        console.print(
-            eval_table(
-                f"{config.scenario.eval}: greedy policy, seed {config.seed}", result.evaluation
-            )
-        )
-        console.print(result.evaluation.summary())
-        if others:
-            for name, res in others.items():
-                res.write(out / "baselines" / name)
-            console.print(
-                comparison_table(
-                    f"{config.scenario.eval}: agent and baselines",
-                    {"agent": result.evaluation, **others},
-                )
-            )
-        console.print(
-            f"wrote {out}/eval.csv, train_log.csv, learning_curve.png, policy.pt, config.yaml"
-            + (", baselines/" if others else "")
-        )
-
-    @app.command("baseline", epilog="Config keys for --set: " + ", ".join(config_paths()))
-    def baseline_command(
-        name: str = typer.Argument(
-            ..., help="dwa (Dynamic Window Approach) or oracle (privileged planner)."
-        ),
-        scenario: str = typer.Option(
-            None, "--scenario", help="Scenario name or YAML file (default: scenario.eval)."
-        ),
-        study: Path = typer.Option(None, "--study", help="Study YAML whose `base:` config to use."),
-        set_options: list[str] = typer.Option(
-            [], "--set", help="Override a config key (repeatable)."
-        ),
-        out: Path = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here."),
-    ) -> None:
-        """Evaluate a planner with the agent's evaluation protocol on a scenario."""
-        from agent.baselines import evaluate_baseline
-
-        config = (
-            load_train_config(study, set_options)
-            if study
-            else resolve_config(None, parse_set_options(set_options), source="--set")
-        )
-        console = Console()
-        with progress_bar(console) as progress:
-            result = evaluate_baseline(name, config, scenario, progress=rich_progress(progress))
-        if out:
-            result.write(out)
-        console.print(eval_table(f"{scenario or config.scenario.eval}: {name}", result))
-        console.print(result.summary())
-
-    @app.command("evaluate", epilog="Config keys for --set: " + ", ".join(config_paths()))
-    def evaluate_command(
-        run: Path = typer.Argument(
-            ..., help="A `doe train` output folder (policy.pt, config.yaml)."
-        ),
-        scenario: str = typer.Option(
-            None,
-            "--scenario",
-            help="Scenario name or YAML file (default: the run's scenario.eval).",
-        ),
-        set_options: list[str] = typer.Option(
-            [], "--set", help="Override a config key, e.g. eval.episodes=200 (repeatable)."
-        ),
-        out: Path = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here."),
-    ) -> None:
-        """Evaluate a trained policy with the protocol on any scenario."""
-        from agent.evaluate import evaluate, greedy_policy
-        from agent.policy import load_policy
-
-        net, saved = load_policy(run)
-        config = resolve_config(
-            saved.model_dump(mode="json"), parse_set_options(set_options), source="--set"
-        )
-        console = Console()
-        with progress_bar(console) as progress:
-            result = evaluate(
-                greedy_policy(net), config, scenario, progress=rich_progress(progress)
-            )
-        if out:
-            result.write(out)
-        console.print(eval_table(f"{scenario or config.scenario.eval}: {run}", result))
-        console.print(result.summary())
-
-    @app.command("rollout")
-    def rollout_command(
-        policy: str = typer.Argument(
-            ..., help="A `doe train` output folder (policy.pt), or dwa or oracle."
-        ),
-        scenario: str = typer.Option(
-            None, "--scenario", help="Scenario name or YAML file (default: scenario.eval)."
-        ),
-        out: Path = typer.Option(..., "--out", help="PNG of the trajectories."),
-        gif: Path = typer.Option(None, "--gif", help="Also an animated GIF of the first episode."),
-        episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes to draw."),
-        set_options: list[str] = typer.Option(
-            [], "--set", help="Override a config key, e.g. seed=4."
-        ),
-    ) -> None:
-        """Roll a trained policy (or a planner) out on a scenario and draw its trajectories."""
-        from agent.baselines import BASELINES
-        from agent.evaluate import greedy_policy
-        from agent.policy import load_policy
-        from agent.rollout import draw_rollouts, rollout
-
-        for path, suffix in ((out, ".png"), (gif, ".gif")):
-            if path is not None and path.suffix.lower() != suffix:
-                raise InputError(
-                    "--out" if suffix == ".png" else "--gif",
-                    None,
-                    f"a file name ending in {suffix} (got {str(path)!r})",
-                )
-        overrides = parse_set_options(set_options)
-        if policy in BASELINES:
-            config = resolve_config(None, overrides, source="--set")
-            act = BASELINES[policy](config.env)
-        else:
-            net, saved = load_policy(policy)
-            config = resolve_config(saved.model_dump(mode="json"), overrides, source="--set")
-            act = greedy_policy(net)
-        scenario = scenario or config.scenario.eval
-        recorded = rollout(act, config, scenario, episodes)
-        draw_rollouts(recorded, scenario, out, gif, title=f"{scenario}: {policy}")
-        outcomes = ", ".join(f"{e.outcome} in {len(e.rewards)} steps" for e in recorded)
-        Console().print(f"wrote {out}{f' and {gif}' if gif else ''}: {outcomes}")
+    app.command("train", epilog=CONFIG_KEYS)(train_command)
+    app.command("baseline", epilog=CONFIG_KEYS)(baseline_command)
+    app.command("evaluate", epilog=CONFIG_KEYS)(evaluate_command)
+    app.command("rollout", epilog=CONFIG_KEYS)(rollout_command)

@@ -13,9 +13,10 @@
 scenarios, and the training config resolved at every level each factor takes -- and raises
 ``navdoe.errors.InputError`` naming the file, the key and what is expected.
 
-Seeds (numpy SeedSequence from the study seed): the run order uses stream 0; the training seed of
-design point ``p`` in replicate ``r`` is drawn from stream ``(1, p, r)``, so it stays the same
-when replicates or center points are added, and differs between all trainings.
+Seeds (``doe.design.seeding.StudyStream``, numpy SeedSequence from the study seed): the run
+order uses stream RUN_ORDER; the training seed of design point ``p`` in replicate ``r`` is drawn
+from stream ``(TRAINING, p, r)``, so it stays the same when replicates or center points are
+added, and differs between all trainings.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from pydantic import (
 )
 
 from agent.config import TrainConfig, is_config_path, resolve_config
+from agent.seeding import derive_seed
 from doe.design.factorial import (
     TwoLevelDesign,
     fraction_by_resolution,
@@ -50,7 +52,7 @@ from doe.design.factorial import (
     plackett_burman,
     run_plan,
 )
-from navdoe.atomic import write_text, write_with
+from doe.design.seeding import StudyStream
 from navdoe.errors import InputError
 from sim.config import StrictModel
 from sim.scenario import load_scenario
@@ -306,7 +308,8 @@ class StudySpec(StrictModel):
     def runs(self) -> pd.DataFrame:
         """The run plan (see ``doe.design.factorial.run_plan``) plus each factor's actual level."""
         d = self.design
-        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(0,)))
+        order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER),))
+        rng = np.random.default_rng(order)
         table = run_plan(self.two_level_design, d.center_points, d.replicates, d.blocks,
                          d.randomize, rng)
         for name, f in self.factors.items():
@@ -328,7 +331,6 @@ class StudySpec(StrictModel):
         out = []
         for row in self.runs.sort_values("run_order").itertuples(index=False):
             point, rep = int(row.point), int(row.replicate)
-            seed_seq = np.random.SeedSequence(self.seed, spawn_key=(1, point, rep))
             levels = {n: f.actual(getattr(row, f"{n}_coded")) for n, f in self.factors.items()}
             out.append(Job(
                 job_id=f"p{point:03d}-r{rep}",
@@ -338,7 +340,7 @@ class StudySpec(StrictModel):
                 replicate=rep,
                 block=int(row.block),
                 center_point=bool(row.center_point),
-                seed=int(seed_seq.generate_state(1)[0]),
+                seed=derive_seed(self.seed, StudyStream.TRAINING, point, rep),
                 levels=levels,
                 overrides={f.path: levels[n] for n, f in self.factors.items()},
             ))
@@ -363,15 +365,9 @@ class StudySpec(StrictModel):
         """Estimated seconds to run the whole study on ``workers`` one-core workers."""
         return estimate_seconds([self.job_config(job) for job in self.jobs()], workers)
 
-    def write_plan(self, out: str | Path) -> Path:
-        """Write ``design.csv`` and a copy of the spec (``study.yaml``) into ``out``."""
-        out = Path(out)
-        design = out / "design.csv"
-        table = self.design_table()
-        write_with(design, lambda p: table.to_csv(p, index=False))
-        text = self._text or yaml.safe_dump(self.model_dump(), sort_keys=False)
-        write_text(out / "study.yaml", text)
-        return design
+    def yaml_text(self) -> str:
+        """The spec as YAML: the file's own text when it was loaded from one."""
+        return self._text or yaml.safe_dump(self.model_dump(), sort_keys=False)
 
 
 @dataclass(frozen=True)

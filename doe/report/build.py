@@ -43,19 +43,12 @@ from doe.report.tables import (
     factors_table,
     results_table,
 )
-from doe.run.confirm import agent_dir, read_confirmation, verdict_of
-from doe.run.study import (
-    ANALYSIS_DIR,
-    ensure_analysis,
-    read_analysis,
-    read_results,
-    training_logs,
-)
-from doe.stats.dataset import read_csv
+from doe.run.confirm import verdict_of
+from doe.run.folder import ANALYSIS_DIR, REPORT_DIR, StudyFolder
+from doe.run.study import ensure_analysis, training_logs
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
 
-REPORT_DIR = "report"
 PLOTS = {  # captions of the analysis plots, in the order of the report (other PNGs follow)
     "pareto.png": "Pareto chart of the effects with the critical line",
     "normal.png": "Normal probability plot of the effects (significant ones labelled)",
@@ -66,14 +59,15 @@ PLOTS = {  # captions of the analysis plots, in the order of the report (other P
 }
 
 
-def default_policy(folder: Path) -> Path | None:
+def default_policy(folder: StudyFolder) -> Path | None:
     """The first confirmation agent's folder, when `doe confirm` has trained it."""
-    path = agent_dir(folder, 1)
-    return path if (path / POLICY_FILE).is_file() else None
+    agent = folder.agent(1)
+    return agent.path if agent.trained() else None
 
 
-def write_report(spec: StudySpec, folder: Path, policy: Path | None = None, gif: bool = False,
-                 episodes: int = 1, progress: ProgressFn | None = None) -> Path:
+def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = None,
+                 gif: bool = False, episodes: int = 1, progress: ProgressFn | None = None
+                 ) -> Path:
     """Write ``folder/report/`` (see the module doc); return the path of report.html.
 
     ``policy``: a trained policy folder whose trajectories the report shows (default: the first
@@ -81,7 +75,7 @@ def write_report(spec: StudySpec, folder: Path, policy: Path | None = None, gif:
     """
     from doe.report.figures import trajectory_figures
 
-    results = read_results(folder)
+    results = folder.read_results()
     if policy is not None and not (policy / POLICY_FILE).is_file():
         raise InputError(policy, None, "a trained policy folder (policy.pt and config.yaml, as "
                          "`doe train` or `doe confirm` write them)")
@@ -89,8 +83,8 @@ def write_report(spec: StudySpec, folder: Path, policy: Path | None = None, gif:
     if gif and policy is None:
         raise InputError("--gif", None, "a policy to animate: --policy DIR, or run `doe confirm` "
                          "first")
-    _, analysed = ensure_analysis(spec, folder)
-    staging = folder / f"{REPORT_DIR}.partial"
+    analysed = ensure_analysis(spec, folder)
+    staging = folder.path / f"{REPORT_DIR}.partial"
     shutil.rmtree(staging, ignore_errors=True)
     try:
         blocks = _study(spec, folder) + _results(spec, folder, results, staging)
@@ -109,13 +103,13 @@ def write_report(spec: StudySpec, folder: Path, policy: Path | None = None, gif:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
-    target = folder / REPORT_DIR
+    target = folder.report_dir
     shutil.rmtree(target, ignore_errors=True)
     staging.rename(target)
     return target / "report.html"
 
 
-def _study(spec: StudySpec, folder: Path) -> list[Block]:
+def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     design, base = spec.two_level_design, spec.base_config
     d, ev = spec.design, base.eval
     runs = (f"{design.runs} design points x {d.replicates} replicate(s)"
@@ -142,16 +136,16 @@ def _study(spec: StudySpec, folder: Path) -> list[Block]:
                                ("-" if s < 0 else "") + word_letters(w)
                                for s, w in design.defining_relation) + "."))
         blocks.append(TableBlock(aliases_table(spec)))
-    study_file = folder / "study.yaml"
+    study_file = folder.study_file
     text = study_file.read_text(encoding="utf-8") if study_file.is_file() else ""
     if text:
         blocks += [Text("The study file (`study.yaml`):"), Code(text, "yaml")]
     return blocks
 
 
-def _results(spec: StudySpec, folder: Path, results: pd.DataFrame, staging: Path) -> list[Block]:
-    design_csv = folder / "design.csv"
-    design = read_csv(design_csv) if design_csv.is_file() else spec.design_table()
+def _results(spec: StudySpec, folder: StudyFolder, results: pd.DataFrame, staging: Path
+             ) -> list[Block]:
+    design = folder.read_design(spec)
     blocks: list[Block] = [Heading("2. Design"), TableBlock(design_table(design)),
                            Heading("3. Results"),
                            TableBlock(results_table(results, spec.factor_names))]
@@ -163,20 +157,20 @@ def _results(spec: StudySpec, folder: Path, results: pd.DataFrame, staging: Path
     return blocks
 
 
-def _analysis(folder: Path, staging: Path, analysed: bool) -> list[Block]:
+def _analysis(folder: StudyFolder, staging: Path, analysed: bool) -> list[Block]:
     source = f"`{ANALYSIS_DIR}/`" + (" (analysed now with the study's settings)" if analysed
                                      else " (as `doe analyze` wrote it)")
     blocks: list[Block] = [Heading("4. Analysis"), Text(f"From {source}.")]
-    notes = folder / ANALYSIS_DIR / "notes.txt"
+    notes = folder.analysis_dir / "notes.txt"
     if notes.is_file():
         lines = [ln.strip() for ln in notes.read_text(encoding="utf-8").splitlines() if ln.strip()]
         blocks.append(Bullets(tuple(f"Note: {ln}" for ln in lines)))
     for name in ("effects", "anova", "model_summary", "lenth", "variance", "glm"):
-        frame = read_analysis(folder, name)
+        frame = folder.read_analysis(name)
         if frame is not None:
             blocks.append(TableBlock(analysis_table(name, frame)))
     order = list(PLOTS)
-    plots = sorted((folder / ANALYSIS_DIR).glob("*.png"),
+    plots = sorted(folder.analysis_dir.glob("*.png"),
                    key=lambda p: (order.index(p.name) if p.name in order else len(order), p.name))
     for src in plots:
         write_with(staging / "figures" / src.name, lambda p, s=src: shutil.copyfile(s, p))
@@ -185,9 +179,9 @@ def _analysis(folder: Path, staging: Path, analysed: bool) -> list[Block]:
     return blocks
 
 
-def _recommendation(folder: Path) -> list[Block]:
-    recommended = read_analysis(folder, "recommended")
-    prediction = read_analysis(folder, "prediction")
+def _recommendation(folder: StudyFolder) -> list[Block]:
+    recommended = folder.read_analysis("recommended")
+    prediction = folder.read_analysis("prediction")
     p = prediction.iloc[0]
     level = f"{100 * p.level:g}%"
     return [
@@ -200,13 +194,13 @@ def _recommendation(folder: Path) -> list[Block]:
     ]
 
 
-def _confirmation(folder: Path) -> list[Block]:
-    table = read_confirmation(folder)
+def _confirmation(folder: StudyFolder) -> list[Block]:
+    table = folder.read_confirmation()
     blocks: list[Block] = [Heading("6. Confirmation")]
     if table is None:
         return blocks + [Text("Not run yet: `doe confirm` trains new agents at the recommended "
                               "settings and checks them against the prediction interval.")]
-    level = float(read_analysis(folder, "prediction").level.iloc[0])
+    level = float(folder.read_analysis("prediction").level.iloc[0])
     summary = table[table.row != "repeat"].drop(columns=["repeat"])
     return blocks + [
         Text(verdict_of(table, level).message()),

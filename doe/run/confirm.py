@@ -1,14 +1,14 @@
 """`doe confirm`: train new agents at the recommended settings and check the model's prediction.
 
-    spec, folder = load_study(Path("runs/paper"))
+    spec, folder = StudyFolder.open(Path("runs/paper"))
     result = confirm(spec, folder, agents=3)
     print(result.verdict.message())
 
 The settings come from ``analysis/recommended.csv`` (coded levels, turned into the factors'
 actual levels), set on the study's base config. Agent ``k`` (1, 2, ...) is trained with the seed
-of ``numpy.random.SeedSequence(study seed, spawn_key=(2, k))``: stream 2, apart from the run order
-(0) and the study's trainings (1, point, replicate), and the same for agent k whatever N is. Each
-agent is a runner job in ``DIR/confirm/agent-<k>/`` (``doe.run.worker.run_pack``): finished
+of stream ``(StudyStream.CONFIRMATION, k)`` of the study seed, apart from the run order and the
+study's trainings, and the same for agent k whatever N is. Each agent is a runner job in
+``DIR/confirm/agent-<k>/`` (``doe.run.worker.run_pack``): finished
 agents are reused, interrupted ones resume, and changed settings retrain. It is evaluated with the
 study's protocol (``eval`` of its config).
 
@@ -36,19 +36,19 @@ from rich.console import Console
 from rich.live import Live
 
 from agent.config import TrainConfig, resolve_config
+from agent.seeding import derive_seed
+from doe.design.seeding import StudyStream
 from doe.design.spec import StudySpec, training_seconds
 from doe.run.display import StudyProgress
+from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder, State, config_hash, config_json
 from doe.run.lock import study_lock
-from doe.run.study import ensure_analysis, read_results
+from doe.run.study import ensure_analysis
 from doe.run.worker import Task, run_pack
 from doe.stats.dataset import DEFAULT_RESPONSE, read_csv
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 
-CONFIRM_FILE = "confirm.csv"
-CONFIRM_DIR = "confirm"
-SEED_STREAM = 2
 PREDICTION_KEYS = ("response", "scale", "fit", "ci_low", "ci_high", "pi_low", "pi_high", "level")
 COUNTS = ("episodes", "successes", "collisions", "timeouts")
 
@@ -148,13 +148,7 @@ def judge(rates: list[float], prediction: Prediction) -> Verdict:
 
 def confirmation_seed(spec: StudySpec, agent: int) -> int:
     """The training seed of confirmation agent ``agent`` (1, 2, ...)."""
-    ss = np.random.SeedSequence(spec.seed, spawn_key=(SEED_STREAM, agent))
-    return int(ss.generate_state(1)[0])
-
-
-def agent_dir(folder: Path, agent: int) -> Path:
-    """The job folder of confirmation agent ``agent`` (1, 2, ...)."""
-    return folder / CONFIRM_DIR / f"agent-{agent}"
+    return derive_seed(spec.seed, StudyStream.CONFIRMATION, agent)
 
 
 def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path
@@ -179,7 +173,7 @@ def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path
     return levels
 
 
-def confirmation_tasks(spec: StudySpec, folder: Path, levels: dict[str, float | int],
+def confirmation_tasks(spec: StudySpec, folder: StudyFolder, levels: dict[str, float | int],
                        agents: int) -> list[Task]:
     """One runner task per confirmation agent, with its resolved config."""
     overrides = {spec.factors[name].path: value for name, value in levels.items()}
@@ -187,9 +181,10 @@ def confirmation_tasks(spec: StudySpec, folder: Path, levels: dict[str, float | 
     for k in range(1, agents + 1):
         seed = confirmation_seed(spec, k)
         config = config_json(resolve_config(spec.base, {**overrides, "seed": seed}, spec.source))
-        job = {"job_id": agent_dir(folder, k).name, "agent": k, "seed": seed, "levels": levels,
+        path = folder.agent(k).path
+        job = {"job_id": path.name, "agent": k, "seed": seed, "levels": levels,
                "config_hash": config_hash(config), "config": config}
-        tasks.append(Task(job, str(agent_dir(folder, k).resolve())))
+        tasks.append(Task(job, str(path.resolve())))
     return tasks
 
 
@@ -226,12 +221,6 @@ def verdict_of(table: pd.DataFrame, level: float) -> Verdict:
                    level)
 
 
-def read_confirmation(folder: Path) -> pd.DataFrame | None:
-    """The study's confirm.csv, or None before `doe confirm`."""
-    path = folder / CONFIRM_FILE
-    return read_csv(path) if path.is_file() else None
-
-
 @dataclass(frozen=True)
 class Confirmation:
     """What `doe confirm` did: the verdict and confirm.csv, or the agents that failed."""
@@ -242,18 +231,18 @@ class Confirmation:
     failed: dict[str, str]
 
 
-def confirm(spec: StudySpec, folder: Path, agents: int = 3,
+def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
             console: Console | None = None) -> Confirmation:
     """Train and evaluate ``agents`` agents at the recommended settings (resumable), judge them
     and write ``folder/confirm.csv``. Analyses the study first if its analysis is missing."""
     if agents < 1:
         raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
     console = console or Console()
-    read_results(folder)  # before the lock creates anything
-    with study_lock(folder) as started:
-        analysis, _ = ensure_analysis(spec, folder)
-        prediction = Prediction.read(analysis / "prediction.csv")
-        source = analysis / "recommended.csv"
+    folder.read_results()  # before the lock creates anything
+    with study_lock(folder.path) as started:
+        ensure_analysis(spec, folder)
+        prediction = Prediction.read(folder.analysis_dir / "prediction.csv")
+        source = folder.analysis_dir / "recommended.csv"
         levels = recommended_levels(spec, read_csv(source), source)
         tasks = confirmation_tasks(spec, folder, levels, agents)
         settings = ", ".join(f"{k}={v:g}" for k, v in levels.items())
@@ -273,7 +262,6 @@ def confirm(spec: StudySpec, folder: Path, agents: int = 3,
         evals = [pd.read_csv(folders[t.job_id].path / "eval.csv") for t in tasks]
         verdict = judge([float(ev.success_rate.mean()) for ev in evals], prediction)
         table = confirm_table(tasks, evals, verdict)
-        path = folder / CONFIRM_FILE
-        write_with(path, lambda p: table.to_csv(p, index=False))
-    return Confirmation(verdict, table, path, {})
+        write_with(folder.confirm_file, lambda p: table.to_csv(p, index=False))
+    return Confirmation(verdict, table, folder.confirm_file, {})
 

@@ -1,13 +1,13 @@
 """The study runner: every training of a study as a resumable job on a process pool.
 
     study = StudySpec.load("studies/smoke.yaml")
-    report = run_study(study, Path("runs/smoke"), pool_spec("loky", jobs=2, scheduler=None))
+    report = run_study(study, StudyFolder.of(study), pool_spec("loky", jobs=2, scheduler=None))
 
 ``run_study`` plans the study (design.csv, study.yaml), takes the study's lock, and runs one job
-per (design run, training seed) in ``<out>/jobs/<job_id>/`` (see ``doe.run.jobs``): finished
+per (design run, training seed) in ``<folder>/jobs/<job_id>/`` (see ``doe.run.jobs``): finished
 jobs are reused, interrupted ones resume from their checkpoints, jobs whose resolved config
 changed rerun from scratch, failed ones stay failed unless retried. When every job is done it
-writes ``<out>/results.csv``.
+writes ``<folder>/results.csv``.
 
 Jobs are trained in packs (``run.pack`` agents per process, see ``job_packs``); which jobs share
 a pack depends on the spec alone, and an agent's results do not depend on its pack mates, so
@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 from joblib import Parallel, delayed
 from rich.console import Console
 from rich.live import Live
@@ -30,8 +29,8 @@ from rich.live import Live
 from doe.design.spec import Job, StudySpec, estimate_seconds, training_seconds
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress, format_seconds
+from doe.run.folder import StudyFolder
 from doe.run.jobs import (
-    JOBS_DIR,
     JobFolder,
     JobStatus,
     State,
@@ -42,10 +41,8 @@ from doe.run.jobs import (
 )
 from doe.run.lock import lock_holder, study_lock
 from doe.run.worker import Outcome, Task, run_pack
-from navdoe.atomic import write_with
 from navdoe.errors import InputError
 
-RESULTS_FILE = "results.csv"
 METRICS = ("episodes", "successes", "collisions", "timeouts", "success_rate", "wilson_low",
            "wilson_high", "mean_steps", "mean_path_length", "train_success_rate")
 
@@ -76,7 +73,7 @@ class PlannedJob:
 class RunReport:
     """How a `doe run` ended: every job's status, the failures, and results.csv if written."""
 
-    folder: Path
+    folder: StudyFolder
     statuses: dict[str, JobStatus]
     results: Path | None
 
@@ -86,13 +83,12 @@ class RunReport:
         return {i: s.error or "" for i, s in self.statuses.items() if s.state is State.FAILED}
 
 
-def plan_jobs(spec: StudySpec, out: Path) -> list[PlannedJob]:
+def plan_jobs(spec: StudySpec, folder: StudyFolder) -> list[PlannedJob]:
     """The study's jobs in run order, each with its resolved config and folder."""
     planned = []
     for job in spec.jobs():
         config = config_json(spec.job_config(job))
-        planned.append(PlannedJob(job, config, config_hash(config),
-                                  JobFolder(out / JOBS_DIR / job.job_id)))
+        planned.append(PlannedJob(job, config, config_hash(config), folder.job(job.job_id)))
     return planned
 
 
@@ -114,10 +110,11 @@ def job_statuses(planned: list[PlannedJob], run_started: float | None) -> dict[s
     return {p.job_id: job_status(p.folder, p.config_hash, run_started) for p in planned}
 
 
-def study_statuses(spec: StudySpec, out: Path) -> tuple[list[PlannedJob], dict[str, JobStatus]]:
-    """The plan and every job's status in ``out``, as `doe status` shows them."""
-    planned = plan_jobs(spec, out)
-    holder = lock_holder(out)
+def study_statuses(spec: StudySpec, folder: StudyFolder
+                   ) -> tuple[list[PlannedJob], dict[str, JobStatus]]:
+    """The plan and every job's status in ``folder``, as `doe status` shows them."""
+    planned = plan_jobs(spec, folder)
+    holder = lock_holder(folder.path)
     started = None if holder is None else holder.get("started", 0.0)
     return planned, job_statuses(planned, started)
 
@@ -142,43 +139,39 @@ def collect_results(spec: StudySpec, planned: list[PlannedJob]) -> pd.DataFrame:
     return pd.DataFrame(rows)[columns]
 
 
-def run_study(spec: StudySpec, out: Path, pool: PoolSpec, retry_failed: bool = False,
+def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed: bool = False,
               console: Console | None = None) -> RunReport:
-    """Plan and run the unfinished jobs of ``spec`` in ``out``; write results.csv once all are done.
+    """Plan and run the unfinished jobs of ``spec`` in ``folder``; write results.csv once all are
+    done.
 
     Raises InputError if another `doe run` holds the study (or the pool cannot be reached);
     KeyboardInterrupt stops the pool, leaving every job resumable.
     """
     console = console or Console()
-    _check_folder(spec, out)
-    planned = plan_jobs(spec, out)
-    with open_pool(pool) as n_jobs, study_lock(out) as started:
-        spec.write_plan(out)
+    _check_folder(spec, folder)
+    planned = plan_jobs(spec, folder)
+    with open_pool(pool) as n_jobs, study_lock(folder.path) as started:
+        folder.write_plan(spec)
         before = job_statuses(planned, None)
         todo = _announce(console, spec, planned, before, pool, n_jobs, retry_failed)
-        results = out / RESULTS_FILE
         if todo:
-            results.unlink(missing_ok=True)  # stale until every job is done again
+            folder.results_file.unlink(missing_ok=True)  # stale until every job is done again
             _run_packs(console, spec, planned, todo, n_jobs, started)
         statuses = job_statuses(planned, None)
         if all(s.state is State.DONE for s in statuses.values()):
             table = collect_results(spec, planned)
-            write_with(results, lambda p: table.to_csv(p, index=False))
+            results = folder.write_results(table)
             console.print(f"Wrote {results} ({len(table)} rows)")
-            return RunReport(out, statuses, results)
-        return RunReport(out, statuses, None)
+            return RunReport(folder, statuses, results)
+        return RunReport(folder, statuses, None)
 
 
-def _check_folder(spec: StudySpec, out: Path) -> None:
+def _check_folder(spec: StudySpec, folder: StudyFolder) -> None:
     """Refuse a folder that holds another study (its job folders would be overwritten)."""
-    path = out / "study.yaml"
-    try:
-        name = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("name")
-    except (OSError, yaml.YAMLError, AttributeError):
-        return
+    name = folder.study_name()
     if name is not None and name != spec.name:
-        raise InputError(path, "name", f"a folder of study {spec.name!r} (it holds study "
-                         f"{name!r}); choose another --out")
+        raise InputError(folder.study_file, "name", f"a folder of study {spec.name!r} (it holds "
+                         f"study {name!r}); choose another --out")
 
 
 def _announce(console: Console, spec: StudySpec, planned: list[PlannedJob],

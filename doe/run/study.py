@@ -1,72 +1,86 @@
-"""What reports and confirmations read from a study folder: the spec, results.csv, the analysis
-(run when missing or older than results.csv) and the jobs' training logs."""
+"""A finished study's analysis, as `doe analyze`, `doe run`, `doe report` and `doe confirm` make
+it, and the jobs' training logs.
+
+    spec, folder = StudyFolder.open(Path("runs/paper"))
+    analysis, written = analyze_study(spec, folder)
+
+The statistics stack (scipy, statsmodels, matplotlib) is imported when an analysis runs.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
 from agent.train import LOG_FILE
 from doe.design.spec import Job, StudySpec
-from doe.run.runner import RESULTS_FILE, plan_jobs
-from doe.stats.dataset import from_results, read_csv
+from doe.run.folder import StudyFolder
+from doe.run.runner import plan_jobs
+from doe.stats.dataset import Dataset, from_results
 from navdoe.errors import InputError
 
-ANALYSIS_DIR = "analysis"
+if TYPE_CHECKING:
+    from doe.stats.analysis import Analysis, Options
+
+# what `doe report` and `doe confirm` read; an analysis missing one (or older than results.csv)
+# is made again
 ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.csv",
                   "prediction.csv")
-STUDY_FILE = "study.yaml"
 
 
-def load_study(source: Path, out: Path | None = None) -> tuple[StudySpec, Path]:
-    """The spec and folder of ``source``: a study folder (with study.yaml) or a study YAML whose
-    folder is ``out`` (default ``runs/<name>``)."""
-    if source.is_dir():
-        if not (source / STUDY_FILE).is_file():
-            raise InputError(source, None, "a study folder with a study.yaml (as `doe run` writes "
-                             "it), or a study YAML file")
-        return StudySpec.load(source / STUDY_FILE), source
-    spec = StudySpec.load(source)
-    return spec, out or Path("runs") / spec.name
+def analysis_options(spec: StudySpec | None, alpha: float | None = None,
+                     max_order: int | None = None, transform: str | None = None,
+                     reduce: bool | None = None) -> Options:
+    """The analysis settings: the spec's ``analysis`` section (defaults without a spec), each
+    overridden by the argument that is not None."""
+    from doe.design.spec import AnalysisSpec
+    from doe.stats.analysis import Options
+
+    defaults = spec.analysis if spec else AnalysisSpec()
+    return Options(
+        alpha=defaults.alpha if alpha is None else alpha,
+        max_order=(spec.max_order if spec else None) if max_order is None else max_order,
+        transform=defaults.transform if transform is None else transform,
+        reduce=defaults.reduce if reduce is None else reduce,
+    )
 
 
-def read_results(folder: Path) -> pd.DataFrame:
-    """The study's results.csv (InputError when the study has not finished)."""
-    return read_csv(folder / RESULTS_FILE)
-
-
-def ensure_analysis(spec: StudySpec, folder: Path) -> tuple[Path, bool]:
-    """``folder/analysis``, analysed now with the spec's settings if it lacks a file the report
-    needs or is older than results.csv; returns the folder and whether it was analysed now."""
-    from doe.stats.analysis import Options, analyze
+def write_analysis(data: Dataset, options: Options, target: Path) -> tuple[Analysis, list[Path]]:
+    """Analyse ``data``, write the tables and plots into ``target``; return the analysis and the
+    files written."""
+    from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
 
-    target, results = folder / ANALYSIS_DIR, folder / RESULTS_FILE
-    table = read_results(folder)
-    newest = results.stat().st_mtime
-    if all((target / n).is_file() and (target / n).stat().st_mtime >= newest
-           for n in ANALYSIS_FILES):
-        return target, False
-    data = from_results(table, str(results), spec)
-    a = spec.analysis
     try:
-        result = analyze(data, Options(alpha=a.alpha, max_order=spec.max_order,
-                                       transform=a.transform, reduce=a.reduce))
+        result = analyze(data, options)
     except ValueError as err:
-        raise InputError(spec.source, "analysis.transform", str(err)) from None
-    result.write(target)
-    save_plots(draw_plots(result), target)
-    return target, True
+        raise InputError(data.source, data.response, str(err)) from None
+    return result, result.write(target) + save_plots(draw_plots(result), target)
 
 
-def read_analysis(folder: Path, name: str) -> pd.DataFrame | None:
-    """``analysis/<name>.csv`` of a study folder, or None when the analysis did not write it."""
-    path = folder / ANALYSIS_DIR / f"{name}.csv"
-    return read_csv(path) if path.is_file() else None
+def analyze_study(spec: StudySpec, folder: StudyFolder, options: Options | None = None,
+                  factors: list[str] | None = None, response: str | None = None,
+                  target: Path | None = None) -> tuple[Analysis, list[Path]]:
+    """Analyse the study's results.csv into ``target`` (default: its analysis/), with
+    ``options`` (default: the spec's)."""
+    data = from_results(folder.read_results(), str(folder.results_file), spec, factors, response)
+    return write_analysis(data, options or analysis_options(spec), target or folder.analysis_dir)
 
 
-def training_logs(spec: StudySpec, folder: Path) -> list[tuple[Job, pd.DataFrame]]:
+def ensure_analysis(spec: StudySpec, folder: StudyFolder) -> bool:
+    """Analyse the study with the spec's settings if its analysis/ lacks a file that reports and
+    confirmations read, or is older than results.csv; True when it was analysed now."""
+    newest = folder.results_file.stat().st_mtime if folder.results_file.is_file() else None
+    files = [folder.analysis_dir / n for n in ANALYSIS_FILES]
+    if newest is not None and all(f.is_file() and f.stat().st_mtime >= newest for f in files):
+        return False
+    analyze_study(spec, folder)
+    return True
+
+
+def training_logs(spec: StudySpec, folder: StudyFolder) -> list[tuple[Job, pd.DataFrame]]:
     """Every job's train_log.csv that exists, in standard order."""
     logs = []
     for p in sorted(plan_jobs(spec, folder), key=lambda p: (p.job.std_order, p.job.replicate)):

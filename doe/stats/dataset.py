@@ -67,43 +67,27 @@ class Dataset:
         return {-1: low, 1: high}.get(coded, (low + high) / 2 + coded * (high - low) / 2)
 
 
-def analysis_input(
-    path: str | Path,
+def load_dataset(
+    csv: Path,
+    spec: StudySpec | None = None,
     factors: list[str] | None = None,
     response: str | None = None,
     replicates: list[str] | None = None,
-    run_folder: str | Path | None = None,
-) -> tuple[Dataset, StudySpec | None, Path]:
-    """Load ``path`` (STUDY.yaml, a study folder or a CSV) as a Dataset.
-
-    A STUDY.yaml's results are read from ``run_folder`` (default ``runs/<name>``). Returns the
-    dataset, the study spec if there is one, and the folder whose ``analysis/`` receives the
-    results (the study's run folder, the given folder, or the CSV's folder).
-    """
-    path = Path(path)
-    spec = None
-    if path.is_dir():
-        folder, csv = path, path / "results.csv"
-        if (path / "study.yaml").exists():
-            spec = StudySpec.load(path / "study.yaml")
-    elif path.suffix.lower() in (".yaml", ".yml"):
-        spec = StudySpec.load(path)
-        folder = Path(run_folder) if run_folder else Path("runs") / spec.name
-        csv = folder / "results.csv"
-    else:
-        folder, csv = path.parent, path
+) -> Dataset:
+    """Read ``csv`` as a Dataset: a results.csv (``from_results``, with the study's ``spec``
+    when there is one) or any other CSV (``from_table``, which needs ``factors``)."""
     table = read_csv(csv)
     if set(RESULTS_KEYS) <= set(table.columns):
         if replicates:
             raise InputError("--replicates", None, "a plain CSV; a results.csv has one row per "
                              "evaluation repeat already (use --response)")
-        return from_results(table, str(csv), spec, factors, response), spec, folder
+        return from_results(table, str(csv), spec, factors, response)
     if spec is not None:
         raise InputError(csv, "std_order", f"a results.csv with columns {', '.join(RESULTS_KEYS)} "
                          "as `doe run` writes it")
     if not factors:
         raise InputError("--factors", None, f"the factor columns of {csv}, e.g. --factors A,B,C")
-    return from_table(table, str(csv), factors, response, replicates), spec, folder
+    return from_table(table, str(csv), factors, response, replicates)
 
 
 def read_csv(path: Path) -> pd.DataFrame:

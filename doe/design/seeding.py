@@ -1,0 +1,14 @@
+"""The random streams of a study, all derived from the study's one ``seed`` (numpy
+SeedSequence spawn keys, as ``agent.seeding`` does for one training run)."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class StudyStream(IntEnum):
+    """The independent random streams of one study."""
+
+    RUN_ORDER = 0  # the randomized run order (a Generator on SeedSequence(seed, (RUN_ORDER,)))
+    TRAINING = 1  # the training seed of design point p in replicate r: (TRAINING, p, r)
+    CONFIRMATION = 2  # the training seed of confirmation agent k: (CONFIRMATION, k)
