@@ -20,8 +20,6 @@ from scipy import stats
 
 from doe.design.spec import StudySpec
 from doe.run.confirm import Prediction, judge
-from doe.stats.analysis import Options, analyze
-from doe.stats.dataset import from_results
 
 
 @pytest.fixture(scope="module")
@@ -115,20 +113,36 @@ def test_confirm_csv_holds_every_repeat_each_agent_and_the_mean(confirmed):
 
 
 def test_intervals_match_the_final_model_of_the_analysis(confirmed):
+    """The one-agent PI and the interval for a mean of 2 agents, against statsmodels OLS fitted
+    here to the agents' mean success rates on the terms of the analysis' final model."""
+    import statsmodels.api as sm
+
     folder, out = confirmed
     spec = StudySpec.load(folder / "study.yaml")
-    a = analyze(from_results(pd.read_csv(folder / "results.csv"), "results.csv", spec),
-                Options())
-    best = a.recommended.coded.to_numpy()
-    fit, se = a.final.predict(best)
-    s, t = math.sqrt(a.final.mse), stats.t.ppf(0.975, a.final.df_resid)
+    agents = pd.read_csv(folder / "results.csv").groupby(["std_order", "seed"]).mean()
+    coded = pd.DataFrame({n: (agents[n] - (f.low + f.high) / 2) / ((f.high - f.low) / 2)
+                          for n, f in spec.factors.items()})
+    recommended = pd.read_csv(folder / "analysis" / "recommended.csv").set_index("factor").coded
+    terms = pd.read_csv(folder / "analysis" / "prediction.csv").terms.iloc[0].split(" + ")
+    assert terms and set(terms) <= {"a2", "a3", "a5", "a2:a3", "a2:a5", "a3:a5"}
+
+    def columns(levels: pd.DataFrame) -> pd.DataFrame:
+        x = pd.DataFrame({t: np.prod([levels[f] for f in t.split(":")], axis=0) for t in terms},
+                         index=levels.index)
+        return sm.add_constant(x, has_constant="add")
+
+    ols = sm.OLS(agents.success_rate.to_numpy(), columns(coded)).fit()
+    at = columns(pd.DataFrame([recommended[list(spec.factors)]]))
+    frame = ols.get_prediction(at).summary_frame(alpha=0.05).iloc[0]
+    t = stats.t.ppf(0.975, ols.df_resid)
+    half_2 = t * math.sqrt(frame.mean_se**2 + ols.scale / 2)
     table = pd.read_csv(folder / "confirm.csv")
     agent, mean = table[table.row == "agent"].iloc[0], table[table.row == "mean"].iloc[0]
-    assert (agent.low, agent.high) == pytest.approx((fit - t * math.hypot(se, s),
-                                                     fit + t * math.hypot(se, s)))
-    half = t * math.sqrt(se**2 + s**2 / 2)
-    assert (mean.low, mean.high) == pytest.approx((fit - half, fit + half))
-    assert mean.predicted == pytest.approx(fit)
+    assert (agent.low, agent.high) == pytest.approx((frame.obs_ci_lower, frame.obs_ci_upper))
+    assert (mean.low, mean.high) == pytest.approx((frame["mean"] - half_2,
+                                                   frame["mean"] + half_2))
+    assert mean.predicted == pytest.approx(frame["mean"])
+    assert mean.high - mean.low < agent.high - agent.low  # a mean of 2 is known better
     assert bool(mean.inside) == (mean.low <= mean.success_rate <= mean.high)
     assert ("The confirmation holds" if mean.inside else "does NOT hold") in out
     assert "Wrote " in out and "confirm.csv" in out

@@ -119,42 +119,99 @@ def test_report_is_self_contained_with_relative_links(study):
     assert not (study / "report.partial").exists()
 
 
-def test_results_table_has_one_row_per_agent_with_each_repeat(study):
-    results = pd.read_csv(study / "results.csv")
-    table = pd.read_csv(study / "report" / "tables" / "results.csv")
+# -- the report of a study with hand-made results: its tables against hand-computed truths ------
+
+# agent mean success rates (%) of the 2^(3-1) tiny study in 2 replicates, by (point, replicate);
+# each agent's two evaluation repeats are its mean - 1 and its mean + 1
+RATES = {(1, 1): 20, (1, 2): 24, (2, 1): 70, (2, 2): 62, (3, 1): 30, (3, 2): 36, (4, 1): 80,
+         (4, 2): 84}
+
+
+@pytest.fixture(scope="module")
+def handmade(tmp_path_factory) -> tuple[Path, pd.DataFrame]:
+    """The tiny study in 2 replicates, planned, with results.csv written from RATES, reported;
+    and a frame of its agents: coded levels and mean success rate."""
+    from doe.design.spec import StudySpec
+    from doe.run.folder import StudyFolder
+
+    root = tmp_path_factory.mktemp("handmade")
+    (root / "tiny.yaml").write_text(yaml.safe_dump(
+        {**TINY, "design": {**TINY["design"], "replicates": 2}}, sort_keys=False))
+    spec = StudySpec.load(root / "tiny.yaml")
+    folder = StudyFolder(root / "tiny")
+    folder.write_plan(spec)
+    rows, agents = [], []
+    for job in spec.jobs():
+        y = RATES[job.point, job.replicate]
+        for repeat, rate in ((1, y - 1), (2, y + 1)):
+            rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,
+                         "seed": job.seed, "repeat": repeat, "episodes": 100, "successes": rate,
+                         "collisions": 100 - rate, "timeouts": 0, "success_rate": float(rate)})
+        agents.append({"std_order": job.std_order, "seed": job.seed, "y": y,
+                       **{n: -1 if job.levels[n] == f.low else 1
+                          for n, f in spec.factors.items()}})
+    folder.write_results(pd.DataFrame(rows))
+    code, out = run("report", folder.path)
+    assert code == 0, out
+    return folder.path / "report" / "tables", pd.DataFrame(agents)
+
+
+def test_results_table_has_one_row_per_agent_with_each_repeat(handmade):
+    tables, agents = handmade
+    table = pd.read_csv(tables / "results.csv")
     assert list(table.columns) == ["std_order", "run_order", "a2", "a3", "a5", "success_rate_1",
                                    "success_rate_2", "success_rate_mean"]
-    assert list(table.std_order) == [1, 2, 3, 4]
+    assert list(table.std_order) == list(range(1, 9))  # one agent per std_order: no seed column
+    expected = agents.set_index("std_order").y
     for row in table.itertuples():
-        rows = results[results.std_order == row.std_order].sort_values("repeat")
-        assert (row.run_order, row.a2, row.a3, row.a5) == \
-            tuple(rows[["run_order", "a2", "a3", "a5"]].iloc[0])
-        assert [row.success_rate_1, row.success_rate_2] == list(rows.success_rate)
-        assert row.success_rate_mean == pytest.approx(sum(rows.success_rate) / 2)
-    spec, cells = tex_rows(study / "report" / "tables" / "results.tex")
+        y = expected[row.std_order]
+        assert (row.success_rate_1, row.success_rate_2, row.success_rate_mean) == (y - 1, y + 1, y)
+    spec, cells = tex_rows(tables / "results.tex")
     assert spec == "r" * 8
     assert [[tex_number(c) for c in row] for row in cells] == \
         [pytest.approx(list(r), rel=6e-4) for r in table.itertuples(index=False)]
 
 
-@pytest.mark.parametrize("name", ["effects", "anova", "model_summary", "lenth", "recommended",
-                                  "prediction"])
-def test_analysis_tables_hold_the_numbers_of_analysis(study, name):
-    source = pd.read_csv(study / "analysis" / f"{name}.csv")
-    copy = pd.read_csv(study / "report" / "tables" / f"{name}.csv")
-    assert list(copy.columns) == [c for c in source.columns
-                                  if name != "prediction" or c in copy.columns]
-    pd.testing.assert_frame_equal(copy, source[copy.columns])
-    _, cells = tex_rows(study / "report" / "tables" / f"{name}.tex")
-    assert len(cells) == len(source)
-    for row, values in zip(cells, copy.itertuples(index=False)):
-        for cell, value in zip(row, values):
-            if isinstance(value, bool):
-                assert cell == ("yes" if value else "no")
-            elif isinstance(value, int | float):
-                assert close(tex_number(cell), float(value)), (cell, value)
-            else:
-                assert cell == latex_escape(str(value))
+def test_analysis_tables_hold_hand_computed_effects_anova_and_fit(handmade):
+    """Effects = difference of the mean response at the two levels; Adj SS of a main effect of
+    an orthogonal two-level design = N coef^2; SE, t, p, S and R^2 from statsmodels OLS."""
+    import statsmodels.api as sm
+
+    tables, agents = handmade
+    factors, n = ["a2", "a3", "a5"], len(agents)
+    y = agents.y.to_numpy(float)
+    ols = sm.OLS(y, sm.add_constant(agents[factors].to_numpy(float))).fit()
+    effects = pd.read_csv(tables / "effects.csv").set_index("term")
+    assert effects.loc["a2", "effect"] == pytest.approx((70 + 62 + 80 + 84 - 20 - 24 - 30 - 36)
+                                                        / 4)
+    for j, f in enumerate(factors, start=1):
+        high, low = y[agents[f] == 1].mean(), y[agents[f] == -1].mean()
+        row = effects.loc[f]
+        assert row.effect == pytest.approx(high - low)
+        assert row.coef == pytest.approx((high - low) / 2)
+        assert (row.se_coef, row.t_value, row.p_value) == pytest.approx(
+            (ols.bse[j], ols.tvalues[j], ols.pvalues[j]))
+    anova = pd.read_csv(tables / "anova.csv").set_index("source")
+    for f in factors:
+        assert anova.loc[f, "adj_ss"] == pytest.approx(n * effects.loc[f, "coef"] ** 2)
+        assert anova.loc[f, "df"] == 1
+    error = anova.loc["Error"]
+    assert (error.df, error.adj_ss) == (ols.df_resid, pytest.approx(ols.ssr))
+    summary = pd.read_csv(tables / "model_summary.csv").iloc[0]
+    assert (summary.s, summary.r_sq, summary.r_sq_adj) == pytest.approx(
+        (math.sqrt(ols.scale), ols.rsquared, ols.rsquared_adj))
+    for name in ("effects", "anova", "model_summary", "recommended", "prediction"):
+        copy = pd.read_csv(tables / f"{name}.csv")
+        _, cells = tex_rows(tables / f"{name}.tex")
+        assert len(cells) == len(copy)
+        for row, values in zip(cells, copy.itertuples(index=False)):
+            for cell, value in zip(row, values):
+                if isinstance(value, bool):
+                    assert cell == ("yes" if value else "no")
+                elif isinstance(value, int | float):
+                    assert close(tex_number(cell), float(value)), (cell, value)
+                else:
+                    assert cell == latex_escape(str(value))
 
 
 def test_every_latex_table_is_well_formed(study):
