@@ -19,7 +19,7 @@ from doe_cli import TINY, run
 from scipy import stats
 
 from doe.design.spec import StudySpec
-from doe.run.confirm import Prediction, judge
+from doe.stats.verdict import Prediction, judge
 
 
 @pytest.fixture(scope="module")

@@ -43,9 +43,9 @@ from doe.report.tables import (
     factors_table,
     results_table,
 )
-from doe.run.confirm import verdict_of
 from doe.run.folder import ANALYSIS_DIR, REPORT_DIR, StudyFolder
 from doe.run.study import ensure_analysis, training_logs
+from doe.stats.verdict import verdict_of
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
 
