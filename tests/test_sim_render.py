@@ -14,9 +14,9 @@ runner = CliRunner()
 
 
 def test_scenario_show_writes_png_and_gif(tmp_path):
-    png, gif = tmp_path / "pics" / "lab.png", tmp_path / "lab.gif"
+    png, gif = tmp_path / "pics" / "lab.png", tmp_path / "pics" / "lab.gif"  # beside the PNG
     result = runner.invoke(
-        app, ["scenario", "show", "lab", "--out", str(png), "--gif", str(gif), "--every", "4"]
+        app, ["scenario", "show", "lab", "--out", str(png), "--gif", "--every", "4"]
     )
     assert result.exit_code == 0, result.output
     with Image.open(png) as im:
@@ -38,7 +38,7 @@ def test_bad_scenario_or_file_name_exits_2_and_writes_nothing(tmp_path, monkeypa
     for args in (
         ["nowhere", "--out", str(tmp_path / "x.png")],
         ["train", "--out", str(tmp_path / "x.jpg")],
-        ["train", "--out", str(tmp_path / "x.png"), "--gif", str(tmp_path / "x.mp4")],
+        ["train", "--out", str(tmp_path / "x.png"), "--gif", "--every", "0"],
     ):
         monkeypatch.setattr(sys, "argv", ["doe", "scenario", "show", *args])
         with pytest.raises(SystemExit) as exit_:
