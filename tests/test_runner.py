@@ -21,12 +21,13 @@ import pytest
 import yaml
 from doe_cli import run
 
-import doe.run_worker
+import doe.run.worker
 from agent.train import train
-from doe.run_jobs import JobFolder
-from doe.run_lock import study_lock
-from doe.runner import job_packs, plan_jobs
-from doe.spec import StudySpec
+from doe.design.spec import StudySpec
+from doe.run.folder import StudyFolder
+from doe.run.jobs import JobFolder
+from doe.run.lock import study_lock
+from doe.run.runner import job_packs, plan_jobs
 
 TINY = {
     "name": "tiny",
@@ -139,7 +140,7 @@ def test_packs_follow_standard_order_and_never_mix_dqn_settings(tmp_path):
     factors = {**TINY["factors"], "lr": {"low": 0.001, "high": 0.002, "path": "dqn.lr"}}
     spec = StudySpec.load(write_study(tmp_path / "s.yaml", factors=factors,
                                       design={"type": "full"}, **{"run.pack": 3}))
-    packs = job_packs(spec, plan_jobs(spec, tmp_path))
+    packs = job_packs(spec, plan_jobs(spec, StudyFolder(tmp_path)))
     # std orders 1-8 have lr low, 9-16 lr high (the last factor changes slowest)
     assert sorted([p.job.std_order for p in pack] for pack in packs) == \
         [[1, 2, 3], [4, 5, 6], [7, 8], [9, 10, 11], [12, 13, 14], [15, 16]]
@@ -218,14 +219,14 @@ def test_second_run_on_a_locked_study_is_refused(study, tmp_path):
 def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, monkeypatch):
     spec = StudySpec.load(study)
     bad_seed = next(j.seed for j in spec.jobs() if j.job_id == "p003-r1")
-    real = doe.run_worker.train_many
+    real = doe.run.worker.train_many
 
     def nan_loss(configs, *args, **kwargs):
         if any(c.seed == bad_seed for c in configs):
             raise FloatingPointError("TD loss is NaN at step 800")
         return real(configs, *args, **kwargs)
 
-    monkeypatch.setattr(doe.run_worker, "train_many", nan_loss)
+    monkeypatch.setattr(doe.run.worker, "train_many", nan_loss)
     code, out = run("run", study, "--out", tmp_path, "--jobs", "1")
     assert code == 1
     assert "p003-r1: FloatingPointError: TD loss is NaN at step 800" in out
@@ -237,7 +238,7 @@ def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, mon
     code, out = run("status", tmp_path)
     assert code == 0 and "3 done, 0 running, 0 pending, 1 failed" in out
 
-    monkeypatch.setattr(doe.run_worker, "train_many", real)
+    monkeypatch.setattr(doe.run.worker, "train_many", real)
     code, out = run("run", study, "--out", tmp_path, "--jobs", "1", "--no-analyze")
     assert code == 1 and "kept as failed" in out and "Reusing 3 finished" in out
     assert folder.state()["state"] == "failed"
@@ -269,8 +270,9 @@ def test_changed_spec_reruns_exactly_the_changed_jobs(reference, tmp_path):
     assert set(new[~kept].std_order) == set(old[old.a5 == 2].std_order)
 
 
-def test_status_shows_every_state(study, reference, tmp_path):
-    folder = tmp_path / "tiny"
+def test_status_shows_every_state(study, reference, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    folder = tmp_path / "runs" / "tiny"  # the default folder of a STUDY.yaml named tiny
     shutil.copytree(reference, folder)
     jobs = {j: JobFolder(folder / "jobs" / j) for j in JOB_IDS}
     failed = jobs["p001-r1"]
@@ -292,7 +294,7 @@ def test_status_shows_every_state(study, reference, tmp_path):
     assert "1 done, 1 running, 1 pending, 1 failed" in out and "`doe run` is running it" in out
 
     changed = write_study(tmp_path / "changed.yaml", **{"factors.a5.high": 1.5})
-    code, out = run("status", changed, "--out", folder)
+    code, out = run("status", changed)
     assert code == 0 and out.count("config changed: reruns") == 2
 
 

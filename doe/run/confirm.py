@@ -1,0 +1,157 @@
+"""`doe confirm`: train new agents at the recommended settings and check the model's prediction.
+
+    spec, folder = StudyFolder.open(Path("runs/paper"))
+    result = confirm(spec, folder, agents=3)
+    print(result.verdict.message())
+
+The settings come from ``analysis/recommended.csv`` (coded levels, turned into the factors'
+actual levels), set on the study's base config. Agent ``k`` (1, 2, ...) is trained with the seed
+of stream ``(StudyStream.CONFIRMATION, k)`` of the study seed, apart from the run order and the
+study's trainings, and the same for agent k whatever N is. Each agent is a runner job in
+``DIR/confirm/agent-<k>/`` (``doe.run.worker.run_pack``): finished agents are reused,
+interrupted ones resume, and changed settings retrain. It is evaluated with the study's protocol
+(``eval`` of its config).
+
+The verdict (``doe.stats.verdict``) compares the agents with ``analysis/prediction.csv``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from rich.console import Console
+from rich.live import Live
+
+from agent.config import TrainConfig, resolve_config
+from agent.seeding import derive_seed
+from doe.design.seeding import StudyStream
+from doe.design.spec import StudySpec, training_seconds
+from doe.run.display import StudyProgress
+from doe.run.folder import StudyFolder
+from doe.run.jobs import JobFolder, State, config_hash, config_json
+from doe.run.lock import study_lock
+from doe.run.study import ensure_analysis
+from doe.run.worker import Task, run_pack
+from doe.stats.dataset import read_csv
+from doe.stats.verdict import Prediction, Verdict, judge
+from navdoe.atomic import write_with
+from navdoe.errors import InputError
+
+COUNTS = ("episodes", "successes", "collisions", "timeouts")
+
+
+def confirmation_seed(spec: StudySpec, agent: int) -> int:
+    """The training seed of confirmation agent ``agent`` (1, 2, ...)."""
+    return derive_seed(spec.seed, StudyStream.CONFIRMATION, agent)
+
+
+def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path
+                       ) -> dict[str, float | int]:
+    """Actual levels of every factor at recommended.csv's coded levels (factors it lacks, not
+    analysed, at mid-range)."""
+    for col in ("factor", "coded"):
+        if col not in recommended.columns:
+            raise InputError(source, col, "a recommended.csv as `doe analyze` writes it "
+                             "(columns factor, value, coded, active)")
+    coded = dict(zip(recommended.factor.astype(str), recommended.coded))
+    unknown = [f for f in coded if f not in spec.factors]
+    if unknown:
+        raise InputError(source, unknown[0], f"factors of study {spec.name} "
+                         f"({', '.join(spec.factor_names)})")
+    levels = {}
+    for name, factor in spec.factors.items():
+        c = float(coded.get(name, 0.0))
+        if c not in (-1.0, 0.0, 1.0):
+            raise InputError(source, name, f"a coded level of -1, 0 or 1 (got {c:g})")
+        levels[name] = factor.actual(int(c))
+    return levels
+
+
+def confirmation_tasks(spec: StudySpec, folder: StudyFolder, levels: dict[str, float | int],
+                       agents: int) -> list[Task]:
+    """One runner task per confirmation agent, with its resolved config."""
+    overrides = {spec.factors[name].path: value for name, value in levels.items()}
+    tasks = []
+    for k in range(1, agents + 1):
+        seed = confirmation_seed(spec, k)
+        config = config_json(resolve_config(spec.base, {**overrides, "seed": seed}, spec.source))
+        path = folder.agent(k).path
+        job = {"job_id": path.name, "agent": k, "seed": seed, "levels": levels,
+               "config_hash": config_hash(config), "config": config}
+        tasks.append(Task(job, str(path.resolve())))
+    return tasks
+
+
+def confirm_table(tasks: list[Task], evals: list[pd.DataFrame], verdict: Verdict) -> pd.DataFrame:
+    """confirm.csv: a row per (agent, repeat), a row per agent (its mean; the one-agent PI) and a
+    row for the mean of the agents (the interval for a mean of N)."""
+    rows: list[dict[str, Any]] = []
+    for task, ev, inside in zip(tasks, evals, verdict.inside):
+        agent = {"agent": task.job["agent"], "seed": task.job["seed"]}
+        for r in ev.to_dict("records"):
+            rows.append({"row": "repeat", **agent, "repeat": r["repeat"],
+                         **{c: r[c] for c in COUNTS}, "success_rate": r["success_rate"]})
+        rows.append({"row": "agent", **agent, **{c: int(ev[c].sum()) for c in COUNTS},
+                     "success_rate": float(ev.success_rate.mean()),
+                     "predicted": verdict.predicted, "low": verdict.pi[0],
+                     "high": verdict.pi[1], "inside": inside})
+    totals = {c: int(sum(ev[c].sum() for ev in evals)) for c in COUNTS}
+    holds = verdict.holds
+    rows.append({"row": "mean", **totals, "success_rate": verdict.mean,
+                 "predicted": verdict.predicted, "low": verdict.interval[0],
+                 "high": verdict.interval[1], "inside": math.nan if holds is None else holds})
+    columns = ["row", "agent", "seed", "repeat", *COUNTS, "success_rate", "predicted", "low",
+               "high", "inside"]
+    return pd.DataFrame(rows, columns=columns).astype({"agent": "Int64", "seed": "Int64",
+                                                       "repeat": "Int64"})
+
+
+@dataclass(frozen=True)
+class Confirmation:
+    """What `doe confirm` did: the verdict and confirm.csv, or the agents that failed."""
+
+    verdict: Verdict | None
+    table: pd.DataFrame | None
+    path: Path | None
+    failed: dict[str, str]
+
+
+def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
+            console: Console | None = None) -> Confirmation:
+    """Train and evaluate ``agents`` agents at the recommended settings (resumable), judge them
+    and write ``folder/confirm.csv``. Analyses the study first if its analysis is missing."""
+    if agents < 1:
+        raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
+    console = console or Console()
+    folder.read_results()  # before the lock creates anything
+    with study_lock(folder.path) as started:
+        ensure_analysis(spec, folder)
+        prediction = Prediction.read(folder.analysis_dir / "prediction.csv")
+        source = folder.analysis_dir / "recommended.csv"
+        levels = recommended_levels(spec, read_csv(source), source)
+        tasks = confirmation_tasks(spec, folder, levels, agents)
+        settings = ", ".join(f"{k}={v:g}" for k, v in levels.items())
+        console.print(f"[bold]Confirming study {spec.name}[/]: {agents} agent(s) at {settings} "
+                      f"(from {source})", highlight=False)
+        folders = {t.job_id: JobFolder(Path(t.folder)) for t in tasks}
+        costs = {t.job_id: training_seconds(TrainConfig.model_validate(t.job["config"]))
+                 for t in tasks}
+        display = StudyProgress(folders, costs, started)
+        with Live(display, console=console, refresh_per_second=2, transient=True):
+            outcomes = run_pack(tasks, os.getpid())
+            for outcome in outcomes:
+                display.finish(outcome.job_id)
+        failed = {o.job_id: o.error or "" for o in outcomes if o.state is State.FAILED}
+        if failed:
+            return Confirmation(None, None, None, failed)
+        evals = [pd.read_csv(folders[t.job_id].path / "eval.csv") for t in tasks]
+        verdict = judge([float(ev.success_rate.mean()) for ev in evals], prediction)
+        table = confirm_table(tasks, evals, verdict)
+        write_with(folder.confirm_file, lambda p: table.to_csv(p, index=False))
+    return Confirmation(verdict, table, folder.confirm_file, {})
+
