@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pandas as pd
+import yaml
 from typer.testing import CliRunner
 
 from doe.cli import app
@@ -33,3 +37,34 @@ TINY = {
                        "log_every": 250},
              "eval": {"episodes": 10, "repeats": 2}},
 }
+
+
+# agent mean success rates (%) of the tiny study in 2 replicates, by (point, replicate); each
+# agent's two evaluation repeats are its mean - 1 and its mean + 1
+RATES = {(1, 1): 20, (1, 2): 24, (2, 1): 70, (2, 2): 62, (3, 1): 30, (3, 2): 36, (4, 1): 80,
+         (4, 2): 84}
+
+
+def handmade_study(root: Path) -> tuple[Path, pd.DataFrame]:
+    """The tiny study in 2 replicates planned in ``root/tiny`` with a results.csv made from
+    RATES (no training); and its agents: std_order, seed, coded levels and mean rate ``y``."""
+    from doe.design.spec import StudySpec
+    from doe.run.folder import StudyFolder
+
+    (root / "tiny.yaml").write_text(yaml.safe_dump(
+        {**TINY, "design": {**TINY["design"], "replicates": 2}}, sort_keys=False))
+    spec = StudySpec.load(root / "tiny.yaml")
+    folder = StudyFolder(root / "tiny")
+    folder.write_plan(spec)
+    rows, agents = [], []
+    for job in spec.jobs():
+        y = RATES[job.point, job.replicate]
+        for repeat, rate in ((1, y - 1), (2, y + 1)):
+            rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,
+                         "seed": job.seed, "repeat": repeat, "episodes": 100, "successes": rate,
+                         "collisions": 100 - rate, "timeouts": 0, "success_rate": float(rate)})
+        agents.append({"std_order": job.std_order, "seed": job.seed, "y": y,
+                       **{n: -1 if job.levels[n] == f.low else 1
+                          for n, f in spec.factors.items()}})
+    folder.write_results(pd.DataFrame(rows))
+    return folder.path, pd.DataFrame(agents)

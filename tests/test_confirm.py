@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from doe_cli import TINY, run
+from doe_cli import TINY, handmade_study, run
 from scipy import stats
 
 from doe.design.spec import StudySpec
@@ -123,8 +123,9 @@ def test_intervals_match_the_final_model_of_the_analysis(confirmed):
     coded = pd.DataFrame({n: (agents[n] - (f.low + f.high) / 2) / ((f.high - f.low) / 2)
                           for n, f in spec.factors.items()})
     recommended = pd.read_csv(folder / "analysis" / "recommended.csv").set_index("factor").coded
-    terms = pd.read_csv(folder / "analysis" / "prediction.csv").terms.iloc[0].split(" + ")
-    assert terms and set(terms) <= {"a2", "a3", "a5", "a2:a3", "a2:a5", "a3:a5"}
+    model = pd.read_csv(folder / "analysis" / "prediction.csv").terms.iloc[0]
+    terms = [] if model == "(constant)" else model.split(" + ")
+    assert set(terms) <= {"a2", "a3", "a5", "a2:a3", "a2:a5", "a3:a5"}
 
     def columns(levels: pd.DataFrame) -> pd.DataFrame:
         x = pd.DataFrame({t: np.prod([levels[f] for f in t.split(":")], axis=0) for t in terms},
@@ -146,6 +147,37 @@ def test_intervals_match_the_final_model_of_the_analysis(confirmed):
     assert bool(mean.inside) == (mean.low <= mean.success_rate <= mean.high)
     assert ("The confirmation holds" if mean.inside else "does NOT hold") in out
     assert "Wrote " in out and "confirm.csv" in out
+
+
+def test_prediction_and_its_intervals_match_statsmodels_on_hand_made_results(tmp_path):
+    """On results whose agents differ (the tiny study's real agents may all score 0%): the
+    prediction at the recommended settings, its CI, the one-agent PI and the interval for a mean
+    of 2 agents against statsmodels OLS get_prediction of the main-effects model."""
+    import statsmodels.api as sm
+
+    folder, agents = handmade_study(tmp_path)
+    code, out = run("analyze", folder)
+    assert code == 0, out
+    prediction = Prediction.read(folder / "analysis" / "prediction.csv")
+    recommended = pd.read_csv(folder / "analysis" / "recommended.csv").set_index("factor")
+    y, factors = agents.y.to_numpy(float), ["a2", "a3", "a5"]
+    full = sm.OLS(y, sm.add_constant(agents[factors].to_numpy(float))).fit()
+    active = [bool(full.pvalues[j] < 0.05) for j in (1, 2, 3)]
+    assert active == [True, True, False] == list(recommended.active[factors])
+    # the final model holds the active terms; the recommendation maximizes its fit
+    assert pd.read_csv(folder / "analysis" / "prediction.csv").terms.iloc[0] == "a2 + a3"
+    ols = sm.OLS(y, sm.add_constant(agents[["a2", "a3"]].to_numpy(float))).fit()
+    best = [float(np.sign(ols.params[1])), float(np.sign(ols.params[2]))]
+    assert list(recommended.coded[factors]) == [*best, 0.0]
+    frame = ols.get_prediction(np.array([[1.0, *best]])).summary_frame(alpha=0.05).iloc[0]
+    assert prediction.fit == pytest.approx(frame["mean"])
+    assert prediction.ci == pytest.approx((frame.mean_ci_lower, frame.mean_ci_upper))
+    assert prediction.pi == pytest.approx((frame.obs_ci_lower, frame.obs_ci_upper))
+    half = stats.t.ppf(0.975, ols.df_resid) * math.sqrt(frame.mean_se**2 + ols.scale / 2)
+    assert prediction.mean_interval(2) == pytest.approx((frame["mean"] - half,
+                                                         frame["mean"] + half))
+    assert judge([frame["mean"] + 0.99 * half] * 2, prediction).holds is True
+    assert judge([frame["mean"] + 1.01 * half] * 2, prediction).holds is False
 
 
 def test_agents_train_at_the_recommended_levels_with_their_own_seeds(confirmed):

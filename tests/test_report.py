@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from doe_cli import TINY, run
+from doe_cli import TINY, handmade_study, run
 from PIL import Image
 
 from doe.report.tables import Table, format_value, latex_escape, to_latex, to_markdown
@@ -121,39 +121,13 @@ def test_report_is_self_contained_with_relative_links(study):
 
 # -- the report of a study with hand-made results: its tables against hand-computed truths ------
 
-# agent mean success rates (%) of the 2^(3-1) tiny study in 2 replicates, by (point, replicate);
-# each agent's two evaluation repeats are its mean - 1 and its mean + 1
-RATES = {(1, 1): 20, (1, 2): 24, (2, 1): 70, (2, 2): 62, (3, 1): 30, (3, 2): 36, (4, 1): 80,
-         (4, 2): 84}
-
-
 @pytest.fixture(scope="module")
 def handmade(tmp_path_factory) -> tuple[Path, pd.DataFrame]:
-    """The tiny study in 2 replicates, planned, with results.csv written from RATES, reported;
-    and a frame of its agents: coded levels and mean success rate."""
-    from doe.design.spec import StudySpec
-    from doe.run.folder import StudyFolder
-
-    root = tmp_path_factory.mktemp("handmade")
-    (root / "tiny.yaml").write_text(yaml.safe_dump(
-        {**TINY, "design": {**TINY["design"], "replicates": 2}}, sort_keys=False))
-    spec = StudySpec.load(root / "tiny.yaml")
-    folder = StudyFolder(root / "tiny")
-    folder.write_plan(spec)
-    rows, agents = [], []
-    for job in spec.jobs():
-        y = RATES[job.point, job.replicate]
-        for repeat, rate in ((1, y - 1), (2, y + 1)):
-            rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,
-                         "seed": job.seed, "repeat": repeat, "episodes": 100, "successes": rate,
-                         "collisions": 100 - rate, "timeouts": 0, "success_rate": float(rate)})
-        agents.append({"std_order": job.std_order, "seed": job.seed, "y": y,
-                       **{n: -1 if job.levels[n] == f.low else 1
-                          for n, f in spec.factors.items()}})
-    folder.write_results(pd.DataFrame(rows))
-    code, out = run("report", folder.path)
+    """The tiny study in 2 replicates with hand-made results (``handmade_study``), reported."""
+    folder, agents = handmade_study(tmp_path_factory.mktemp("handmade"))
+    code, out = run("report", folder)
     assert code == 0, out
-    return folder.path / "report" / "tables", pd.DataFrame(agents)
+    return folder / "report" / "tables", agents
 
 
 def test_results_table_has_one_row_per_agent_with_each_repeat(handmade):

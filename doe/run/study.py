@@ -18,7 +18,7 @@ from agent.train import LOG_FILE
 from doe.design.spec import Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
-from doe.stats.dataset import Dataset, from_results
+from doe.stats.dataset import Dataset, load_dataset
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:
@@ -65,7 +65,7 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: Options | None 
                   target: Path | None = None) -> tuple[Analysis, list[Path]]:
     """Analyse the study's results.csv into ``target`` (default: its analysis/), with
     ``options`` (default: the spec's)."""
-    data = from_results(folder.read_results(), str(folder.results_file), spec, factors, response)
+    data = load_dataset(folder.results_file, spec, factors, response)
     return write_analysis(data, options or analysis_options(spec), target or folder.analysis_dir)
 
 
