@@ -7,11 +7,9 @@ world counts. An episode is a success (goal reached), a collision, or a timeout 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -35,17 +33,13 @@ OUTCOMES = ("success", "collision", "timeout")
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval (Wilson 1927) of a binomial proportion, as fractions in [0, 1]."""
+    from statsmodels.stats.proportion import proportion_confint  # the stats stack, only when used
+
     if n == 0:
         return 0.0, 1.0
-    z = NormalDist().inv_cdf(0.5 + confidence / 2)
-    p = successes / n
-    denom = 1 + z * z / n
-    center = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    low, high = proportion_confint(successes, n, alpha=1 - confidence, method="wilson")
     # at 0 or n successes a bound is exactly 0 or 1 (the formula leaves rounding error there)
-    low = 0.0 if successes == 0 else max(0.0, center - half)
-    high = 1.0 if successes == n else min(1.0, center + half)
-    return low, high
+    return (0.0 if successes == 0 else float(low)), (1.0 if successes == n else float(high))
 
 
 def greedy_policy(net: QNetwork) -> Policy:
