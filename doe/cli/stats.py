@@ -54,7 +54,7 @@ def analyze_command(
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
     from doe.cli.summary import print_analysis
     from doe.design.spec import TRANSFORMS, AnalysisSpec
-    from doe.stats.analysis import Options, analyze
+    from doe.stats.analysis import analyze
     from doe.stats.dataset import analysis_input
     from doe.stats.plots import draw_plots, save_plots
 
@@ -66,13 +66,9 @@ def analyze_command(
         raise InputError("--transform", None, f"one of {', '.join(TRANSFORMS)} (got {transform!r})")
     data, spec, folder = analysis_input(source, _names(factors, "--factors"), response,
                                         _names(replicates, "--replicates"), run_folder=out)
-    defaults = spec.analysis if spec else AnalysisSpec()
-    options = Options(
-        alpha=defaults.alpha if alpha is None else alpha,
-        max_order=(spec.max_order if spec else None) if max_order is None else max_order,
-        transform=transform or defaults.transform,
-        reduce=defaults.reduce if reduce is None else reduce,
-    )
+    flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce}
+    defaults = spec.analysis_settings if spec else AnalysisSpec()
+    options = defaults.model_copy(update={k: v for k, v in flags.items() if v is not None})
     try:
         result = analyze(data, options)
     except ValueError as err:

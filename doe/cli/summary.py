@@ -15,8 +15,9 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from doe.design.factorial import letter, roman, word_letters, word_name
+from doe.design.factorial import roman
 from doe.design.spec import StudySpec
+from doe.design.terms import letter
 from doe.run.display import format_seconds
 from doe.stats.analysis import Analysis
 
@@ -32,7 +33,6 @@ def _pct(x: float) -> str:
 def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
     d, design = spec.design, spec.two_level_design
-    names = spec.factor_names
     console.print(f"[bold]Study {spec.name}[/]: {design.describe()}")
     factors = Table(title="Factors", title_justify="left")
     for col in ("", "factor", "config key", "low", "high"):
@@ -41,17 +41,14 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
         factors.add_row(letter(j), name, f.path, f"{f.low:g}", f"{f.high:g}")
     console.print(factors)
     if design.kind == "fractional":
-        console.print("Generators: " + ", ".join(g.letters() for g in design.generators))
-        console.print("Defining relation: I = " + " = ".join(
-            ("-" if s < 0 else "") + word_letters(w) for s, w in design.defining_relation))
+        console.print(f"Generators: {design.generators_text()}")
+        console.print(f"Defining relation: {design.relation_text()}")
         console.print(f"Resolution: {roman(design.resolution)}")
         aliases = Table(title="Alias structure (up to 3-factor interactions)", title_justify="left")
         aliases.add_column("effect")
         aliases.add_column("aliased with")
-        for chain in design.alias_chains(3):
-            head = chain[0][1]
-            rest = " = ".join(("-" if s < 0 else "") + word_name(w, names) for s, w in chain[1:])
-            aliases.add_row(word_name(head, names), rest or "-")
+        for row in design.alias_table(3).itertuples(index=False):
+            aliases.add_row(row.effect, row.aliases or "-")
         console.print(aliases)
     elif design.kind == "plackett_burman":
         console.print("Resolution III: main effects are partially aliased with two-factor "

@@ -7,7 +7,9 @@ fastest, so their rows are re-sorted here.
 
 A regular fraction carries its generators (``E = ABCD``), from which follow the defining
 relation (``I = ABCDE``), the resolution (length of its shortest word) and the alias chains.
-Factors are written as letters A, B, C, ... in spec order where a compact label is wanted.
+Factors are written as letters A, B, C, ... in spec order where a compact label is wanted. Like
+R's FrF2, a design states its own defining relation and alias table (``relation_text``,
+``alias_table``), so that the CLI and the report print them the same way.
 """
 
 from __future__ import annotations
@@ -18,30 +20,27 @@ import string
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 import pandas as pd
 import pydoe
 
-Word = frozenset[int]
-"""A product of factors (an effect or an interaction), as a set of factor indices."""
+from doe.design.terms import Term, candidate_terms, letter, term_label, word_letters
 
-DESIGN_TYPES = ("full", "fractional", "plackett_burman")
-
-
-def letter(index: int) -> str:
-    """The letter of factor ``index`` (0 -> A)."""
-    return string.ascii_uppercase[index]
+DesignKind = Literal["full", "fractional", "plackett_burman"]
+SignedTerm = tuple[int, Term]
+"""A term with its sign in a defining relation or an alias chain (``-1`` for ``I = -ABCDE``)."""
 
 
-def word_letters(word: Word) -> str:
-    """``{0, 2, 3}`` -> ``"ACD"``; the empty word is ``"I"``."""
-    return "".join(letter(i) for i in sorted(word)) or "I"
+def signed_letters(terms: Sequence[SignedTerm]) -> str:
+    """``I = ABCDE``-style chain of signed terms as letters, joined by `` = ``."""
+    return " = ".join(("-" if s < 0 else "") + word_letters(t) for s, t in terms)
 
 
-def word_name(word: Word, factors: Sequence[str]) -> str:
-    """A term named by its factor names joined with ':' in spec order (``a3:a4``)."""
-    return ":".join(factors[i] for i in sorted(word))
+def signed_labels(terms: Sequence[SignedTerm], factors: Sequence[str]) -> str:
+    """A chain of signed terms named by factor names (``a1:a2 = -a3:a4``), joined by `` = ``."""
+    return " = ".join(("-" if s < 0 else "") + term_label(t, factors) for s, t in terms)
 
 
 @dataclass(frozen=True)
@@ -49,7 +48,7 @@ class Generator:
     """``factor = sign * product(word)``: a generated factor of a regular fraction."""
 
     factor: int
-    word: Word
+    word: Term
     sign: int = 1
 
     def letters(self) -> str:
@@ -103,7 +102,7 @@ def _yates_key(matrix: np.ndarray) -> np.ndarray:
 class TwoLevelDesign:
     """A two-level design: its coded points and, for a regular fraction, its generators."""
 
-    kind: str
+    kind: DesignKind
     factors: tuple[str, ...]
     matrix: np.ndarray = field(repr=False)
     generators: tuple[Generator, ...] = ()
@@ -120,7 +119,7 @@ class TwoLevelDesign:
         return [i for i in range(len(self.factors)) if i not in generated]
 
     @cached_property
-    def defining_relation(self) -> list[tuple[int, Word]]:
+    def defining_relation(self) -> list[SignedTerm]:
         """Every word of the defining relation (see ``defining_words``)."""
         return defining_words(self.generators)
 
@@ -130,29 +129,44 @@ class TwoLevelDesign:
         words = self.defining_relation
         return min(len(w) for _, w in words) if words else None
 
-    def alias_chains(self, max_order: int = 3) -> list[list[tuple[int, Word]]]:
+    def alias_chains(self, max_order: int = 3) -> list[list[SignedTerm]]:
         """Alias chains of a regular fraction, each effect up to ``max_order`` listed once.
 
         A chain starts with its lowest-order effect (sign +1) and holds the effects of order
         ``max_order`` or less aliased with it, with their signs (``A = -BD`` has sign -1).
         """
-        k = len(self.factors)
-        seen: set[Word] = {w for _, w in self.defining_relation}  # aliased with the mean
+        seen: set[Term] = {w for _, w in self.defining_relation}  # aliased with the mean
         chains = []
-        for order in range(1, max_order + 1):
-            for combo in itertools.combinations(range(k), order):
-                effect = frozenset(combo)
-                if effect in seen:
-                    continue
-                chain = [(1, effect)]
-                for sign, word in self.defining_relation:
-                    alias = effect ^ word
-                    if 0 < len(alias) <= max_order:
-                        chain.append((sign, alias))
-                chain.sort(key=lambda sw: (len(sw[1]), sorted(sw[1])))
-                seen.update(w for _, w in chain)
-                chains.append(chain)
+        for effect in candidate_terms(len(self.factors), max_order):
+            if effect in seen:
+                continue
+            chain = [(1, effect)]
+            for sign, word in self.defining_relation:
+                alias = effect ^ word
+                if 0 < len(alias) <= max_order:
+                    chain.append((sign, alias))
+            chain.sort(key=lambda sw: (len(sw[1]), sorted(sw[1])))
+            seen.update(w for _, w in chain)
+            chains.append(chain)
         return chains
+
+    def generators_text(self) -> str:
+        """The generators in letters: ``D = AB, E = AC`` (empty unless a regular fraction)."""
+        return ", ".join(g.letters() for g in self.generators)
+
+    def relation_text(self) -> str:
+        """The defining relation in letters: ``I = ABD = ACE = BCDE`` (``I`` when there is none)."""
+        return signed_letters([(1, frozenset()), *self.defining_relation])
+
+    def alias_table(self, max_order: int = 3) -> pd.DataFrame:
+        """The alias chains (see ``alias_chains``) by factor names: columns ``effect``, ``aliases``.
+
+        ``aliases`` holds the chain's other effects joined by `` = `` (empty when it has none).
+        """
+        rows = [{"effect": term_label(chain[0][1], self.factors),
+                 "aliases": signed_labels(chain[1:], self.factors)}
+                for chain in self.alias_chains(max_order)]
+        return pd.DataFrame(rows, columns=["effect", "aliases"])
 
     def describe(self) -> str:
         """A one-line name: ``2^5 full factorial``, ``2^(5-1) fraction, resolution V``, ..."""
@@ -164,7 +178,7 @@ class TwoLevelDesign:
         return f"Plackett-Burman, {self.runs} runs"
 
 
-def defining_words(generators: Sequence[Generator]) -> list[tuple[int, Word]]:
+def defining_words(generators: Sequence[Generator]) -> list[SignedTerm]:
     """Every word of the defining relation as (sign, word), shortest first.
 
     Generator ``E = ABCD`` gives the word ``I = ABCDE``; the relation holds every product of

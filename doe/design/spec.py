@@ -42,6 +42,7 @@ from pydantic import (
 
 from agent.config import TrainConfig, is_config_path, resolve_config
 from doe.design.factorial import (
+    DesignKind,
     TwoLevelDesign,
     fraction_by_resolution,
     fractional_factorial,
@@ -96,7 +97,7 @@ class Factor(StrictModel):
 class DesignSpec(StrictModel):
     """Which two-level design, how many center points and replicates, and the run order."""
 
-    type: Literal["full", "fractional", "plackett_burman"] = "full"
+    type: DesignKind = "full"
     resolution: int | None = Field(None, description="fractional: smallest one of this resolution")
     generators: list[str] | None = Field(None, description="fractional: e.g. ['D = AB', 'E = AC']")
     center_points: NonNegativeInt = Field(0, description="center-point trainings per replicate")
@@ -106,7 +107,7 @@ class DesignSpec(StrictModel):
 
 
 class AnalysisSpec(StrictModel):
-    """Defaults of `doe analyze` for this study."""
+    """The analysis settings: a study's defaults of `doe analyze`, which CLI flags override."""
 
     alpha: float = Field(0.05, gt=0, lt=1)
     max_order: PositiveInt | None = Field(None, description="highest order; None: all estimable")
@@ -291,11 +292,12 @@ class StudySpec(StrictModel):
         return fractional_factorial(names, [parse_generator(g, names) for g in d.generators or []])
 
     @property
-    def max_order(self) -> int | None:
-        """``analysis.max_order``; unset, 1 for Plackett-Burman (main effects, as in Minitab)."""
+    def analysis_settings(self) -> AnalysisSpec:
+        """The ``analysis`` section; ``max_order`` unset is 1 for Plackett-Burman (main effects,
+        as in Minitab)."""
         if self.analysis.max_order is None and self.design.type == "plackett_burman":
-            return 1
-        return self.analysis.max_order
+            return self.analysis.model_copy(update={"max_order": 1})
+        return self.analysis
 
     @cached_property
     def base_config(self) -> TrainConfig:

@@ -21,7 +21,6 @@ import pandas as pd
 
 from agent.evaluate import ProgressFn
 from agent.policy import POLICY_FILE
-from doe.design.factorial import word_letters
 from doe.design.spec import StudySpec
 from doe.report.document import (
     Block,
@@ -137,10 +136,8 @@ def _study(spec: StudySpec, folder: Path) -> list[Block]:
         TableBlock(factors_table(spec)),
     ]
     if design.kind == "fractional":
-        blocks.append(Text("Generators: " + ", ".join(g.letters() for g in design.generators)
-                           + "; defining relation: I = " + " = ".join(
-                               ("-" if s < 0 else "") + word_letters(w)
-                               for s, w in design.defining_relation) + "."))
+        blocks.append(Text(f"Generators: {design.generators_text()}; defining relation: "
+                           f"{design.relation_text()}."))
         blocks.append(TableBlock(aliases_table(spec)))
     study_file = folder / "study.yaml"
     text = study_file.read_text(encoding="utf-8") if study_file.is_file() else ""

@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from doe.design.factorial import letter, roman, word_name
+from doe.design.factorial import roman
 from doe.design.spec import StudySpec
+from doe.design.terms import letter
 from navdoe.atomic import write_text, write_with
 
 DIGITS = 4
@@ -146,15 +147,11 @@ def factors_table(spec: StudySpec) -> Table:
 
 def aliases_table(spec: StudySpec) -> Table | None:
     """Alias chains up to three-factor interactions of a regular fraction (else None)."""
-    design, names = spec.two_level_design, spec.factor_names
+    design = spec.two_level_design
     if design.kind != "fractional":
         return None
-    rows = [{"effect": word_name(chain[0][1], names),
-             "aliases": " = ".join(("-" if s < 0 else "") + word_name(w, names)
-                                   for s, w in chain[1:])}
-            for chain in design.alias_chains(3)]
     return Table("aliases", f"Alias structure of the resolution {roman(design.resolution)} "
-                 "fraction (up to three-factor interactions)", pd.DataFrame(rows),
+                 "fraction (up to three-factor interactions)", design.alias_table(3),
                  {"effect": "Effect", "aliases": "Aliased with"})
 
 

@@ -39,7 +39,7 @@ def read_results(folder: Path) -> pd.DataFrame:
 def ensure_analysis(spec: StudySpec, folder: Path) -> tuple[Path, bool]:
     """``folder/analysis``, analysed now with the spec's settings if it lacks a file the report
     needs or is older than results.csv; returns the folder and whether it was analysed now."""
-    from doe.stats.analysis import Options, analyze
+    from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
 
     target, results = folder / ANALYSIS_DIR, folder / RESULTS_FILE
@@ -49,10 +49,8 @@ def ensure_analysis(spec: StudySpec, folder: Path) -> tuple[Path, bool]:
            for n in ANALYSIS_FILES):
         return target, False
     data = from_results(table, str(results), spec)
-    a = spec.analysis
     try:
-        result = analyze(data, Options(alpha=a.alpha, max_order=spec.max_order,
-                                       transform=a.transform, reduce=a.reduce))
+        result = analyze(data, spec.analysis_settings)
     except ValueError as err:
         raise InputError(spec.source, "analysis.transform", str(err)) from None
     result.write(target)

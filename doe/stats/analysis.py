@@ -32,21 +32,13 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from doe.design.spec import AnalysisSpec as Options  # the spec's section; CLI flags override it
+from doe.design.terms import Term, candidate_terms, term_label
 from doe.stats.dataset import Dataset
-from doe.stats.model import Fit, Frame, Term, block_columns, candidate_terms, closure, term_label
+from doe.stats.model import Fit, Frame, block_columns, closure
 from navdoe.atomic import write_text, write_with
 
 PREDICTION_LEVEL = 0.95
-
-
-@dataclass(frozen=True)
-class Options:
-    """Analysis settings (the spec's ``analysis`` section, overridden by CLI flags)."""
-
-    alpha: float = 0.05
-    max_order: int | None = None
-    transform: str = "none"
-    reduce: bool = False
 
 
 @dataclass(frozen=True)
@@ -231,7 +223,7 @@ def _reduce(frame: Frame, allowed: list[Term], y: np.ndarray, fit: Fit,
         if fit.df_resid == 0 or not terms:
             return fit
         p = _effects_table(fit, None).set_index("term").p_value
-        removable = [t for t in terms if not any(set(t) < set(u) for u in terms)]
+        removable = [t for t in terms if not any(t < u for u in terms)]
         worst = max(removable, key=lambda t: p[term_label(t, frame.factors)])
         if p[term_label(worst, frame.factors)] <= alpha:
             return fit
@@ -243,25 +235,21 @@ def _recommend(data: Dataset, final: Fit, options: Options, label: str
     """Active factors at the fitted-best corner, inactive ones at mid-range; prediction there."""
     k = len(data.factors)
     active = sorted({i for t in final.terms for i in t})
-    best, best_fit = np.zeros(k), -math.inf
-    for corner in itertools.product((-1.0, 1.0), repeat=len(active)):
-        point = np.zeros(k)
-        point[active] = corner
-        value = final.predict(point)[0]
+    corners = np.zeros((2 ** len(active), k))
+    corners[:, active] = list(itertools.product((-1.0, 1.0), repeat=len(active)))
+    values = final.result.predict(np.array([final.row(c) for c in corners]))
+    best, best_fit = corners[0], -math.inf
+    for corner, value in zip(corners, values):
         if value > best_fit + 1e-12:
-            best, best_fit = point, value
+            best, best_fit = corner, value
     recommended = pd.DataFrame({
         "factor": data.factors,
         "value": [data.actual(j, best[j]) for j in range(k)],
         "coded": best,
         "active": [j in active for j in range(k)],
     })
-    fit, se = final.predict(best)
+    fit, se, ci, pi = final.predict(best, PREDICTION_LEVEL)
     df = final.df_resid
-    t = stats.t.ppf((1 + PREDICTION_LEVEL) / 2, df) if df > 0 else math.nan
-    s = math.sqrt(final.mse) if df > 0 else math.nan
-    ci = (fit - t * se, fit + t * se)
-    pi = (fit - t * math.hypot(se, s), fit + t * math.hypot(se, s))
 
     def back(value: float) -> float:
         return float(back_transform(value, options.transform, data.percent))

@@ -5,49 +5,40 @@ factorial term (the product of its factors' -1/+1 codes) and, when there are cen
 well as factorial points, the center-point indicator ``Ct Pt`` whose test is the curvature test.
 A term's adjusted (Type III) sum of squares is the rise in the residual sum of squares when its
 columns are dropped; in an orthogonal design it equals the classical ``N * effect^2 / 4``.
+
+The least-squares fit itself (coefficients, standard errors, t and p, leverages, predictions and
+their intervals) is statsmodels' OLS. Written here is what statsmodels does not give: the model
+matrix with blocks and curvature, estimability (aliased terms), and Minitab's ANOVA table
+(adjusted sums of squares by groups, curvature, lack-of-fit and pure error).
 """
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from scipy import linalg, stats
+from scipy import stats
+from statsmodels.regression.linear_model import OLS, RegressionResults
 
-Term = tuple[int, ...]
-"""A factorial term as sorted factor indices: (0,) is A, (2, 3) is C:D."""
+from doe.design.terms import Term, term_label
+from doe.design.terms import candidate_terms as candidate_terms  # the model's terms, re-exported
 
 CONSTANT, CURVATURE = "Constant", "Ct Pt"
 ORDER_NAMES = {1: "Linear", 2: "2-Way Interactions", 3: "3-Way Interactions"}
 
 
-def term_label(term: Term, factors: Sequence[str]) -> str:
-    """Factor names joined with ':' in spec order (``a3:a4``)."""
-    return ":".join(factors[i] for i in term)
-
-
 def term_column(coded: np.ndarray, term: Term) -> np.ndarray:
     """The contrast column of ``term``: the product of its factors' coded levels."""
-    return coded[:, list(term)].prod(axis=1)
-
-
-def candidate_terms(k: int, max_order: int | None = None) -> list[Term]:
-    """Every term up to ``max_order`` (default: k), by order and then in spec order."""
-    top = k if max_order is None else min(max_order, k)
-    return [t for r in range(1, top + 1) for t in itertools.combinations(range(k), r)]
+    return coded[:, sorted(term)].prod(axis=1)
 
 
 def closure(terms: Sequence[Term], allowed: Sequence[Term]) -> list[Term]:
-    """``terms`` plus every lower-order term they contain that is in ``allowed`` (hierarchy)."""
-    wanted = set(terms)
-    for t in terms:
-        for r in range(1, len(t)):
-            wanted.update(s for s in itertools.combinations(t, r) if s in allowed)
-    return [t for t in allowed if t in wanted]
+    """The terms of ``allowed`` that are in ``terms`` or contained in one of them (hierarchy)."""
+    return [t for t in allowed if any(t <= u for u in terms)]
 
 
 def block_columns(block: np.ndarray | None) -> tuple[np.ndarray, list[str]]:
@@ -123,27 +114,35 @@ class Frame:
         return kept, dropped
 
 
-@dataclass
+class Prediction(NamedTuple):
+    """The fitted mean at a point, its standard error, and its confidence and prediction intervals
+    (NaN without error degrees of freedom)."""
+
+    fit: float
+    se: float
+    ci: tuple[float, float]
+    pi: tuple[float, float]
+
+
 class Fit:
-    """An ordinary least-squares fit of a factorial model."""
+    """An ordinary least-squares fit (statsmodels OLS) of a factorial model.
 
-    design: Frame
-    terms: list[Term]
-    y: np.ndarray
-    curvature: bool = True
-    X: np.ndarray = field(init=False, repr=False)
-    names: list[str] = field(init=False)
+    ``terms`` may be given as any iterables of factor indices; they are kept as ``Term``. ``X``
+    and ``names`` are the model matrix and its column names, ``result`` the statsmodels fit.
+    """
 
-    def __post_init__(self) -> None:
-        self.X, self.names = self.design.matrix(self.terms, self.curvature)
-        q, r = np.linalg.qr(self.X)  # full column rank: Frame.estimable keeps only such terms
-        self.coef = linalg.solve_triangular(r, q.T @ self.y)
-        self.rss = float(np.sum((self.y - self.X @ self.coef) ** 2))
-        r_inv = linalg.solve_triangular(r, np.eye(r.shape[0]))
-        self.xtx_inv = r_inv @ r_inv.T
-        self.leverage = np.sum(q**2, axis=1)
-        labels = [term_label(t, self.design.factors) for t in self.terms]
-        self._effect_columns = [self.names.index(label) for label in labels]
+    def __init__(self, design: Frame, terms: Iterable[Iterable[int]], y: np.ndarray,
+                 curvature: bool = True) -> None:
+        self.design, self.y, self.curvature = design, y, curvature
+        self.terms: list[Term] = [frozenset(t) for t in terms]
+        self.X, self.names = design.matrix(self.terms, curvature)
+        # full column rank: Frame.estimable keeps only such terms
+        self.result: RegressionResults = OLS(y, self.X).fit(method="qr")
+
+    @property
+    def coef(self) -> np.ndarray:
+        """Coefficients of the model columns."""
+        return np.asarray(self.result.params)
 
     @property
     def n(self) -> int:
@@ -153,27 +152,32 @@ class Fit:
     @property
     def df_resid(self) -> int:
         """Error degrees of freedom."""
-        return self.n - self.X.shape[1]
+        return int(self.result.df_resid)
+
+    @property
+    def rss(self) -> float:
+        """Residual sum of squares."""
+        return float(self.result.ssr)
 
     @property
     def mse(self) -> float:
         """Error mean square (NaN without error degrees of freedom)."""
-        return self.rss / self.df_resid if self.df_resid > 0 else float("nan")
+        return float(self.result.mse_resid) if self.df_resid > 0 else float("nan")
 
     @property
     def fitted(self) -> np.ndarray:
         """Fitted values."""
-        return self.X @ self.coef
+        return np.asarray(self.result.fittedvalues)
 
     @property
     def resid(self) -> np.ndarray:
         """Residuals."""
-        return self.y - self.fitted
+        return np.asarray(self.result.resid)
 
     @property
     def sst(self) -> float:
         """Total (corrected) sum of squares."""
-        return float(np.sum((self.y - self.y.mean()) ** 2))
+        return float(self.result.centered_tss)
 
     def column(self, name: str) -> int:
         """Index of a model column by name."""
@@ -181,7 +185,7 @@ class Fit:
 
     def effect_columns(self) -> list[int]:
         """Indices of the factorial-term columns, in the order of ``terms``."""
-        return list(self._effect_columns)
+        return [self.column(term_label(t, self.design.factors)) for t in self.terms]
 
     def adj_ss(self, columns: Sequence[int]) -> float:
         """Adjusted sum of squares of a group of columns: RSS without them minus RSS.
@@ -190,14 +194,18 @@ class Fit:
         """
         cols = list(columns)
         b = self.coef[cols]
-        return float(b @ np.linalg.solve(self.xtx_inv[np.ix_(cols, cols)], b))
+        xtx_inv = self.result.normalized_cov_params[np.ix_(cols, cols)]
+        return float(b @ np.linalg.solve(xtx_inv, b))
 
     def coefficients(self) -> pd.DataFrame:
         """Coded coefficients: term, effect (2 x coef for factorial terms), coef, se, t, p."""
-        se = np.sqrt(np.diag(self.xtx_inv) * self.mse)
-        t = self.coef / se
-        p = 2 * stats.t.sf(np.abs(t), self.df_resid) if self.df_resid > 0 else t * np.nan
-        effect = np.full(len(self.coef), np.nan)
+        nan = np.full(len(self.coef), np.nan)
+        if self.df_resid > 0:
+            with np.errstate(divide="ignore", invalid="ignore"):  # a constant response: se = 0
+                se, t, p = self.result.bse, self.result.tvalues, self.result.pvalues
+        else:
+            se, t, p = nan, nan, nan
+        effect = nan.copy()
         effect[self.effect_columns()] = 2 * self.coef[self.effect_columns()]
         return pd.DataFrame({"term": self.names, "effect": effect, "coef": self.coef,
                              "se_coef": se, "t_value": t, "p_value": p})
@@ -232,7 +240,7 @@ class Fit:
 
     def anova(self) -> pd.DataFrame:
         """Minitab's ANOVA table: source, df, adj_ss, adj_ms, f_value, p_value."""
-        rows = [("Model", self.X.shape[1] - 1, self.sst - self.rss)]
+        rows = [("Model", self.X.shape[1] - 1, float(self.result.ess))]
         rows += [(name, len(cols), self.adj_ss(cols)) for name, cols, _ in self.sources()]
         rows.append(("Error", self.df_resid, self.rss))
         ss_pe, df_pe = self.pure_error()
@@ -255,18 +263,18 @@ class Fit:
 
     def summary(self) -> dict[str, float]:
         """S, R-sq, R-sq(adj) and R-sq(pred) (from PRESS; NaN where a leverage is 1)."""
+        nan = float("nan")
+        s = float(np.sqrt(self.mse))
         if self.sst <= 0:  # a constant response (every agent at 0 %, say): R-sq is undefined
-            nan = float("nan")
-            return {"s": float(np.sqrt(self.mse)), "r_sq": nan, "r_sq_adj": nan, "r_sq_pred": nan}
-        r_sq = 1 - self.rss / self.sst
-        adj = 1 - self.mse / (self.sst / (self.n - 1)) if self.df_resid > 0 else float("nan")
-        if np.any(self.leverage > 1 - 1e-9):
-            pred = float("nan")
-        else:
-            press = float(np.sum((self.resid / (1 - self.leverage)) ** 2))
-            pred = 1 - press / self.sst
-        return {"s": float(np.sqrt(self.mse)), "r_sq": float(r_sq), "r_sq_adj": float(adj),
-                "r_sq_pred": pred}
+            return {"s": s, "r_sq": nan, "r_sq_adj": nan, "r_sq_pred": nan}
+        if self.df_resid == 0:
+            return {"s": s, "r_sq": float(self.result.rsquared), "r_sq_adj": nan, "r_sq_pred": nan}
+        influence = self.result.get_influence()
+        pred = nan
+        if not np.any(influence.hat_matrix_diag > 1 - 1e-9):
+            pred = 1 - float(np.sum(influence.resid_press**2)) / self.sst
+        return {"s": s, "r_sq": float(self.result.rsquared),
+                "r_sq_adj": float(self.result.rsquared_adj), "r_sq_pred": pred}
 
     def row(self, coded_point: np.ndarray) -> np.ndarray:
         """Model-matrix row at a coded point: blocks averaged out, curvature term off."""
@@ -277,7 +285,14 @@ class Fit:
             x[j] = term_column(point, t)[0]
         return x
 
-    def predict(self, coded_point: np.ndarray) -> tuple[float, float]:
-        """Fitted mean at a coded point and its standard error."""
-        x = self.row(coded_point)
-        return float(x @ self.coef), float(np.sqrt(x @ self.xtx_inv @ x * self.mse))
+    def predict(self, coded_point: np.ndarray, level: float = 0.95) -> Prediction:
+        """The fitted mean at a coded point, its standard error and its ``level`` intervals."""
+        x = self.row(coded_point)[None, :]
+        fit = float(self.result.predict(x)[0])
+        if self.df_resid == 0:
+            nan = float("nan")
+            return Prediction(fit, nan, (nan, nan), (nan, nan))
+        p = self.result.get_prediction(x)
+        ci, pi = p.conf_int(alpha=1 - level)[0], p.conf_int(obs=True, alpha=1 - level)[0]
+        return Prediction(fit, float(p.se_mean[0]), (float(ci[0]), float(ci[1])),
+                          (float(pi[0]), float(pi[1])))
