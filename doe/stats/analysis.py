@@ -237,7 +237,7 @@ def _recommend(data: Dataset, final: Fit, options: Options, label: str
     active = sorted({i for t in final.terms for i in t})
     corners = np.zeros((2 ** len(active), k))
     corners[:, active] = list(itertools.product((-1.0, 1.0), repeat=len(active)))
-    values = final.result.predict(np.array([final.row(c) for c in corners]))
+    values = final.result.predict(final.rows(corners))
     best, best_fit = corners[0], -math.inf
     for corner, value in zip(corners, values):
         if value > best_fit + 1e-12:

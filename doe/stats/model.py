@@ -138,6 +138,7 @@ class Fit:
         self.X, self.names = design.matrix(self.terms, curvature)
         # full column rank: Frame.estimable keeps only such terms
         self.result: RegressionResults = OLS(y, self.X).fit(method="qr")
+        self._effect_columns = [self.column(term_label(t, design.factors)) for t in self.terms]
 
     @property
     def coef(self) -> np.ndarray:
@@ -185,7 +186,7 @@ class Fit:
 
     def effect_columns(self) -> list[int]:
         """Indices of the factorial-term columns, in the order of ``terms``."""
-        return [self.column(term_label(t, self.design.factors)) for t in self.terms]
+        return list(self._effect_columns)
 
     def adj_ss(self, columns: Sequence[int]) -> float:
         """Adjusted sum of squares of a group of columns: RSS without them minus RSS.
@@ -276,23 +277,24 @@ class Fit:
         return {"s": s, "r_sq": float(self.result.rsquared),
                 "r_sq_adj": float(self.result.rsquared_adj), "r_sq_pred": pred}
 
-    def row(self, coded_point: np.ndarray) -> np.ndarray:
-        """Model-matrix row at a coded point: blocks averaged out, curvature term off."""
-        x = np.zeros(self.X.shape[1])
-        x[0] = 1.0
-        point = np.asarray(coded_point, float)[None, :]
-        for t, j in zip(self.terms, self.effect_columns()):
-            x[j] = term_column(point, t)[0]
+    def rows(self, coded_points: np.ndarray) -> np.ndarray:
+        """Model-matrix rows at coded points (one per row): blocks averaged out, curvature off."""
+        points = np.atleast_2d(np.asarray(coded_points, float))
+        x = np.zeros((len(points), self.X.shape[1]))
+        x[:, 0] = 1.0
+        for t, j in zip(self.terms, self._effect_columns):
+            x[:, j] = term_column(points, t)
         return x
 
     def predict(self, coded_point: np.ndarray, level: float = 0.95) -> Prediction:
         """The fitted mean at a coded point, its standard error and its ``level`` intervals."""
-        x = self.row(coded_point)[None, :]
-        fit = float(self.result.predict(x)[0])
+        x = self.rows(coded_point)
         if self.df_resid == 0:
             nan = float("nan")
-            return Prediction(fit, nan, (nan, nan), (nan, nan))
+            return Prediction(float(self.result.predict(x)[0]) + 0.0, nan, (nan, nan), (nan, nan))
         p = self.result.get_prediction(x)
-        ci, pi = p.conf_int(alpha=1 - level)[0], p.conf_int(obs=True, alpha=1 - level)[0]
-        return Prediction(fit, float(p.se_mean[0]), (float(ci[0]), float(ci[1])),
-                          (float(pi[0]), float(pi[1])))
+        # "+ 0.0" writes the negative zero of a constant response's fit as 0.0
+        alpha = 1 - level
+        ci, pi = p.conf_int(alpha=alpha)[0] + 0.0, p.conf_int(obs=True, alpha=alpha)[0] + 0.0
+        return Prediction(float(p.predicted_mean[0]) + 0.0, float(p.se_mean[0]),
+                          (float(ci[0]), float(ci[1])), (float(pi[0]), float(pi[1])))
