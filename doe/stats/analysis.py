@@ -248,7 +248,7 @@ def _recommend(data: Dataset, final: Fit, options: Options, label: str
         "coded": best,
         "active": [j in active for j in range(k)],
     })
-    fit, se, ci, pi = final.predict(best, PREDICTION_LEVEL)
+    (fit, se), (ci, pi) = final.predict(best), final.intervals(best, PREDICTION_LEVEL)
     df = final.df_resid
 
     def back(value: float) -> float:

@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -112,16 +111,6 @@ class Frame:
                             if abs(abs(term_column(self.coded, u) @ col) - col @ col) < 1e-9), None)
             dropped[t] = partner
         return kept, dropped
-
-
-class Prediction(NamedTuple):
-    """The fitted mean at a point, its standard error, and its confidence and prediction intervals
-    (NaN without error degrees of freedom)."""
-
-    fit: float
-    se: float
-    ci: tuple[float, float]
-    pi: tuple[float, float]
 
 
 class Fit:
@@ -286,15 +275,22 @@ class Fit:
             x[:, j] = term_column(points, t)
         return x
 
-    def predict(self, coded_point: np.ndarray, level: float = 0.95) -> Prediction:
-        """The fitted mean at a coded point, its standard error and its ``level`` intervals."""
+    def predict(self, coded_point: np.ndarray) -> tuple[float, float]:
+        """Fitted mean at a coded point and its standard error (NaN without error df)."""
         x = self.rows(coded_point)
         if self.df_resid == 0:
-            nan = float("nan")
-            return Prediction(float(self.result.predict(x)[0]) + 0.0, nan, (nan, nan), (nan, nan))
+            return float(self.result.predict(x)[0]) + 0.0, float("nan")
         p = self.result.get_prediction(x)
         # "+ 0.0" writes the negative zero of a constant response's fit as 0.0
-        alpha = 1 - level
-        ci, pi = p.conf_int(alpha=alpha)[0] + 0.0, p.conf_int(obs=True, alpha=alpha)[0] + 0.0
-        return Prediction(float(p.predicted_mean[0]) + 0.0, float(p.se_mean[0]),
-                          (float(ci[0]), float(ci[1])), (float(pi[0]), float(pi[1])))
+        return float(p.predicted_mean[0]) + 0.0, float(p.se_mean[0])
+
+    def intervals(self, coded_point: np.ndarray, level: float = 0.95
+                  ) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Confidence interval of the mean and prediction interval of one new unit at a coded
+        point (NaN without error df)."""
+        if self.df_resid == 0:
+            nan = float("nan")
+            return (nan, nan), (nan, nan)
+        p = self.result.get_prediction(self.rows(coded_point))
+        ci, pi = p.conf_int(alpha=1 - level)[0], p.conf_int(obs=True, alpha=1 - level)[0]
+        return (float(ci[0]) + 0.0, float(ci[1]) + 0.0), (float(pi[0]) + 0.0, float(pi[1]) + 0.0)
