@@ -125,7 +125,9 @@ class Fit:
         self.design, self.y, self.curvature = design, y, curvature
         self.terms: list[Term] = [frozenset(t) for t in terms]
         self.X, self.names = design.matrix(self.terms, curvature)
-        # full column rank: Frame.estimable keeps only such terms
+        # Full column rank: Frame.estimable keeps only such terms. QR, not the default pinv: the
+        # SVD leaves ~1e-15 noise in effects that are exactly 0 in an orthogonal design, which
+        # Lenth's method on an exact fit would read as active.
         self.result: RegressionResults = OLS(y, self.X).fit(method="qr")
         self._effect_columns = [self.column(term_label(t, design.factors)) for t in self.terms]
 
