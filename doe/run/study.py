@@ -15,14 +15,14 @@ from typing import TYPE_CHECKING
 import pandas as pd
 
 from agent.train import LOG_FILE
-from doe.design.spec import Job, StudySpec
+from doe.design.spec import AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import Dataset, load_dataset
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:
-    from doe.stats.analysis import Analysis, Options
+    from doe.stats.analysis import Analysis
 
 # what `doe report` and `doe confirm` read; an analysis missing one (or older than results.csv)
 # is made again
@@ -32,22 +32,15 @@ ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.
 
 def analysis_options(spec: StudySpec | None, alpha: float | None = None,
                      max_order: int | None = None, transform: str | None = None,
-                     reduce: bool | None = None) -> Options:
-    """The analysis settings: the spec's ``analysis`` section (defaults without a spec), each
-    overridden by the argument that is not None."""
-    from doe.design.spec import AnalysisSpec
-    from doe.stats.analysis import Options
-
-    defaults = spec.analysis if spec else AnalysisSpec()
-    return Options(
-        alpha=defaults.alpha if alpha is None else alpha,
-        max_order=(spec.max_order if spec else None) if max_order is None else max_order,
-        transform=defaults.transform if transform is None else transform,
-        reduce=defaults.reduce if reduce is None else reduce,
-    )
+                     reduce: bool | None = None) -> AnalysisSpec:
+    """The analysis settings: the spec's (defaults without a spec), each overridden by the
+    argument that is not None."""
+    defaults = spec.analysis_settings if spec else AnalysisSpec()
+    flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce}
+    return defaults.model_copy(update={k: v for k, v in flags.items() if v is not None})
 
 
-def write_analysis(data: Dataset, options: Options, target: Path) -> tuple[Analysis, list[Path]]:
+def write_analysis(data: Dataset, options: AnalysisSpec, target: Path) -> tuple[Analysis, list[Path]]:
     """Analyse ``data``, write the tables and plots into ``target``; return the analysis and the
     files written."""
     from doe.stats.analysis import analyze
@@ -60,7 +53,7 @@ def write_analysis(data: Dataset, options: Options, target: Path) -> tuple[Analy
     return result, result.write(target) + save_plots(draw_plots(result), target)
 
 
-def analyze_study(spec: StudySpec, folder: StudyFolder, options: Options | None = None,
+def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | None = None,
                   factors: list[str] | None = None, response: str | None = None,
                   target: Path | None = None) -> tuple[Analysis, list[Path]]:
     """Analyse the study's results.csv into ``target`` (default: its analysis/), with
