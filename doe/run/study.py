@@ -40,7 +40,8 @@ def analysis_options(spec: StudySpec | None, alpha: float | None = None,
     return defaults.model_copy(update={k: v for k, v in flags.items() if v is not None})
 
 
-def write_analysis(data: Dataset, options: AnalysisSpec, target: Path) -> tuple[Analysis, list[Path]]:
+def write_analysis(data: Dataset, options: AnalysisSpec,
+                   target: Path) -> tuple[Analysis, list[Path]]:
     """Analyse ``data``, write the tables and plots into ``target``; return the analysis and the
     files written."""
     from doe.stats.analysis import analyze
