@@ -17,8 +17,9 @@ from pydantic import (
     model_validator,
 )
 
+from navdoe.config import StrictModel
 from navdoe.errors import InputError
-from sim.config import EnvConfig, RewardConfig, StrictModel
+from sim.config import EnvConfig, RewardConfig
 
 
 class ScenarioChoice(StrictModel):
@@ -26,27 +27,6 @@ class ScenarioChoice(StrictModel):
 
     train: str = "train"
     eval: str = "test"
-
-
-class TrainEnvConfig(EnvConfig):
-    """The worlds of a run. Training draws random start poses by default (from the scenario's
-    start alone, random exploration never reaches the goal); evaluation always starts from the
-    scenario's start pose. Ten actions (two speeds x five turn rates) by default: they beat the
-    five at 0.15 m/s (BENCHMARKS.md, "Learning quality")."""
-
-    random_start: bool = Field(True, description="random free start pose per training episode")
-    linear_speeds: list[float] = Field(
-        default_factory=lambda: [0.11, 0.22], min_length=1, description="m/s"
-    )
-
-
-class TrainRewardConfig(RewardConfig):
-    """The reward of a run. r3/r4 count only obstacles within 0.5 m by default: over the LiDAR's
-    whole range, r3 makes crashing pay for a3 >= 0.25 (BENCHMARKS.md, "Learning quality")."""
-
-    detection_radius: PositiveFloat | None = Field(
-        0.5, description="beams count in r3/r4 only below this range (m); None: the LiDAR's range"
-    )
 
 
 class DQNConfig(StrictModel):
@@ -91,8 +71,8 @@ class TrainConfig(StrictModel):
 
     seed: NonNegativeInt = 0
     scenario: ScenarioChoice = Field(default_factory=ScenarioChoice)
-    env: TrainEnvConfig = Field(default_factory=TrainEnvConfig)
-    reward: TrainRewardConfig = Field(default_factory=TrainRewardConfig)
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    reward: RewardConfig = Field(default_factory=RewardConfig)
     dqn: DQNConfig = Field(default_factory=DQNConfig)
     train: TrainBudget = Field(default_factory=TrainBudget)
     eval: EvalConfig = Field(default_factory=EvalConfig)

@@ -23,15 +23,13 @@ from agent.envs import EnvFactory, batched_env
 from agent.network import QNetwork
 from agent.seeding import Stream, derive_seed
 from navdoe.atomic import write_with
+from sim.outcome import OUTCOMES, outcome_codes
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
 """``(obs (N, D), env) -> actions (N,)``; the env is there for privileged planners."""
 
 ProgressFn = Callable[[str, int, int], None]
 """``(phase, done, total)``: called as long work advances (phase ``"train"`` or ``"evaluate"``)."""
-
-OUTCOMES = ("success", "collision", "timeout")
-
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval (Wilson 1927) of a binomial proportion, as fractions in [0, 1]."""
@@ -94,7 +92,7 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
         obs, _, terminated, truncated, info = env.step(policy(obs, env))
         ended = (terminated | truncated) & ~finished
         if ended.any():
-            outcome[ended] = np.select([info["goal"][ended], info["collision"][ended]], [0, 1], 2)
+            outcome[ended] = outcome_codes(info["goal"][ended], info["collision"][ended])
             steps[ended] = info["episode_steps"][ended]
             path[ended] = info["episode_path_length"][ended]
             finished |= ended
@@ -118,9 +116,8 @@ def evaluate(
     env_config = config.env.model_copy(update={"random_start": False})
     rows, episodes = [], []
     for r in range(repeats):
-        env = make_env(
-            scenario, n, env_config, config.reward, derive_seed(config.seed, Stream.EVAL_ENV, r)
-        )
+        seed = derive_seed(config.seed, Stream.EVAL_ENV, r)
+        env = make_env(scenario, n, env_config, [config.reward], [seed])
         res = run_episodes(policy, env, n, config.env.max_steps)
         counts = np.bincount(res["outcome"], minlength=3)
         low, high = wilson_interval(int(counts[0]), n)

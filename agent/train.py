@@ -1,8 +1,10 @@
 """Training: collect from batched worlds, learn with Double DQN, log, checkpoint, resume exactly.
 
 ``train_many`` trains a pack of agents in one process: each agent has its own worlds
-(``train.num_envs`` of them), replay buffer, random streams and network; only the arithmetic is
-batched. ``train`` is a pack of one. A run writes into its folder::
+(``train.num_envs`` of them, a block of the pack's one batched env per training scenario and env
+config), reward weights, replay buffer, random streams and network; only the arithmetic is
+batched, so every agent's results equal its results alone. ``train`` is a pack of one. A run
+writes into its folder::
 
     train_log.csv  learning_curve.png  policy.pt  config.yaml  eval.csv  episodes.csv
     checkpoints/step-<n>.pt   (while training; removed once policy.pt is written)
@@ -32,6 +34,7 @@ from agent.replay import ReplayBuffer
 from agent.seeding import Stream, agent_rng, derive_seed
 from agent.training_log import TrainingLog, plot_learning_curve, write_log
 from navdoe.errors import InputError
+from sim.outcome import outcome_codes
 
 LOG_FILE = "train_log.csv"
 CURVE_FILE = "learning_curve.png"
@@ -51,49 +54,44 @@ class TrainResult:
 
 
 class _Agent:
-    """One agent's own parts of a pack: config, worlds, random stream, reward weights, log."""
+    """One agent's own parts of a pack: config, random stream, log, and its block of worlds."""
 
     def __init__(self, config: TrainConfig, out_dir: Path, make_env: EnvFactory) -> None:
         self.config = config
         self.out_dir = out_dir
-        make_env(
-            config.scenario.eval, 1, config.env, config.reward, 0
-        )  # a bad eval scenario fails now
-        self.env = make_env(
-            config.scenario.train,
-            config.train.num_envs,
-            config.env,
-            config.reward,
-            derive_seed(config.seed, Stream.TRAIN_ENV),
-        )
+        # a bad eval scenario fails now
+        make_env(config.scenario.eval, 1, config.env, [config.reward], [0])
         self.rng = agent_rng(config.seed)
         self.weights = np.asarray(config.reward.weights(), dtype=np.float64)
         self.log = TrainingLog(config.train.num_envs, config.train.log_window)
-        self.obs: np.ndarray = np.empty(0)
+        self.env: Any = None  # the pack's env that holds this agent's worlds ...
+        self.worlds = slice(0)  # ... at these indices
 
-    def step(self, actions: np.ndarray, reward_scale: float) -> tuple[np.ndarray, ...]:
-        """Step the worlds; ``(next_obs to learn from, scaled reward, done)``; advance ``obs``."""
-        next_obs, _, terminated, truncated, info = self.env.step(actions)
-        penalty = self.config.reward.collision_penalty * info["collision"]
-        weighted = np.column_stack([info["reward_parts"] * self.weights, penalty])
-        reward = weighted.sum(axis=1)
-        ended = terminated | truncated
-        outcome = np.select([info["goal"], info["collision"]], [0, 1], 2)
-        self.log.record_step(weighted, reward, ended, outcome)
-        learn_next = np.where(ended[:, None], info["final_obs"], next_obs)
-        self.obs = next_obs
-        return learn_next, (reward * reward_scale).astype(np.float32), terminated.astype(np.float32)
+    def record(
+        self,
+        parts: np.ndarray,
+        collision: np.ndarray,
+        reward: np.ndarray,
+        ended: np.ndarray,
+        outcome: np.ndarray,
+    ) -> None:
+        """Log one vector step of this agent's worlds (the env's reward, its weighted parts)."""
+        penalty = self.config.reward.collision_penalty * collision
+        self.log.record_step(
+            np.column_stack([parts * self.weights, penalty]), reward, ended, outcome
+        )
 
-    def state(self) -> dict[str, Any]:
+    def state(self, obs: np.ndarray) -> dict[str, Any]:
         return {
             "config": self.config.model_dump(mode="json"),
             "rng": self.rng.bit_generator.state,
-            "env": self.env.get_state(),
-            "obs": self.obs.copy(),
+            "env": self.env.get_state(self.worlds),
+            "obs": obs.copy(),
             "log": self.log.state(),
         }
 
-    def load_state(self, state: dict[str, Any], source: Path) -> None:
+    def load_state(self, state: dict[str, Any], source: Path) -> np.ndarray:
+        """Restore :meth:`state`'s result; returns the observations to act on."""
         if state["config"] != self.config.model_dump(mode="json"):
             raise InputError(
                 source,
@@ -102,9 +100,82 @@ class _Agent:
                 "(resume with the same study and --set options, or train without --resume)",
             )
         self.rng.bit_generator.state = state["rng"]
-        self.env.set_state(state["env"])
-        self.obs = state["obs"].copy()
+        self.env.set_state(state["env"], self.worlds)
         self.log.load_state(state["log"])
+        return state["obs"].copy()
+
+
+class _PackWorlds:
+    """The pack's worlds: one vector env per (training scenario, env config), holding one block
+    of ``train.num_envs`` worlds per agent (seeded from its seed, with its reward config)."""
+
+    def __init__(self, agents: list[_Agent], make_env: EnvFactory) -> None:
+        groups: dict[str, list[int]] = {}
+        for i, a in enumerate(agents):
+            key = f"{a.config.scenario.train}|{a.config.env.model_dump_json()}"
+            groups.setdefault(key, []).append(i)
+        self.num_envs = agents[0].config.train.num_envs
+        self.groups = []
+        for members in groups.values():
+            configs = [agents[i].config for i in members]
+            env = make_env(
+                configs[0].scenario.train,
+                self.num_envs,
+                configs[0].env,
+                [c.reward for c in configs],
+                [derive_seed(c.seed, Stream.TRAIN_ENV) for c in configs],
+            )
+            for k, i in enumerate(members):
+                agents[i].env = env
+                agents[i].worlds = slice(k * self.num_envs, (k + 1) * self.num_envs)
+            self.groups.append((np.asarray(members), env))
+        self.num_agents = len(agents)
+
+    @property
+    def spaces(self) -> set[tuple[int, int]]:
+        """The (observation size, action count) of every env."""
+        return {
+            (env.single_observation_space.shape[0], int(env.single_action_space.n))
+            for _, env in self.groups
+        }
+
+    def reset(self) -> np.ndarray:
+        """Begin episodes in every world; observations (A, N, D)."""
+        out = None
+        for members, env in self.groups:
+            obs = env.reset()[0]
+            if out is None:
+                out = np.empty((self.num_agents, self.num_envs, obs.shape[-1]), obs.dtype)
+            out[members] = obs.reshape(len(members), self.num_envs, -1)
+        return out
+
+    def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
+        """Step every env with ``actions`` (A, N); every array of the result is (A, N, ...):
+        ``obs`` (to act on next), ``final_obs`` (to learn from), ``reward``, ``terminated``,
+        ``truncated``, ``reward_parts``, ``collision``, ``goal``."""
+        out: dict[str, np.ndarray] = {}
+        for members, env in self.groups:
+            obs, reward, terminated, truncated, info = env.step(actions[members].reshape(-1))
+            ended = terminated | truncated
+            fields = {
+                "obs": obs,
+                "final_obs": np.where(ended[:, None], info["final_obs"], obs),
+                "reward": reward,
+                "terminated": terminated,
+                "truncated": truncated,
+                "reward_parts": info["reward_parts"],
+                "collision": info["collision"],
+                "goal": info["goal"],
+            }
+            for name, value in fields.items():
+                value = value.reshape(len(members), self.num_envs, *value.shape[1:])
+                if len(self.groups) == 1:
+                    out[name] = value
+                else:
+                    if name not in out:
+                        out[name] = np.empty((self.num_agents, *value.shape[1:]), value.dtype)
+                    out[name][members] = value
+        return out
 
 
 def _check_pack(configs: Sequence[TrainConfig], out_dirs: Sequence[Path]) -> None:
@@ -148,7 +219,7 @@ def train_many(
     _check_pack(configs, out_dirs)
     agents = [_Agent(c, d, make_env) for c, d in zip(configs, out_dirs)]
     if not (resume and all(_finished(a) for a in agents)):
-        _train_pack(agents, resume, progress)
+        _train_pack(agents, _PackWorlds(agents, make_env), resume, progress)
     results = []
     for a in agents:
         net = QNetwork.from_state_dict(torch.load(a.out_dir / POLICY_FILE, weights_only=True))
@@ -172,11 +243,15 @@ def train(
 
 
 def _start(
-    agents: list[_Agent], learner: PackedDQN, replay: ReplayBuffer, resume: bool
-) -> tuple[int, float]:
+    agents: list[_Agent],
+    worlds: _PackWorlds,
+    learner: PackedDQN,
+    replay: ReplayBuffer,
+    resume: bool,
+) -> tuple[int, float, np.ndarray]:
     """Restore the newest common checkpoint (with ``resume``) or start afresh.
 
-    Returns the env steps done and the wall time spent so far."""
+    Returns the env steps done, the wall time spent so far and the observations (A, N, D)."""
     out_dirs = [a.out_dir for a in agents]
     step = ckpt.common_step(out_dirs) if resume else None
     if step is None:
@@ -184,23 +259,29 @@ def _start(
             ckpt.remove_checkpoints(a.out_dir)
             for name in (POLICY_FILE, CONFIG_FILE):
                 (a.out_dir / name).unlink(missing_ok=True)
-            a.obs = a.env.reset()[0]
-        return 0, 0.0
+        return 0, 0.0, worlds.reset()
+    worlds.reset()  # every env ready; each agent's worlds are then overwritten by its state
     states = [ckpt.load_checkpoint(d, step) for d in out_dirs]
+    obs = []
     for i, (a, s) in enumerate(zip(agents, states)):
-        a.load_state(s["agent"], ckpt.checkpoint_dir(a.out_dir))
+        obs.append(a.load_state(s["agent"], ckpt.checkpoint_dir(a.out_dir)))
         replay.load_agent_state(i, s["replay"])
     learner.load_agent_states([s["dqn"] for s in states])
     torch.set_rng_state(states[0]["torch_rng"])
-    return step, states[0]["wall_time"]
+    return step, states[0]["wall_time"], np.stack(obs)
 
 
 def _checkpoint(
-    agents: list[_Agent], learner: PackedDQN, replay: ReplayBuffer, step: int, wall: float
+    agents: list[_Agent],
+    obs: np.ndarray,
+    learner: PackedDQN,
+    replay: ReplayBuffer,
+    step: int,
+    wall: float,
 ) -> None:
     states = [
         {
-            "agent": a.state(),
+            "agent": a.state(obs[i]),
             "replay": replay.agent_state(i),
             "dqn": learner.agent_state(i),
             "torch_rng": torch.get_rng_state(),
@@ -215,22 +296,21 @@ def _next_multiple(step: int, every: int) -> int:
     return (step // every + 1) * every
 
 
-def _train_pack(agents: list[_Agent], resume: bool, progress: ProgressFn | None) -> None:
+def _train_pack(
+    agents: list[_Agent], worlds: _PackWorlds, resume: bool, progress: ProgressFn | None
+) -> None:
     """The training loop of a pack; leaves policy.pt, config.yaml, log and curve per agent."""
     cfg, budget = agents[0].config.dqn, agents[0].config.train
-    spaces = {
-        (a.env.single_observation_space.shape[0], int(a.env.single_action_space.n)) for a in agents
-    }
-    if len(spaces) > 1:
+    if len(worlds.spaces) > 1:
         raise InputError(
             None, "env", "the same observation size and action count for every agent of a pack"
         )
-    ((obs_dim, n_actions),) = spaces
+    ((obs_dim, n_actions),) = worlds.spaces
     learner = PackedDQN(
         obs_dim, n_actions, cfg, [derive_seed(a.config.seed, Stream.NETWORK) for a in agents]
     )
     replay = ReplayBuffer(len(agents), cfg.buffer_size, obs_dim)
-    step, wall_before = _start(agents, learner, replay, resume)
+    step, wall_before, obs = _start(agents, worlds, learner, replay, resume)
 
     total = budget.total_steps
 
@@ -241,16 +321,20 @@ def _train_pack(agents: list[_Agent], resume: bool, progress: ProgressFn | None)
     next_checkpoint = _next_multiple(step, budget.checkpoint_every)
     t0 = time.perf_counter()
     while step < total:
-        obs = np.stack([a.obs for a in agents])
         greedy = learner.greedy_actions(obs)
         actions = np.stack(
             [epsilon_greedy(g, epsilon(step), n_actions, a.rng) for g, a in zip(greedy, agents)]
         )
-        next_obs, reward, done = (
-            np.stack(x)
-            for x in zip(*(a.step(act, cfg.reward_scale) for a, act in zip(agents, actions)))
-        )
-        replay.add(obs, actions, reward, next_obs, done)
+        res = worlds.step(actions)
+        reward = (res["reward"] * cfg.reward_scale).astype(np.float32)
+        replay.add(obs, actions, reward, res["final_obs"], res["terminated"].astype(np.float32))
+        ended = res["terminated"] | res["truncated"]
+        outcome = outcome_codes(res["goal"], res["collision"])
+        for i, a in enumerate(agents):
+            a.record(
+                res["reward_parts"][i], res["collision"][i], res["reward"][i], ended[i], outcome[i]
+            )
+        obs = res["obs"]
         step += budget.num_envs
         due = (step - cfg.learning_starts) // cfg.train_every if step > cfg.learning_starts else 0
         while learner.updates < due:
@@ -265,7 +349,7 @@ def _train_pack(agents: list[_Agent], resume: bool, progress: ProgressFn | None)
                 write_log(a.log.frame(), a.out_dir / LOG_FILE)
         if next_checkpoint <= step < total:
             next_checkpoint = _next_multiple(step, budget.checkpoint_every)
-            _checkpoint(agents, learner, replay, step, wall)
+            _checkpoint(agents, obs, learner, replay, step, wall)
         if progress:
             progress("train", min(step, total), total)
 

@@ -135,7 +135,7 @@ class LoopWorlds:
         sx, sy, sth = self.sc.start
         clear = self.cfg.robot.radius + self.cfg.start_clearance
         while True:
-            params = self.sc.moving.draw(self.rng, 1)[:, :, 0]
+            params = self.sc.moving.draw(self.rng.random((4, self.sc.moving.count, 1)))[:, :, 0]
             self.params[i] = [tuple(params[:, m]) for m in range(params.shape[1])]
             if all(math.dist(c, (sx, sy)) >= clear + rad for c, rad in self.discs(i, 0.0)):
                 break

@@ -51,8 +51,8 @@ from doe.design import (
     run_plan,
 )
 from navdoe.atomic import write_text, write_with
+from navdoe.config import StrictModel
 from navdoe.errors import InputError
-from sim.config import StrictModel
 from sim.scenario import load_scenario
 
 RESERVED_COLUMNS = {"std_order", "run_order", "block", "center_point", "seed", "repeat", "point",

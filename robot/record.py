@@ -32,6 +32,7 @@ from robot.decision import STOP, Decider
 from robot.export import load_policy_folder
 from robot.metadata import PolicyMetadata
 from sim import EnvConfig, NavEnv, RewardConfig, lidar
+from sim.outcome import outcome_name
 
 LDS_SAMPLES = 360
 LDS_SCAN_TIME = 0.2  # s, one turn of the LDS-01 at 5 Hz
@@ -142,7 +143,7 @@ def record(
             ended = terminated or truncated
             if progress:
                 progress("record", k + 1, config.max_steps)
-    outcome = "goal" if info["goal"] else "collision" if info["collision"] else "timeout"
+    outcome = outcome_name(info["goal"], info["collision"])
     return RecordResult(Path(out), str(scenario), outcome, np.array(actions), np.array(poses))
 
 

@@ -1,14 +1,14 @@
-"""Configuration of one simulated world: robot, LiDAR, actions, episode limits and reward terms."""
+"""Configuration of one simulated world: robot, LiDAR, actions, episode limits and reward terms.
+
+The defaults are the study's problem (what ``doe train`` trains on): ten actions (two speeds x
+five turn rates), r3/r4 over obstacles within 0.5 m, random training starts.
+"""
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, PositiveInt, model_validator
+from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
-
-class StrictModel(BaseModel):
-    """Base of every config section: unknown keys are errors, assignments are validated."""
-
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+from navdoe.config import StrictModel
 
 
 class RewardConfig(StrictModel):
@@ -26,7 +26,9 @@ class RewardConfig(StrictModel):
         1.0, gt=0, description="multiplies every distance before the reward"
     )
     detection_radius: PositiveFloat | None = Field(
-        None, description="beams count in r3/r4 only below this range (m); None: the LiDAR's range"
+        0.5,
+        description="beams count in r3/r4 only below this range (m); None: the LiDAR's range. "
+        "Over the whole range, r3 makes crashing pay for a3 >= 0.25 (BENCHMARKS.md)",
     )
 
     def weights(self) -> tuple[float, float, float, float, float]:
@@ -58,17 +60,35 @@ class EnvConfig(StrictModel):
     max_steps: PositiveInt = Field(200, description="step limit of an episode (truncation)")
     goal_radius: PositiveFloat = 0.2
     linear_speeds: list[float] = Field(
-        default_factory=lambda: [0.15], min_length=1, description="m/s"
+        default_factory=lambda: [0.11, 0.22],
+        min_length=1,
+        description="m/s; two speeds x five turn rates beat five at 0.15 m/s (BENCHMARKS.md)",
     )
     angular_rates: list[float] = Field(
         default_factory=lambda: [-1.5, -0.75, 0.0, 0.75, 1.5], min_length=1, description="rad/s"
     )
-    random_start: bool = Field(False, description="draw a random free start pose per episode")
+    random_start: bool = Field(
+        True,
+        description="draw a random free start pose per episode (from the scenario's start alone, "
+        "random exploration never reaches the goal); evaluation starts from the scenario's start",
+    )
+    start_jitter: float = Field(
+        0.0,
+        ge=0,
+        description="without random_start: the start position is drawn uniformly in a disc of "
+        "this radius around the scenario's start (m)",
+    )
+    heading_jitter: float = Field(
+        0.0,
+        ge=0,
+        description="without random_start: the start heading is the scenario's plus an offset "
+        "drawn uniformly in [-heading_jitter, heading_jitter] (rad)",
+    )
     start_clearance: float = Field(
         0.1,
         ge=0,
         description="free space around the robot's disc at reset, from static obstacles "
-        "(random starts) and from moving obstacles (every start) (m)",
+        "(random and jittered starts) and from moving obstacles (every start) (m)",
     )
     random_start_goal_distance: float = Field(
         1.0, ge=0, description="a random start is at least this far from the goal (m)"

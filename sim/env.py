@@ -8,20 +8,30 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sim.config import EnvConfig, RewardConfig
+from sim.config import RewardConfig
+from sim.env_base import (
+    ConfigArg,
+    WorldsEnv,
+    env_config,
+    observation_space,
+    reward_configs,
+    step_info,
+)
 from sim.scenario import Scenario
-from sim.vector_env import WorldArrays, _config, _reward, observation_space
 from sim.world import Worlds
 
 
-class NavEnv(WorldArrays, gym.Env):
+class NavEnv(WorldsEnv, gym.Env):
     """One TurtleBot3 world: LiDAR + goal observation (``sim.observation``), discrete (v, w).
 
     ``step`` returns the weighted reward (``sim.reward``) and an ``info`` with ``reward_parts``
     (5,), ``collision``, ``goal``, ``episode_steps`` and ``episode_path_length``. The episode
     terminates at the goal or on a collision and is truncated at ``config.max_steps``.
+    ``config`` (an ``EnvConfig`` or a dict of its fields) and ``reward`` (a ``RewardConfig`` or
+    a dict) default to the study's problem (``sim.config``). ``reset(seed=s)`` keys the world's
+    random stream from ``s``, as world 0 of a ``BatchedNavEnv`` seeded ``s``.
     ``render_mode="rgb_array"`` draws the world with ``sim.render``. The arrays of
-    :class:`~sim.vector_env.WorldArrays` (``robot_pose``, ``predict_obstacles``, ...) have a
+    :class:`~sim.env_base.WorldsEnv` (``robot_pose``, ``predict_obstacles``, ...) have a
     world axis of length 1; ``world_view()`` gives world 0's without it.
     """
 
@@ -30,13 +40,14 @@ class NavEnv(WorldArrays, gym.Env):
     def __init__(
         self,
         scenario: str | Scenario = "train",
-        config: EnvConfig | dict[str, Any] | None = None,
+        config: ConfigArg = None,
         reward: RewardConfig | dict[str, Any] | None = None,
         render_mode: str | None = None,
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
-        self.worlds = Worlds(scenario, 1, _config(config), _reward(reward))
+        self.worlds = Worlds(scenario, 1, env_config(config), reward_configs(reward))
+        self._seeded = False
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.worlds.config.dt}
         self.observation_space = observation_space(self.worlds.config)
@@ -47,7 +58,9 @@ class NavEnv(WorldArrays, gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
-        self.worlds.rng = self.np_random
+        if seed is not None or not self._seeded:  # unseeded: from gymnasium's entropy
+            self.worlds.seed(seed if seed is not None else int(self.np_random.integers(2**63)))
+            self._seeded = True
         obs = self.worlds.reset()[0]
         self._trail = [self.worlds.robot_pose[0, :2]]
         return obs, {}
@@ -55,13 +68,7 @@ class NavEnv(WorldArrays, gym.Env):
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
         res = self.worlds.step(np.array([action]))
         self._trail.append(self.worlds.robot_pose[0, :2])
-        info = {
-            "reward_parts": res.reward_parts[0],
-            "collision": bool(res.collision[0]),
-            "goal": bool(res.goal[0]),
-            "episode_steps": int(res.episode_steps[0]),
-            "episode_path_length": float(res.episode_path_length[0]),
-        }
+        info = {k: v[0] if v.ndim > 1 else v[0].item() for k, v in step_info(res).items()}
         return (
             res.obs[0],
             float(res.reward[0]),
@@ -86,12 +93,9 @@ class NavEnv(WorldArrays, gym.Env):
             goal_radius=w.config.goal_radius,
         )
 
-    def get_state(self) -> dict[str, Any]:
-        """A picklable copy of the complete state (arrays and the generator's state)."""
-        return {"worlds": self.worlds.get_state(), "trail": [p.copy() for p in self._trail]}
+    def _own_state(self) -> dict[str, Any]:
+        return {"trail": [p.copy() for p in self._trail], "seeded": self._seeded}
 
-    def set_state(self, state: dict[str, Any]) -> None:
-        """Restore :meth:`get_state`'s result: stepping on gives a bit-identical continuation."""
-        self.worlds.rng = self.np_random
-        self.worlds.set_state(state["worlds"])
+    def _load_own_state(self, state: dict[str, Any]) -> None:
         self._trail = [p.copy() for p in state["trail"]]
+        self._seeded = state["seeded"]

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.env import NavEnv
+from sim.outcome import outcome_name
 
 Policy = Callable[[np.ndarray], int]
 
@@ -16,7 +17,7 @@ Policy = Callable[[np.ndarray], int]
 class Episode:
     """One episode: T steps, T + 1 states (the first is the reset state).
 
-    ``outcome`` is ``"goal"``, ``"collision"`` or ``"timeout"``.
+    ``outcome`` is one of ``sim.outcome.OUTCOMES`` (success, collision, timeout).
     """
 
     poses: np.ndarray  # (T + 1, 3) x, y, theta
@@ -46,7 +47,7 @@ def record_episode(env: NavEnv, policy: Policy, seed: int | None = None) -> Epis
         rewards.append(reward)
         parts.append(info["reward_parts"])
         if terminated or truncated:
-            outcome = "goal" if info["goal"] else "collision" if info["collision"] else "timeout"
+            outcome = outcome_name(info["goal"], info["collision"])
             return Episode(
                 np.array(poses),
                 np.array(obstacles),

@@ -95,9 +95,11 @@ class MovingObstacles:
         """(M,) length of each patrol loop (0 for bounce obstacles)."""
         return self._loop
 
-    def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """Draw the per-episode phase and speed of every obstacle for ``n`` worlds: (4, M, n)."""
-        u = rng.random((4, self.count, n))
+    def draw(self, u: np.ndarray) -> np.ndarray:
+        """The per-episode phase and speed of every obstacle for n worlds, (4, M, n), from
+        uniforms ``u`` in [0, 1) of the same shape (``u[3]``: speed; bounce: ``u[0], u[1]``
+        start point, ``u[2]`` heading; patrol: ``u[0]`` start along the loop)."""
+        n = u.shape[2]
         params = np.zeros((4, self.count, n))
         lo_v, hi_v = self.speed_range[:, :1], self.speed_range[:, 1:]
         speed = lo_v + u[3] * (hi_v - lo_v)

@@ -36,8 +36,9 @@ import numpy as np
 import yaml
 from pydantic import BeforeValidator, Field, PositiveFloat, ValidationError
 
+from navdoe.config import StrictModel
 from navdoe.errors import InputError
-from sim.config import RobotConfig, StrictModel
+from sim.config import RobotConfig
 from sim.geometry import StaticGeometry
 from sim.obstacles import BOUNCE, PATROL, MovingObstacles
 

@@ -6,12 +6,13 @@ Both environments (:class:`sim.BatchedNavEnv` and :class:`sim.NavEnv`) are thin 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from sim import kinematics, lidar, observation, reward
+from sim import kinematics, lidar, observation, reward, streams
 from sim.config import EnvConfig, RewardConfig
 from sim.obstacles import MovingObstacles
 from sim.scenario import Scenario, load_scenario
@@ -84,9 +85,17 @@ class Worlds:
     - ``goal_distance`` (N,): robot-goal distance of the last observation (m).
     - ``static_segments`` (S, 4): every static boundary as segments (for planners).
 
+    - ``keys`` (N,) uint64 and ``episodes`` (N,): each world's random stream (``sim.streams``)
+      and the number of episodes it began; every draw of world i (start, obstacle draws, LiDAR
+      noise) is a function of these and its own step count alone.
+
     Arrays with more than one axis are stored world index last (the layout numpy broadcasts
-    fastest in); the properties give (N, ...) views. ``rng`` is the one random generator of
-    all worlds (episode draws and LiDAR noise).
+    fastest in); the properties give (N, ...) views.
+
+    The worlds may form ``A`` equal blocks, given by sequences of ``A`` seeds and of ``A`` reward
+    configs: block ``a`` then behaves, world for world and bit for bit, as ``Worlds`` of
+    ``N / A`` worlds with ``seed[a]`` and ``reward_config[a]`` alone (how a pack of agents with
+    different reward weights steps as one batch).
     """
 
     def __init__(
@@ -94,26 +103,30 @@ class Worlds:
         scenario: str | Scenario,
         num_envs: int,
         config: EnvConfig | None = None,
-        reward_config: RewardConfig | None = None,
-        rng: np.random.Generator | None = None,
+        reward_config: RewardConfig | Sequence[RewardConfig] | None = None,
+        seed: int | Sequence[int] | None = None,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1 (got {num_envs})")
         self.config = config if config is not None else EnvConfig()
-        self.reward_config = reward_config if reward_config is not None else RewardConfig()
+        rewards = reward_config if reward_config is not None else RewardConfig()
+        self.reward_configs = (rewards,) if isinstance(rewards, RewardConfig) else tuple(rewards)
+        if not self.reward_configs or num_envs % len(self.reward_configs):
+            raise ValueError(
+                f"{num_envs} worlds do not split into {len(self.reward_configs)} blocks of equal "
+                "size, one per reward config"
+            )
         radius = self.config.robot.radius
         if isinstance(scenario, Scenario):
             self.scenario = scenario.for_robot(radius)
         else:
             self.scenario = load_scenario(scenario, robot_radius=radius)
         self.num_envs = num_envs
-        self.rng = rng if rng is not None else np.random.default_rng()
         self.action_table = np.asarray(self.config.action_table(), dtype=np.float64).reshape(-1, 2)
         self._inc = kinematics.increments(self.action_table, self.config.dt)
         lid = self.config.lidar
         self._work = lidar.Workspace()
-        # a reading of range_max means "no return": it never detects, whatever detection_radius says
-        self._detect = min(lid.range_max, self.reward_config.detection_radius or lid.range_max)
+        self._weights, self._penalty, self._scale, self._detect = self._reward_arrays()
         self.obs_dim = lid.n_beams + 3
         n, m = num_envs, self.scenario.moving.count
         self.x, self.y, self.theta = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -124,6 +137,40 @@ class Worlds:
         self._ranges = np.full((lid.n_beams, n), lid.range_max, dtype=F32)  # (B, N): beams first
         self.goal_distance = np.zeros(n)
         self.static_segments = _readonly(self.scenario.geometry.all_segments())
+        self.keys = np.zeros(n, dtype=np.uint64)
+        self.episodes = np.zeros(n, dtype=np.int64)
+        self.seed(seed)
+
+    def seed(self, seed: int | Sequence[int] | None = None) -> None:
+        """Key every world's stream from ``seed`` (one int, or one per block; None: fresh
+        entropy) and restart the episode counters: the worlds then replay the same draws."""
+        seed = streams.fresh_seed() if seed is None else seed
+        self.keys = streams.world_keys(seed, self.num_envs)
+        self.episodes = np.zeros(self.num_envs, dtype=np.int64)
+
+    @property
+    def reward_config(self) -> RewardConfig:
+        """The reward config of every world (an error when blocks have their own)."""
+        if len(self.reward_configs) > 1:
+            raise ValueError("these worlds have one reward config per block: see reward_configs")
+        return self.reward_configs[0]
+
+    def _reward_arrays(self) -> tuple[np.ndarray, ...]:
+        """Per-world weights (N, 5), collision penalty, distance scale and detection radius (N,)."""
+        per_block = self.num_envs // len(self.reward_configs)
+        range_max = self.config.lidar.range_max
+        # a reading of range_max means "no return": it never detects, whatever detection_radius says
+        rows = [
+            (
+                *c.weights(),
+                c.collision_penalty,
+                c.distance_scale,
+                min(range_max, c.detection_radius or range_max),
+            )
+            for c in self.reward_configs
+        ]
+        table = np.repeat(np.asarray(rows, dtype=np.float64), per_block, axis=0)
+        return table[:, :5].copy(), table[:, 5].copy(), table[:, 6].copy(), table[:, 7].copy()
 
     # ----------------------------------------------------------------------------- views
     @property
@@ -155,8 +202,9 @@ class Worlds:
     def reset(self, idx: np.ndarray | None = None) -> np.ndarray:
         """Begin new episodes in worlds ``idx`` (default: all); returns their observations."""
         idx = np.arange(self.num_envs) if idx is None else np.asarray(idx, dtype=np.intp)
-        x, y, theta, params, pos = self._draw_episodes(len(idx))
-        readings, dist, bearing = self._sense(x, y, theta, pos)
+        x, y, theta, params, pos = self._draw_episodes(idx)
+        noise = self._noise_roots(idx, self.episodes[idx], np.zeros(len(idx), dtype=np.int64))
+        readings, dist, bearing = self._sense(x, y, theta, pos, noise)
         self._begin(idx, x, y, theta, params, pos, readings, dist)
         return self._observe(readings, dist, bearing)
 
@@ -188,16 +236,21 @@ class Worlds:
         episode_steps, episode_path_length = self.steps.copy(), self.path_length.copy()
         n = self.num_envs
         idx = np.flatnonzero(terminated | truncated) if autoreset else np.zeros(0, dtype=np.intp)
+        noise = self._noise_roots(np.arange(n), self.episodes - 1, self.steps)
         if len(idx):  # one LiDAR pass over the stepped worlds and the new episodes' starts
-            x0, y0, theta0, params0, pos0 = self._draw_episodes(len(idx))
+            x0, y0, theta0, params0, pos0 = self._draw_episodes(idx)
+            if noise is not None:
+                first = self._noise_roots(idx, self.episodes[idx], np.zeros(len(idx), np.int64))
+                noise = np.concatenate([noise, first])
             readings, dist, bearing = self._sense(
                 np.concatenate([x, x0]),
                 np.concatenate([y, y0]),
                 np.concatenate([theta, theta0]),
                 np.concatenate([pos, pos0], axis=2),
+                noise,
             )
         else:
-            readings, dist, bearing = self._sense(x, y, theta, pos)
+            readings, dist, bearing = self._sense(x, y, theta, pos, noise)
         parts = reward.parts(
             self.goal_distance,
             dist[:n],
@@ -205,7 +258,7 @@ class Worlds:
             self._ranges.T,
             readings[:, :n].T,
             self._detect,
-            self.reward_config.distance_scale,
+            self._scale,
         )
         obs = self._observe(readings[:, :n], dist[:n], bearing[:n])
         self._pos = pos
@@ -217,7 +270,7 @@ class Worlds:
             reset_obs = self._observe(readings[:, n:], dist[n:], bearing[n:])
         return StepResult(
             obs=obs,
-            reward=reward.total(parts, collision, self.reward_config),
+            reward=reward.total(parts, collision, self._weights, self._penalty),
             reward_parts=parts,
             collision=collision,
             goal=goal,
@@ -238,6 +291,7 @@ class Worlds:
         self._pos[:, :, idx] = pos
         self._ranges[:, idx] = readings
         self.goal_distance[idx] = dist
+        self.episodes[idx] += 1
 
     def view(self, i: int) -> WorldView:
         """The planner's view of world ``i``."""
@@ -260,9 +314,18 @@ class Worlds:
         pos, vel = self.scenario.moving.at(self.params, self.time + horizon)
         return pos.transpose(2, 1, 0), vel.transpose(2, 1, 0)
 
-    def _sense(self, x, y, theta, pos):
+    def _noise_roots(
+        self, idx: np.ndarray, episode: np.ndarray, step: np.ndarray
+    ) -> np.ndarray | None:
+        """The stream roots of the LiDAR noise of worlds ``idx`` sensed at ``step`` of their
+        ``episode`` (None without noise)."""
+        if self.config.lidar.noise_std <= 0:
+            return None
+        return streams.counters(self.keys[idx], episode, streams.NOISE, step)
+
+    def _sense(self, x, y, theta, pos, noise_roots):
         """LiDAR readings (B, n), goal distance and goal bearing of robots at ``(x, y, theta)``
-        among discs at ``pos`` (2, M, n)."""
+        among discs at ``pos`` (2, M, n); the noise of robot j from ``noise_roots[j]``."""
         cfg, sc = self.config.lidar, self.scenario
         raw = lidar.scan(
             np.stack([x, y], axis=1),
@@ -275,7 +338,7 @@ class Worlds:
             self._work,
         ).T
         if cfg.noise_std > 0:  # on beams with a return only: "nothing within range" stays so
-            noise = self.rng.standard_normal(raw.shape, dtype=F32)
+            noise = streams.normal(noise_roots, cfg.n_beams)
             noise *= (raw < cfg.range_max) * F32(cfg.noise_std)
             raw += noise
         readings = observation.clip_ranges(raw, cfg.range_min, cfg.range_max)
@@ -302,31 +365,32 @@ class Worlds:
         reach = (self.config.robot.radius + margin + self.scenario.moving.radii[:, None]) ** 2
         return (pos[0] - x) ** 2 + (pos[1] - y) ** 2 - reach
 
-    def _draw_episodes(self, k: int) -> tuple[np.ndarray, ...]:
-        """Start poses, obstacle draws and obstacle positions for ``k`` new episodes, the robot
-        clear of the obstacles (rejection sampling): ``x, y, theta, params, pos``."""
-        cfg, sc, rng = self.config, self.scenario, self.rng
+    def _draw_episodes(self, idx: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Start poses, obstacle draws and obstacle positions for new episodes in worlds ``idx``,
+        the robot clear of the obstacles (rejection sampling, attempt t from each world's stream
+        at ``(episode, t)``): ``x, y, theta, params, pos``."""
+        cfg, sc = self.config, self.scenario
         r, margin = cfg.robot.radius, cfg.start_clearance
+        k, m = len(idx), sc.moving.count
         x, y, theta = np.empty(k), np.empty(k), np.empty(k)
-        params = np.empty((4, sc.moving.count, k))
-        pos = np.empty((2, sc.moving.count, k))
+        params = np.empty((4, m, k))
+        pos = np.empty((2, m, k))
         pending = np.arange(k)
-        for _ in range(MAX_RESET_TRIES):
-            n = len(pending)
-            if cfg.random_start:
-                u = rng.random((n, 3))
-                px = r + u[:, 0] * (sc.width - 2 * r)
-                py = r + u[:, 1] * (sc.height - 2 * r)
-                pth = np.pi * (2.0 * u[:, 2] - 1.0)
-                ok = sc.geometry.clearance(px, py) >= r + margin
-                ok &= np.hypot(sc.goal[0] - px, sc.goal[1] - py) >= cfg.random_start_goal_distance
+        for attempt in range(MAX_RESET_TRIES):
+            w = idx[pending]
+            u = streams.uniform(
+                streams.counters(self.keys[w], self.episodes[w], streams.START, attempt), 3 + 4 * m
+            )
+            px, py, pth, check_static = self._start_poses(u[:3])
+            ok = np.ones(len(pending), dtype=bool)
+            if check_static:
+                ok &= sc.geometry.clearance(px, py) >= r + margin
                 ok &= sc.is_reachable(px, py)
-            else:
-                px, py, pth = (np.full(n, v) for v in sc.start)
-                ok = np.ones(n, dtype=bool)
-            prm = sc.moving.draw(rng, n)
+            if cfg.random_start:
+                ok &= np.hypot(sc.goal[0] - px, sc.goal[1] - py) >= cfg.random_start_goal_distance
+            prm = sc.moving.draw(u[3:].reshape(4, m, len(w)))
             p = sc.moving.positions(prm, 0.0)
-            if sc.moving.count:
+            if m:
                 ok &= (self._moving_gap2(px, py, p, margin) >= 0).all(axis=0)
             done = pending[ok]
             x[done], y[done], theta[done] = px[ok], py[ok], pth[ok]
@@ -339,6 +403,22 @@ class Worlds:
             f"(start_clearance {margin} m); check the scenario's start and moving obstacles"
         )
 
+    def _start_poses(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """Start poses ``x, y, theta`` from uniforms ``u`` (3, n), and whether they must be
+        checked against the static obstacles: random anywhere (``random_start``), or the
+        scenario's start jittered within ``start_jitter`` and +-``heading_jitter``."""
+        cfg, sc = self.config, self.scenario
+        if cfg.random_start:
+            r = cfg.robot.radius
+            px = r + u[0] * (sc.width - 2 * r)
+            py = r + u[1] * (sc.height - 2 * r)
+            return px, py, np.pi * (2.0 * u[2] - 1.0), True
+        sx, sy, sth = sc.start
+        rho, phi = cfg.start_jitter * np.sqrt(u[0]), 2.0 * np.pi * u[1]
+        px, py = sx + rho * np.cos(phi), sy + rho * np.sin(phi)
+        pth = kinematics.wrap_angle(sth + cfg.heading_jitter * (2.0 * u[2] - 1.0))
+        return px, py, pth, cfg.start_jitter > 0
+
     # ----------------------------------------------------------------------------- state
     _STATE = (
         "x",
@@ -350,23 +430,24 @@ class Worlds:
         "_pos",
         "_ranges",
         "goal_distance",
+        "keys",
+        "episodes",
     )
 
-    def get_state(self) -> dict[str, Any]:
-        """A picklable copy of the complete state, random generator included."""
-        state: dict[str, Any] = {k.lstrip("_"): getattr(self, k).copy() for k in self._STATE}
-        state["rng"] = self.rng.bit_generator.state
-        return state
+    def get_state(self, worlds: slice = slice(None)) -> dict[str, Any]:
+        """A picklable copy of the complete state of ``worlds`` (default: all), streams included."""
+        return {k.lstrip("_"): getattr(self, k)[..., worlds].copy() for k in self._STATE}
 
-    def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state from :meth:`get_state`: the continuation is bit-identical."""
+    def set_state(self, state: dict[str, Any], worlds: slice = slice(None)) -> None:
+        """Restore :meth:`get_state`'s result into ``worlds``: the continuation is bit-identical
+        (also into other worlds than it was taken from, e.g. an agent's block in another pack)."""
         for k in self._STATE:
             value = np.asarray(state[k.lstrip("_")])
-            current = getattr(self, k)
+            current = getattr(self, k)[..., worlds]
             if value.shape != current.shape or value.dtype != current.dtype:
                 raise ValueError(
                     f"state[{k.lstrip('_')!r}]: expected {current.dtype} {current.shape}, "
                     f"got {value.dtype} {value.shape}"
                 )
-            setattr(self, k, value.copy())
-        self.rng.bit_generator.state = state["rng"]
+        for k in self._STATE:
+            getattr(self, k)[..., worlds] = state[k.lstrip("_")]

@@ -21,45 +21,58 @@ from agent.checkpoint import checkpoint_steps
 from agent.config import resolve_config
 from agent.train import train, train_many
 from navdoe.errors import InputError
+from sim.reward import total
 
 GOAL, WALL, START = 0.9, 0.05, 0.2
 
 
 class Corridor:
     """1-D corridor: x in [0, 1], actions move -0.1, 0, +0.1 plus noise; x < 0.05 collides,
-    x >= 0.9 is the goal. Reward parts follow Eqs. 2-7 with the wall as the one obstacle."""
+    x >= 0.9 is the goal. Reward parts follow Eqs. 2-7 with the wall as the one obstacle. Like
+    sim.BatchedNavEnv it holds one block of ``num_envs`` worlds per seed, each block with its own
+    generator and reward config."""
 
-    def __init__(self, scenario, num_envs, config, reward, seed):
-        self.num_envs = num_envs
+    def __init__(self, scenario, num_envs, config, rewards, seeds):
+        self.per_block = num_envs
+        self.num_envs = num_envs * len(seeds)
         self.max_steps = config.max_steps
         self.random_start = config.random_start
-        self.rng = np.random.default_rng(seed)
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.weights = np.repeat([r.weights() for r in rewards], num_envs, axis=0)
+        self.penalty = np.repeat([r.collision_penalty for r in rewards], num_envs)
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
         self.single_action_space = gym.spaces.Discrete(3)
-        self.x = np.zeros(num_envs)
-        self.t = np.zeros(num_envs, np.int64)
-        self.path = np.zeros(num_envs)
+        self.x = np.zeros(self.num_envs)
+        self.t = np.zeros(self.num_envs, np.int64)
+        self.path = np.zeros(self.num_envs)
+
+    def _draw(self, draw, mask=None):
+        """``draw(rng, k)`` of every block, for the worlds in ``mask`` (default: all)."""
+        mask = np.ones(self.num_envs, bool) if mask is None else mask
+        blocks = mask.reshape(len(self.rngs), self.per_block)
+        return np.concatenate([draw(rng, int(m.sum())) for rng, m in zip(self.rngs, blocks)])
 
     def _start(self, mask):
-        self.x[mask] = self.rng.uniform(0.1, 0.8, int(mask.sum())) if self.random_start else START
+        if self.random_start:
+            self.x[mask] = self._draw(lambda rng, k: rng.uniform(0.1, 0.8, k), mask)
+        else:
+            self.x[mask] = START
         self.t[mask] = 0
         self.path[mask] = 0.0
 
+    def _noise(self):
+        return self._draw(lambda rng, k: rng.normal(0, 0.01, k))
+
     def _obs(self):
-        noise = self.rng.normal(0, 0.01, self.num_envs)
-        return np.stack([self.x, GOAL - self.x, noise], 1).astype(np.float32)
+        return np.stack([self.x, GOAL - self.x, self._noise()], 1).astype(np.float32)
 
     def reset(self, seed=None):
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
         self._start(np.ones(self.num_envs, bool))
         return self._obs(), {}
 
     def step(self, actions):
         old = self.x.copy()
-        self.x = np.clip(
-            old + (np.asarray(actions) - 1) * 0.1 + self.rng.normal(0, 0.01, self.num_envs), 0, 1
-        )
+        self.x = np.clip(old + (np.asarray(actions) - 1) * 0.1 + self._noise(), 0, 1)
         self.t += 1
         self.path += np.abs(self.x - old)
         d_old, d_new = np.abs(GOAL - old), np.abs(GOAL - self.x)
@@ -88,19 +101,23 @@ class Corridor:
         }
         self._start(ended)
         obs = np.where(ended[:, None], self._obs(), final_obs)
-        return obs, parts.sum(1), terminated, truncated, info
+        reward = total(parts, collision, self.weights, self.penalty)
+        return obs, reward, terminated, truncated, info
 
-    def get_state(self):
+    def get_state(self, worlds=slice(None)):
+        blocks = sorted({i // self.per_block for i in range(self.num_envs)[worlds]})
         return {
-            "x": self.x.copy(),
-            "t": self.t.copy(),
-            "path": self.path.copy(),
-            "rng": self.rng.bit_generator.state,
+            "x": self.x[worlds].copy(),
+            "t": self.t[worlds].copy(),
+            "path": self.path[worlds].copy(),
+            "rng": [self.rngs[b].bit_generator.state for b in blocks],
         }
 
-    def set_state(self, state):
-        self.x, self.t, self.path = state["x"].copy(), state["t"].copy(), state["path"].copy()
-        self.rng.bit_generator.state = state["rng"]
+    def set_state(self, state, worlds=slice(None)):
+        self.x[worlds], self.t[worlds], self.path[worlds] = state["x"], state["t"], state["path"]
+        blocks = sorted({i // self.per_block for i in range(self.num_envs)[worlds]})
+        for b, rng_state in zip(blocks, state["rng"], strict=True):
+            self.rngs[b].bit_generator.state = rng_state
 
 
 def tiny_config(**overrides):

@@ -204,7 +204,7 @@ def test_report_shows_trajectories_of_the_given_policy_in_every_scenario(study):
     for scenario in outcomes.scenario:
         assert Image.open(folder / f"{scenario}.png").size[0] > 300
     assert Image.open(folder / "trajectories.png").size[0] > 1000
-    assert set(outcomes.outcome) <= {"goal", "collision", "timeout"}
+    assert set(outcomes.outcome) <= {"success", "collision", "timeout"}
     assert (outcomes.steps <= 200).all()  # the default step limit
 
 

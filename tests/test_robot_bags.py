@@ -120,7 +120,7 @@ def brute_scan(x: float, y: float, yaw: float) -> np.ndarray:
 
 def test_record_writes_the_turtlebot_topics(recorded):
     res, episode = recorded
-    assert res.outcome == episode.outcome == "goal"
+    assert res.outcome == episode.outcome == "success"
     T = len(episode.rewards)
     assert len(res.actions) == T > 5
     bag = read_bag(res.path)

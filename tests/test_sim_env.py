@@ -12,7 +12,8 @@ import sim
 from sim.config import EnvConfig
 from sim.scenario import parse_scenario
 
-STRAIGHT = 2  # index of w = 0 in the default action table
+STRAIGHT = 2  # index of w = 0 in the action table of FIVE
+FIVE = {"random_start": False, "linear_speeds": [0.15]}  # 5 actions, the scenario's start
 
 
 def _room(**extra):
@@ -35,7 +36,7 @@ def _run(env, actions):
 
 
 def test_goal_terminates_with_r2_100():
-    env = sim.NavEnv(_room(goal=[1.5, 1.5]))
+    env = sim.NavEnv(_room(goal=[1.5, 1.5]), config=FIVE)
     env.reset(seed=0)
     # d = 0.3 -> 0.225 -> 0.15 < 0.2
     k, reward, terminated, truncated, info = _run(env, [STRAIGHT] * 5)
@@ -51,7 +52,7 @@ def test_goal_terminates_with_r2_100():
 
 def test_collision_with_wall_static_and_moving_obstacles():
     # wall: x = 0.3 - 0.075 k is closer than the radius 0.105 to x = 0 at k = 3
-    env = sim.NavEnv(_room(start=[0.3, 1.5], start_heading=np.pi))
+    env = sim.NavEnv(_room(start=[0.3, 1.5], start_heading=np.pi), config=FIVE)
     env.reset(seed=0)
     k, reward, terminated, _, info = _run(env, [STRAIGHT] * 10)
     assert (k, terminated, info["collision"], info["goal"]) == (3, True, True, False)
@@ -59,7 +60,9 @@ def test_collision_with_wall_static_and_moving_obstacles():
         np.dot(info["reward_parts"], sim.RewardConfig().weights()) - 100.0
     )
     # static box from x = 1.5: 1.2 + 0.075 k is within 0.105 of it at k = 3
-    env = sim.NavEnv(_room(static=[{"type": "rect", "min": [1.5, 1.0], "max": [2.0, 2.0]}]))
+    env = sim.NavEnv(
+        _room(static=[{"type": "rect", "min": [1.5, 1.0], "max": [2.0, 2.0]}]), config=FIVE
+    )
     env.reset(seed=0)
     assert _run(env, [STRAIGHT] * 10)[0] == 3
     # a disc (r 0.1) coming at 0.1 m/s from x = 2.0 towards the still robot:
@@ -72,7 +75,8 @@ def test_collision_with_wall_static_and_moving_obstacles():
         "waypoints": [[2.0, 1.5], [0.5, 1.5]],
     }
     env = sim.NavEnv(
-        _room(moving=[disc]), config=EnvConfig(linear_speeds=[0.0], angular_rates=[0.0])
+        _room(moving=[disc]),
+        config=EnvConfig(random_start=False, linear_speeds=[0.0], angular_rates=[0.0]),
     )
     env.reset(seed=0)
     k, _, terminated, _, info = _run(env, [0] * 20)
@@ -109,8 +113,8 @@ def test_same_seed_same_trajectory_and_another_seed_differs():
 
 
 def test_batched_worlds_equal_single_worlds_stepped_separately():
-    # phases and speeds fixed: every episode of this scenario starts the same, so N single worlds
-    # driven by the same actions must reproduce the N batched worlds exactly, resets included
+    # random starts and LiDAR noise: N batched worlds in N blocks seeded 0..N-1 are N single
+    # worlds seeded 0..N-1, driven by the same actions, resets included, bit for bit
     scenario = _room(
         start=[0.4, 0.4],
         start_heading=0.7,
@@ -134,9 +138,10 @@ def test_batched_worlds_equal_single_worlds_stepped_separately():
         ],
     )
     n, steps = 5, 80
-    actions = np.random.default_rng(1).integers(0, 5, (steps, n))
-    batched = sim.BatchedNavEnv(scenario, n, seed=0)
-    singles = [sim.NavEnv(scenario) for _ in range(n)]
+    config = EnvConfig(lidar={"noise_std": 0.01}, random_start_goal_distance=0.5)
+    actions = np.random.default_rng(1).integers(0, 10, (steps, n))
+    batched = sim.BatchedNavEnv(scenario, n, config=config, seed=list(range(n)))
+    singles = [sim.NavEnv(scenario, config=config) for _ in range(n)]
     obs_b, _ = batched.reset()
     obs_s = np.array([e.reset(seed=i)[0] for i, e in enumerate(singles)])
     np.testing.assert_array_equal(obs_b, obs_s)
@@ -175,7 +180,7 @@ def test_get_state_set_state_continues_bit_identically():
 
 
 def test_autoreset_same_step_and_info():
-    env = sim.BatchedNavEnv("train", 16, seed=0)
+    env = sim.BatchedNavEnv("train", 16, config=FIVE, seed=0)
     assert env.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     assert env.single_observation_space.shape == (27,) and env.single_action_space.n == 5
     assert env.observation_space.shape == (16, 27) and env.action_space.shape == (16,)

@@ -77,7 +77,7 @@ def test_draws_stay_in_their_ranges():
             "phase": [0.25, 0.5],
         },
     )
-    params = mov.draw(np.random.default_rng(3), 500)
+    params = mov.draw(np.random.default_rng(3).random((4, mov.count, 500)))
     x0, y0, vx, vy = params[:, 0]
     assert ((x0 >= 1.2) & (x0 <= 2.8) & (y0 >= 1.2) & (y0 <= 1.8)).all()
     speed, heading = np.hypot(vx, vy), np.arctan2(vy, vx)

@@ -56,7 +56,7 @@ def test_distance_scale_multiplies_every_distance():
 def test_total_is_weighted_sum_plus_collision_penalty():
     cfg = RewardConfig(a1=0.1, a2=2.0, a3=0.3, a4=4.0, a5=0.5, collision_penalty=-50.0)
     parts = np.array([[1.0, 2.0, 3.0, 4.0, -1.0], [0.5, 0.0, -1.0, 0.0, -1.0]])
-    got = reward.total(parts, np.array([False, True]), cfg)
+    got = reward.total(parts, np.array([False, True]), cfg.weights(), cfg.collision_penalty)
     np.testing.assert_allclose(got, [0.1 + 4.0 + 0.9 + 16.0 - 0.5, 0.05 - 0.3 - 0.5 - 50.0])
 
 
@@ -75,8 +75,9 @@ def _box_room(range_max):
         linear_speeds=[0.15],
         angular_rates=[0.0],
         dt=0.5,
+        random_start=False,
     )
-    return sim.NavEnv(scenario, config=config)
+    return sim.NavEnv(scenario, config=config, reward=RewardConfig(detection_radius=None))
 
 
 def test_reward_parts_in_a_constructed_world():
