@@ -2,6 +2,7 @@
 
     .venv/bin/python bench/bench_agent.py                 # default budget (TrainBudget: 300k steps)
     .venv/bin/python bench/bench_agent.py --steps 50000   # shorter
+    .venv/bin/python bench/bench_agent.py --no-sb3 --no-baseline --set dqn.double=false  # a variant
 
 Prints:
 1. agent updates per second (batch 256, MLP 64-64) for one agent and packs of 8 and 32, with the
@@ -9,11 +10,14 @@ Prints:
 2. env steps per second of training collection (action selection, env step, replay; no updates);
 3. one training at the budget (reward weights of the issue's best prototype setting), its wall
    time and steps/s, and one 3 x 1000 evaluation on `test`, its wall time and success rate;
-4. a pack of 8 agents (8 seeds) trained together for the same steps: wall time per agent;
+4. a pack of 8 agents (8 seeds) trained together for the same steps, their worlds in one batched
+   env: wall time per agent and success over the 8 seeds; beside it the baseline, the same pack
+   with every agent's worlds stepped as an env of their own (``PerAgentEnvs``, how packs stepped
+   before), whose results must be bit-identical: the throughput ratio per agent;
 5. SB3 DQN on ``sim.NavEnv`` (DummyVecEnv of num_envs worlds, same lr, buffer, batch, gamma,
    exploration, learning starts, gradient steps per transition, grad clipping, Huber loss, net;
-   Polyak tau matched per env step, reward scaled the same) for the same steps, evaluated with
-   the same protocol; and the throughput ratio ours / SB3.
+   Polyak tau matched per env step, reward scaled the same) for the same steps and
+   ``--sb3-seeds`` seeds, evaluated with the same protocol; and the throughput ratio ours / SB3.
 """
 
 from __future__ import annotations
@@ -22,12 +26,15 @@ import argparse
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
-from agent.config import DQNConfig, TrainConfig, resolve_config
+import sim
+from agent.config import DQNConfig, TrainConfig, parse_set_options, resolve_config
 from agent.dqn import PackedDQN
+from agent.envs import batched_env
 from agent.evaluate import evaluate, greedy_policy
 from agent.network import QNetwork
 from agent.policy import POLICY_FILE
@@ -35,6 +42,40 @@ from agent.replay import ReplayBuffer
 from agent.train import train, train_many
 
 BEST = {"reward.a1": 0.5, "reward.a2": 20, "reward.a3": 0.01, "reward.a4": 2, "reward.a5": 0.1}
+
+
+class PerAgentEnvs:
+    """The baseline stepping of a pack: one ``sim.BatchedNavEnv`` per agent (block), stepped one
+    after another, behind the ``agent.envs.EnvFactory`` contract."""
+
+    def __init__(self, scenario, num_envs, config, rewards, seeds) -> None:
+        self.envs = [
+            sim.BatchedNavEnv(scenario, num_envs, config, r, s) for r, s in zip(rewards, seeds)
+        ]
+        self.per_block = num_envs
+        self.num_envs = num_envs * len(self.envs)
+        self.single_observation_space = self.envs[0].single_observation_space
+        self.single_action_space = self.envs[0].single_action_space
+
+    def reset(self) -> tuple[np.ndarray, dict]:
+        return np.concatenate([e.reset()[0] for e in self.envs]), {}
+
+    def step(self, actions: np.ndarray) -> tuple:
+        results = [e.step(a) for e, a in zip(self.envs, np.split(actions, len(self.envs)))]
+        obs, reward, terminated, truncated = (
+            np.concatenate(x) for x in zip(*(r[:4] for r in results))
+        )
+        info = {k: np.concatenate([r[4][k] for r in results]) for k in results[0][4]}
+        return obs, reward, terminated, truncated, info
+
+    def _env(self, worlds: slice) -> sim.BatchedNavEnv:
+        return self.envs[worlds.start // self.per_block]
+
+    def get_state(self, worlds: slice) -> dict:
+        return self._env(worlds).get_state()
+
+    def set_state(self, state: dict, worlds: slice) -> None:
+        self._env(worlds).set_state(state)
 
 
 def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, float]:
@@ -78,6 +119,15 @@ def bench_collection(config: TrainConfig, steps: int) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         result = train(cfg, tmp)
     return steps / float(result.log.wall_time.iloc[-1])
+
+
+def train_pack(config: TrainConfig, seeds: range, make_env=batched_env) -> tuple[float, list]:
+    """Train ``config`` with every seed in one pack; (training wall seconds, results)."""
+    configs = [resolve_config(config.model_dump(), {"seed": s}) for s in seeds]
+    with tempfile.TemporaryDirectory() as tmp:
+        results = train_many(configs, [Path(tmp) / str(s) for s in seeds], make_env=make_env)
+        weights = [torch.load(r.policy_path, weights_only=True) for r in results]
+    return float(results[0].log.wall_time.iloc[-1]), list(zip(results, weights))
 
 
 def sb3_train_and_evaluate(config: TrainConfig, steps: int) -> tuple[float, float]:
@@ -124,18 +174,10 @@ def sb3_train_and_evaluate(config: TrainConfig, steps: int) -> tuple[float, floa
     return wall, float(result.repeats.success_rate.mean())
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=TrainConfig().train.total_steps)
-    parser.add_argument(
-        "--no-sb3", action="store_true", help="skip the Stable-Baselines3 comparison"
-    )
-    parser.add_argument("--no-pack", action="store_true", help="skip the pack-of-8 training")
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    config = resolve_config({}, {**BEST, "train.total_steps": args.steps})
+def alone(config: TrainConfig, steps: int) -> tuple[float, float, Any]:
+    """Sections 1-3: updates, collection, one training and its evaluation; returns (training
+    wall seconds, env steps/s, evaluation)."""
     obs_dim, n_actions = config.env.lidar.n_beams + 3, len(config.env.action_table())
-
     print(
         "1. agent updates (sampling included), batch",
         config.dqn.batch_size,
@@ -150,7 +192,7 @@ def main() -> None:
             f"x{per_update[1] * agents / sec:.2f} per agent vs alone"
         )
 
-    collect = bench_collection(config, min(args.steps, 50_000))
+    collect = bench_collection(config, min(steps, 50_000))
     print(f"2. collection ({config.train.num_envs} worlds, no updates): {collect:,.0f} env steps/s")
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -162,44 +204,89 @@ def main() -> None:
         ev = evaluate(greedy_policy(net), config)
         eval_wall = time.perf_counter() - start
     train_wall = float(result.log.wall_time.iloc[-1])
-    ours_sps = args.steps / train_wall
     print(
-        f"3. one training, {args.steps:,} steps: {train_wall:.1f} s training "
-        f"({ours_sps:,.0f} env steps/s), "
-        f"{wall:.1f} s with writing and evaluation"
+        f"3. one training, {steps:,} steps: {train_wall:.1f} s training "
+        f"({steps / train_wall:,.0f} env steps/s), {wall:.1f} s with writing and evaluation"
     )
     print(
         f"   evaluation {config.eval.repeats} x {config.eval.episodes} on {config.scenario.eval}: "
         f"{eval_wall:.1f} s; {ev.summary()}"
     )
+    return train_wall, steps / train_wall, ev
 
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=TrainConfig().train.total_steps)
+    parser.add_argument(
+        "--no-sb3", action="store_true", help="skip the Stable-Baselines3 comparison"
+    )
+    parser.add_argument("--no-pack", action="store_true", help="skip the pack-of-8 training")
+    parser.add_argument(
+        "--no-baseline", action="store_true", help="skip the pack-of-8 baseline (per-agent envs)"
+    )
+    parser.add_argument(
+        "--pack-only", action="store_true", help="only the pack of 8 (and its baseline)"
+    )
+    parser.add_argument("--sb3-seeds", type=int, default=3, help="SB3 trainings (seeds 0..)")
+    parser.add_argument(
+        "--set", nargs="*", default=[], help="config overrides key=value (e.g. dqn.double=false)"
+    )
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    overrides = {**BEST, **parse_set_options(args.set), "train.total_steps": args.steps}
+    config = resolve_config({}, overrides)
+    print(f"config overrides: {overrides}")
+    train_wall = ours_sps = ev = None
+    if not args.pack_only:
+        train_wall, ours_sps, ev = alone(config, args.steps)
+
+    pack_wall = None
     if not args.no_pack:
-        configs = [resolve_config(config.model_dump(), {"seed": s}) for s in range(8)]
-        with tempfile.TemporaryDirectory() as tmp:
-            results = train_many(configs, [Path(tmp) / str(s) for s in range(8)])
-            pack_wall = float(results[0].log.wall_time.iloc[-1])
-        rates = [r.evaluation.repeats.success_rate.mean() for r in results]
+        pack_wall, packed = train_pack(config, range(8))
+        rates = [r.evaluation.repeats.success_rate.mean() for r, _ in packed]
         print(
-            f"4. pack of 8 agents, {args.steps:,} steps each: {pack_wall:.1f} s training = "
-            f"{pack_wall / 8:.1f} s per agent (x{train_wall * 8 / pack_wall:.2f} vs alone); "
-            f"success {np.mean(rates):.1f} +- {np.std(rates, ddof=1):.1f}% over 8 seeds"
+            f"4. pack of 8 agents, {args.steps:,} steps each, one batched env: {pack_wall:.1f} s "
+            f"training = {pack_wall / 8:.1f} s per agent"
+            + ("" if train_wall is None else f" (x{train_wall * 8 / pack_wall:.2f} vs alone)")
+            + f"; success {np.mean(rates):.1f} +- {np.std(rates, ddof=1):.1f}% over 8 seeds "
+            f"({', '.join(f'{r:.1f}' for r in rates)})",
+            flush=True,
         )
-
-    if not args.no_sb3:
-        sb3_wall, sb3_success = sb3_train_and_evaluate(config, args.steps)
-        sb3_sps = args.steps / sb3_wall
-        print(
-            f"5. SB3 DQN, {args.steps:,} steps: {sb3_wall:.1f} s ({sb3_sps:,.0f} env steps/s); "
-            f"success {sb3_success:.1f}%"
-        )
-        print(
-            f"   throughput ours / SB3: x{ours_sps / sb3_sps:.2f} alone"
-            + (
-                ""
-                if args.no_pack
-                else f", x{ours_sps * train_wall * 8 / pack_wall / sb3_sps:.2f} per agent in a pack"
+        if not args.no_baseline:
+            base_wall, baseline = train_pack(config, range(8), make_env=PerAgentEnvs)
+            same = all(
+                all(w1[k].equal(w2[k]) for k in w1) for (_, w1), (_, w2) in zip(packed, baseline)
             )
-            + f"; success ours {ev.repeats.success_rate.mean():.1f}% vs SB3 {sb3_success:.1f}%"
+            print(
+                f"   baseline, the same pack with one env per agent: {base_wall:.1f} s training = "
+                f"{base_wall / 8:.1f} s per agent; throughput per agent one env / per-agent envs: "
+                f"x{base_wall / pack_wall:.2f}; bit-identical policies: {same}"
+            )
+
+    if not args.no_sb3 and not args.pack_only:
+        runs = []
+        for seed in range(args.sb3_seeds):
+            cfg = resolve_config(config.model_dump(), {"seed": seed})
+            runs.append(sb3_train_and_evaluate(cfg, args.steps))
+            wall, rate = runs[-1]
+            print(f"   SB3 seed {seed}: {wall:.1f} s, success {rate:.1f}%", flush=True)
+        sb3_wall = float(np.mean([w for w, _ in runs]))
+        sb3_rates = [r for _, r in runs]
+        sb3_sps = args.steps / sb3_wall
+        spread = f" +- {np.std(sb3_rates, ddof=1):.1f}" if len(runs) > 1 else ""
+        print(
+            f"5. SB3 DQN, {args.steps:,} steps, {len(runs)} seeds: {sb3_wall:.1f} s each "
+            f"({sb3_sps:,.0f} env steps/s); success {np.mean(sb3_rates):.1f}{spread}%"
+        )
+        per_agent = (
+            ""
+            if pack_wall is None
+            else (f", x{ours_sps * train_wall * 8 / pack_wall / sb3_sps:.2f} per agent in a pack")
+        )
+        print(
+            f"   throughput ours / SB3: x{ours_sps / sb3_sps:.2f} alone{per_agent}; success ours "
+            f"(seed 0) {ev.repeats.success_rate.mean():.1f}% vs SB3 {np.mean(sb3_rates):.1f}%"
         )
 
 

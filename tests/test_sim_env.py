@@ -271,16 +271,57 @@ def test_gymnasium_env_checker_make_and_make_vec():
     assert picture.dtype == np.uint8 and picture.ndim == 3 and picture.shape[2] == 3
 
 
+def _success_rate(env, policy, episodes, seed):
+    obs, _ = env.reset(seed=seed)
+    wins = 0
+    for _ in range(episodes):
+        while True:
+            obs, _, terminated, truncated, info = env.step(policy(obs))
+            if terminated or truncated:
+                wins += info["goal"]
+                obs, _ = env.reset()
+                break
+    return wins / episodes
+
+
 def test_works_unchanged_with_stable_baselines3_dqn():
     from stable_baselines3 import DQN
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
-    env = sim.NavEnv("train")
-    sb3_check(env)
-    model = DQN("MlpPolicy", env, learning_starts=50, buffer_size=500, seed=0, device="cpu")
-    model.learn(200)
-    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
-    assert env.action_space.contains(int(action))
+    sb3_check(sim.NavEnv("train"))
+    # a 2 m corridor 0.6 m wide, headings jittered by up to 0.15 rad: the goal needs about
+    # seven straight steps, which random play (three turn rates) rarely strings together
+    corridor = _room(arena={"width": 2.0, "height": 0.6}, start=[0.3, 0.3], goal=[1.7, 0.3])
+    config = EnvConfig(
+        random_start=False,
+        heading_jitter=0.15,
+        linear_speeds=[0.22],
+        angular_rates=[-1.5, 0.0, 1.5],
+        max_steps=25,
+    )
+    progress = {"a1": 0.0, "a2": 10.0, "a3": 0.0, "a4": 0.0, "a5": 0.1}
+    env = sim.NavEnv(corridor, config=config, reward=progress)
+    model = DQN(
+        "MlpPolicy",
+        env,
+        learning_starts=100,
+        buffer_size=2000,
+        target_update_interval=100,
+        exploration_fraction=0.5,
+        learning_rate=1e-3,
+        train_freq=1,
+        batch_size=32,
+        policy_kwargs={"net_arch": [32]},
+        seed=0,
+        device="cpu",
+    )
+    model.learn(1500)
+    rng = np.random.default_rng(0)
+    random_play = _success_rate(env, lambda obs: int(rng.integers(3)), 30, seed=1)
+    learned = _success_rate(
+        env, lambda obs: int(model.predict(obs, deterministic=True)[0]), 30, seed=1
+    )
+    assert random_play <= 0.2 and learned >= 0.8, (random_play, learned)
 
 
 def test_action_set_must_respect_the_robot_limits():

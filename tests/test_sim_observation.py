@@ -5,6 +5,7 @@ import numpy as np
 import sim
 from sim import observation
 from sim.config import EnvConfig
+from sim.scenario import parse_scenario
 
 
 def test_build_from_a_raw_scan():
@@ -26,15 +27,39 @@ def test_build_from_a_raw_scan():
     np.testing.assert_allclose(far[:, 4:], [[1.0, 0.0, -1.0], [0.0, -1.0, 0.0]], atol=1e-7)
 
 
-def test_env_observation_is_built_from_its_state():
-    env = sim.BatchedNavEnv("train", 4, seed=0)
-    obs, _ = env.reset()
-    w = env.worlds
-    bearing = np.arctan2(env.scenario.goal[1] - w.y, env.scenario.goal[0] - w.x) - w.theta
-    expected = observation.build(
-        env.ranges, w.goal_distance, bearing, 0.12, 3.5, env.config.goal_distance_max
+def test_env_observation_matches_one_built_by_hand():
+    # a 2 x 2 m room, the robot at (1.0, 0.5) facing east, the goal at (1.0, 1.7), four beams
+    # (east, north, west, south); a disc of radius 0.1 parked 0.6 m west of the robot
+    scenario = parse_scenario(
+        {
+            "arena": {"width": 2.0, "height": 2.0},
+            "start": [1.0, 0.5],
+            "start_heading": 0.0,
+            "goal": [1.0, 1.7],
+            "moving": [
+                {
+                    "type": "patrol",
+                    "radius": 0.1,
+                    "speed": 0.0,
+                    "phase": 0.0,
+                    "waypoints": [[0.4, 0.5], [0.4, 0.6]],
+                }
+            ],
+        }
     )
-    np.testing.assert_array_equal(obs, expected)
+    config = EnvConfig(
+        lidar={"n_beams": 4}, linear_speeds=[0.15], angular_rates=[0.0], random_start=False
+    )
+    env = sim.NavEnv(scenario, config=config)
+    obs, _ = env.reset(seed=0)
+    # ranges / 3.5; distance 1.2 / 6; the goal straight left of the robot: sin 1, cos 0
+    expected = [1.0 / 3.5, 1.5 / 3.5, 0.5 / 3.5, 0.5 / 3.5, 0.2, 1.0, 0.0]
+    np.testing.assert_allclose(obs, expected, rtol=1e-6, atol=1e-7)
+    obs, *_ = env.step(0)  # 0.075 m east
+    d, bearing = np.hypot(0.075, 1.2), np.arctan2(1.2, -0.075)
+    ranges = [0.925, 1.5, 0.575, 0.5]
+    expected = [*(np.array(ranges) / 3.5), d / 6.0, np.sin(bearing), np.cos(bearing)]
+    np.testing.assert_allclose(obs, expected, rtol=1e-6, atol=1e-7)
 
 
 def test_noise_on_beams_with_a_return_only():
