@@ -226,7 +226,7 @@ def main() -> None:
         "--no-baseline", action="store_true", help="skip the pack-of-8 baseline (per-agent envs)"
     )
     parser.add_argument(
-        "--pack-only", action="store_true", help="only the pack of 8 (and its baseline)"
+        "--pack-only", action="store_true", help="skip sections 1-3 (updates, collection, alone)"
     )
     parser.add_argument("--sb3-seeds", type=int, default=3, help="SB3 trainings (seeds 0..)")
     parser.add_argument(
@@ -264,7 +264,7 @@ def main() -> None:
                 f"x{base_wall / pack_wall:.2f}; bit-identical policies: {same}"
             )
 
-    if not args.no_sb3 and not args.pack_only:
+    if not args.no_sb3:
         runs = []
         for seed in range(args.sb3_seeds):
             cfg = resolve_config(config.model_dump(), {"seed": seed})
@@ -279,15 +279,10 @@ def main() -> None:
             f"5. SB3 DQN, {args.steps:,} steps, {len(runs)} seeds: {sb3_wall:.1f} s each "
             f"({sb3_sps:,.0f} env steps/s); success {np.mean(sb3_rates):.1f}{spread}%"
         )
-        per_agent = (
-            ""
-            if pack_wall is None
-            else (f", x{ours_sps * train_wall * 8 / pack_wall / sb3_sps:.2f} per agent in a pack")
-        )
-        print(
-            f"   throughput ours / SB3: x{ours_sps / sb3_sps:.2f} alone{per_agent}; success ours "
-            f"(seed 0) {ev.repeats.success_rate.mean():.1f}% vs SB3 {np.mean(sb3_rates):.1f}%"
-        )
+        ours = [] if ours_sps is None else [f"x{ours_sps / sb3_sps:.2f} alone"]
+        if pack_wall is not None:
+            ours.append(f"x{args.steps * 8 / pack_wall / sb3_sps:.2f} per agent in a pack of 8")
+        print(f"   throughput ours / SB3: {', '.join(ours)}")
 
 
 if __name__ == "__main__":

@@ -166,7 +166,7 @@ def test_rollout_draws_trajectories(trained, doe_here, tmp_path):
     code, stdout, err = doe_here(
         "rollout", "oracle", "--scenario", "train", "--out", tmp_path / "oracle.png"
     )
-    assert code == 0 and "goal in" in stdout, err
+    assert code == 0 and "success in" in stdout, err
     code, _, err = doe_here("rollout", out, "--out", tmp_path / "roll.jpg")
     assert code == 2 and "--out" in err and not (tmp_path / "roll.jpg").exists()
 
