@@ -63,7 +63,7 @@ def show_command(
     trajectories = []
     if gif:
         gif_path = out.with_suffix(".gif")
-        env = NavEnv(scenario)
+        env = NavEnv(scenario, config={"random_start": False})  # from the scenario start
         episode = record_episode(env, toward_goal(env), seed=seed)
         trajectories = [episode.poses]
         with Progress(console=console, transient=True) as progress:

@@ -54,8 +54,8 @@ from doe.design.factorial import (
     run_plan,
 )
 from doe.design.seeding import StudyStream
+from navdoe.config import StrictModel
 from navdoe.errors import InputError
-from sim.config import StrictModel
 from sim.scenario import load_scenario
 
 RESERVED_COLUMNS = {"std_order", "run_order", "block", "center_point", "seed", "repeat", "point",
