@@ -18,11 +18,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from agent.config import TrainConfig
 from agent.evaluate import EvalResult, ProgressFn, evaluate
+from nav.planner import free_space_cost
 from navdoe.errors import InputError
 from sim import kinematics
 from sim.config import EnvConfig
@@ -89,44 +88,20 @@ class DWA:
 
 
 class GridMap:
-    """The free-space distance to the goal on a grid of the static map: 8-neighbour Dijkstra over
-    the cells whose centre is at least ``radius`` from every static surface."""
+    """The free-space distance to the goal on a grid of the static map: Dijkstra
+    (``nav.planner``, 16 neighbours) over the cells whose centre is at least ``radius`` from
+    every static surface."""
 
     def __init__(self, scenario: Any, radius: float, cell: float = 0.02) -> None:
-        self.cell = cell
-        nx, ny = int(np.ceil(scenario.width / cell)), int(np.ceil(scenario.height / cell))
-        cx, cy = (np.arange(nx) + 0.5) * cell, (np.arange(ny) + 0.5) * cell
-        self.shape = (ny, nx)
-        free = scenario.geometry.clearance(cx[None, :], cy[:, None]) >= radius
-        gi, gj = self._cell(scenario.goal[0], scenario.goal[1])
-        free[gi, gj] = True
-        idx = np.arange(nx * ny).reshape(ny, nx)
-        rows, cols, costs = [], [], []
-        for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            i, j = np.meshgrid(
-                np.arange(max(0, -di), ny - max(0, di)),
-                np.arange(max(0, -dj), nx - max(0, dj)),
-                indexing="ij",
-            )
-            ok = free[i, j] & free[i + di, j + dj]
-            rows.append(idx[i, j][ok])
-            cols.append(idx[i + di, j + dj][ok])
-            costs.append(np.full(ok.sum(), cell * np.hypot(di, dj)))
-        r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(costs)
-        graph = coo_matrix((w, (r, c)), shape=(nx * ny, nx * ny)).tocsr()
-        dist = dijkstra(graph, directed=False, indices=idx[gi, gj])
+        self.graph, free = free_space_cost(scenario, radius, cell)
+        goal = self.graph.cells(scenario.goal[0], scenario.goal[1])
+        dist, _ = self.graph.search(free[None], np.atleast_1d(goal))
         self.unreachable = 10.0 * (scenario.width + scenario.height)
-        self.cost_to_go = np.where(np.isfinite(dist), dist, self.unreachable).reshape(ny, nx)
-
-    def _cell(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ny, nx = self.shape
-        i = np.clip((np.asarray(y) / self.cell).astype(np.intp), 0, ny - 1)
-        j = np.clip((np.asarray(x) / self.cell).astype(np.intp), 0, nx - 1)
-        return i, j
+        self.cost_to_go = np.where(np.isfinite(dist[0]), dist[0], self.unreachable)
 
     def cost(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Free-space distance to the goal from points (nearest cell; unreachable: large)."""
-        return self.cost_to_go[self._cell(x, y)]
+        return self.cost_to_go[self.graph.cells(x, y)]
 
 
 @dataclass

@@ -17,6 +17,7 @@ from pydantic import (
     model_validator,
 )
 
+from nav.config import NavConfig
 from navdoe.errors import InputError
 from sim.config import EnvConfig, RewardConfig, StrictModel
 
@@ -80,10 +81,22 @@ class TrainBudget(StrictModel):
 
 
 class EvalConfig(StrictModel):
-    """The evaluation protocol: ``repeats`` independent repeats of ``episodes`` greedy episodes."""
+    """The evaluation protocol: ``repeats`` independent repeats of ``episodes`` greedy episodes,
+    from the scenario's start with the randomness a real robot has (so that a static maze gives a
+    proportion, not 0 or 100 %): a start placed by hand within a few centimetres and degrees of
+    its mark, and the LDS-01's range noise (sigma about 0.01 m)."""
 
     episodes: PositiveInt = 1000
     repeats: PositiveInt = 3
+    start_jitter: float = Field(
+        0.05, ge=0, description="start uniform in a disc of this radius (m)"
+    )
+    heading_jitter: float = Field(
+        0.087, ge=0, description="start heading offset uniform in [-h, h] (rad; 0.087 = 5 deg)"
+    )
+    lidar_noise: float = Field(
+        0.01, ge=0, description="Gaussian LiDAR range noise sigma during evaluation (m)"
+    )
 
 
 class TrainConfig(StrictModel):
@@ -96,6 +109,7 @@ class TrainConfig(StrictModel):
     dqn: DQNConfig = Field(default_factory=DQNConfig)
     train: TrainBudget = Field(default_factory=TrainBudget)
     eval: EvalConfig = Field(default_factory=EvalConfig)
+    nav: NavConfig = Field(default_factory=NavConfig)
 
     @model_validator(mode="after")
     def _buffer_holds_one_step(self) -> TrainConfig:

@@ -22,7 +22,10 @@ from agent.config import TrainConfig
 from agent.envs import EnvFactory, batched_env
 from agent.network import QNetwork
 from agent.seeding import Stream, derive_seed
+from nav import navigated, shortest_path_length
 from navdoe.atomic import write_with
+from sim.config import EnvConfig
+from sim.vector_env import WorldArrays
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
 """``(obs (N, D), env) -> actions (N,)``; the env is there for privileged planners."""
@@ -31,6 +34,9 @@ ProgressFn = Callable[[str, int, int], None]
 """``(phase, done, total)``: called as long work advances (phase ``"train"`` or ``"evaluate"``)."""
 
 OUTCOMES = ("success", "collision", "timeout")
+SPL_CELL = 0.02  # m, grid of the shortest paths that SPL divides by
+METRICS = ("time_to_goal", "spl", "min_clearance", "smoothness")
+"""Navigation metrics per episode (episodes.csv) and their means per repeat (eval.csv)."""
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -80,18 +86,52 @@ class EvalResult:
         return f"success {', '.join(parts)}; mean {self.repeats.success_rate.mean():.1f}%"
 
 
+def spl(success: np.ndarray, shortest: np.ndarray, driven: np.ndarray) -> np.ndarray:
+    """Success weighted by path length (Anderson et al. 2018) per episode:
+    ``S * l / max(p, l)`` with ``l`` the shortest path and ``p`` the path driven."""
+    shortest, driven = np.asarray(shortest, np.float64), np.asarray(driven, np.float64)
+    longest = np.maximum(driven, shortest)
+    ratio = np.divide(shortest, longest, out=np.ones_like(longest), where=longest > 0)
+    return np.where(success, ratio, 0.0)
+
+
+def clearance(env: WorldArrays) -> np.ndarray:
+    """(N,) distance from each robot's disc to the nearest wall, obstacle or moving disc (m)."""
+    pose, radius = env.robot_pose, env.config.robot.radius
+    gap = env.scenario.geometry.clearance(pose[:, 0], pose[:, 1])
+    if len(env.obstacle_radii):
+        d = np.hypot(*(env.obstacle_positions - pose[:, None, :2]).transpose(2, 0, 1))
+        gap = np.minimum(gap, (d - env.obstacle_radii).min(axis=1))
+    return gap - radius
+
+
 def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dict[str, np.ndarray]:
     """Step ``env`` until each of its ``num_envs`` worlds has ended its first episode.
 
-    Returns per world ``outcome`` (index into OUTCOMES), ``steps`` and ``path_length``.
+    Returns per world ``outcome`` (index into OUTCOMES), ``steps`` and ``path_length``; in a
+    ``sim`` env also ``time_to_goal`` (s; NaN unless a success), ``shortest`` (the shortest path
+    from the start, robot disc inflated, m), ``spl``, ``min_clearance`` (m, over the poses before
+    the last step; 0 at a collision) and ``smoothness`` (mean |change of angular rate| per step,
+    rad/s, from rest).
     """
     obs, _ = env.reset()
     finished = np.zeros(num_envs, bool)
     outcome = np.zeros(num_envs, np.int64)
     steps = np.zeros(num_envs, np.int64)
     path = np.zeros(num_envs, np.float64)
+    world = isinstance(env, WorldArrays)
+    if world:
+        turn_rate = env.action_table[:, 1]
+        last_turn, turn_change = np.zeros(num_envs), np.zeros(num_envs)
+        min_clear = clearance(env)
+        start = env.robot_pose
     for _ in range(max_steps + 1):
-        obs, _, terminated, truncated, info = env.step(policy(obs, env))
+        actions = policy(obs, env)
+        if world:
+            turn = turn_rate[actions]
+            turn_change += np.where(finished, 0.0, np.abs(turn - last_turn))
+            last_turn = turn
+        obs, _, terminated, truncated, info = env.step(actions)
         ended = (terminated | truncated) & ~finished
         if ended.any():
             outcome[ended] = np.select([info["goal"][ended], info["collision"][ended]], [0, 1], 2)
@@ -99,8 +139,46 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
             path[ended] = info["episode_path_length"][ended]
             finished |= ended
         if finished.all():
-            return {"outcome": outcome, "steps": steps, "path_length": path}
-    raise RuntimeError(f"{(~finished).sum()} worlds did not end within max_steps={max_steps}")
+            break
+        if world:
+            going = np.flatnonzero(~finished)
+            min_clear[going] = np.minimum(min_clear[going], clearance(env)[going])
+    else:
+        raise RuntimeError(f"{(~finished).sum()} worlds did not end within max_steps={max_steps}")
+    res = {"outcome": outcome, "steps": steps, "path_length": path}
+    if world:
+        cfg, success = env.config, outcome == 0
+        shortest = shortest_path_length(
+            env.scenario, cfg.robot.radius, start[:, 0], start[:, 1], cfg.goal_radius, SPL_CELL
+        )
+        res |= {
+            "time_to_goal": np.where(success, steps * cfg.dt, np.nan),
+            "shortest": shortest,
+            "spl": spl(success, shortest, path),
+            "min_clearance": np.where(outcome == 1, 0.0, min_clear),
+            "smoothness": turn_change / np.maximum(steps, 1),
+        }
+    return res
+
+
+def _mean(values: np.ndarray) -> float:
+    """Mean of the finite values (NaN if there is none)."""
+    finite = values[np.isfinite(values)]
+    return float(finite.mean()) if len(finite) else float("nan")
+
+
+def eval_env_config(config: TrainConfig) -> EnvConfig:
+    """The worlds of the protocol: the scenario's start with ``config.eval``'s jitter and noise."""
+    ev = config.eval
+    lidar = config.env.lidar.model_copy(update={"noise_std": ev.lidar_noise})
+    return config.env.model_copy(
+        update={
+            "random_start": False,
+            "start_jitter": ev.start_jitter,
+            "heading_jitter": ev.heading_jitter,
+            "lidar": lidar,
+        }
+    )
 
 
 def evaluate(
@@ -115,13 +193,15 @@ def evaluate(
     torch.set_num_threads(1)
     scenario = scenario or config.scenario.eval
     n, repeats = config.eval.episodes, config.eval.repeats
-    env_config = config.env.model_copy(update={"random_start": False})
+    env_config = eval_env_config(config)
+    act = navigated(policy, config.nav)
     rows, episodes = [], []
     for r in range(repeats):
         env = make_env(
             scenario, n, env_config, config.reward, derive_seed(config.seed, Stream.EVAL_ENV, r)
         )
-        res = run_episodes(policy, env, n, config.env.max_steps)
+        res = run_episodes(act(env), env, n, config.env.max_steps)
+        metrics = {k: res.get(k, np.full(n, np.nan)) for k in METRICS}
         counts = np.bincount(res["outcome"], minlength=3)
         low, high = wilson_interval(int(counts[0]), n)
         rows.append(
@@ -134,6 +214,7 @@ def evaluate(
                 "success_rate": 100.0 * counts[0] / n,
                 "wilson_low": 100.0 * low,
                 "wilson_high": 100.0 * high,
+                **{f"mean_{k}" if k != "spl" else k: _mean(v) for k, v in metrics.items()},
             }
         )
         episodes.append(
@@ -144,6 +225,7 @@ def evaluate(
                     "outcome": np.asarray(OUTCOMES)[res["outcome"]],
                     "steps": res["steps"],
                     "path_length": res["path_length"],
+                    **metrics,
                 }
             )
         )

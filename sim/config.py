@@ -70,6 +70,12 @@ class EnvConfig(StrictModel):
         description="free space around the robot's disc at reset, from static obstacles "
         "(random starts) and from moving obstacles (every start) (m)",
     )
+    start_jitter: float = Field(
+        0.0, ge=0, description="fixed starts: position uniform in a disc of this radius (m)"
+    )
+    heading_jitter: float = Field(
+        0.0, ge=0, description="fixed starts: heading offset uniform in [-h, h] (rad)"
+    )
     random_start_goal_distance: float = Field(
         1.0, ge=0, description="a random start is at least this far from the goal (m)"
     )

@@ -321,9 +321,18 @@ class Worlds:
                 ok = sc.geometry.clearance(px, py) >= r + margin
                 ok &= np.hypot(sc.goal[0] - px, sc.goal[1] - py) >= cfg.random_start_goal_distance
                 ok &= sc.is_reachable(px, py)
-            else:
+            else:  # the scenario's start, jittered in a disc and in heading
                 px, py, pth = (np.full(n, v) for v in sc.start)
                 ok = np.ones(n, dtype=bool)
+                if cfg.start_jitter or cfg.heading_jitter:
+                    u = rng.random((n, 3))
+                    rho, phi = cfg.start_jitter * np.sqrt(u[:, 0]), 2.0 * np.pi * u[:, 1]
+                    px, py = px + rho * np.cos(phi), py + rho * np.sin(phi)
+                    pth = kinematics.wrap_angle(pth + cfg.heading_jitter * (2.0 * u[:, 2] - 1))
+                    # as clear as a random start, or as the scenario's start if that is tighter
+                    need = min(r + margin, float(sc.geometry.clearance(*sc.start[:2])))
+                    ok = sc.geometry.clearance(px, py) >= need
+                    ok &= sc.is_reachable(px, py)
             prm = sc.moving.draw(rng, n)
             p = sc.moving.positions(prm, 0.0)
             if sc.moving.count:

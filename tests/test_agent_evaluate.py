@@ -6,7 +6,9 @@ import pytest
 from statsmodels.stats.proportion import proportion_confint
 from test_agent_train import Corridor, tiny_config
 
-from agent.evaluate import evaluate, wilson_interval
+import sim
+from agent.config import TrainConfig, resolve_config
+from agent.evaluate import eval_env_config, evaluate, wilson_interval
 
 
 def test_wilson_interval_known_values():
@@ -70,3 +72,22 @@ def test_evaluation_is_a_function_of_the_seed():
     c = evaluate(constant(2), tiny_config(seed=5), make_env=Corridor)
     assert a.episodes.equals(b.episodes)
     assert not a.episodes.path_length.equals(c.episodes.path_length)
+
+
+def test_evaluation_starts_are_jittered_within_the_configured_disc_and_angle():
+    config = resolve_config({}, {"eval.start_jitter": 0.05, "eval.heading_jitter": 0.1})
+    env_config = eval_env_config(config)
+    assert env_config.lidar.noise_std == config.eval.lidar_noise and not env_config.random_start
+    env = sim.BatchedNavEnv("E1-1", num_envs=500, config=env_config, seed=0)
+    env.reset()
+    start = env.scenario.start
+    pose = env.robot_pose
+    offset = np.hypot(pose[:, 0] - start[0], pose[:, 1] - start[1])
+    turn = (pose[:, 2] - start[2] + np.pi) % (2 * np.pi) - np.pi
+    assert offset.max() <= 0.05 and offset.max() > 0.04 and offset.min() < 0.01
+    assert np.abs(turn).max() <= 0.1 + 1e-12 and np.abs(turn).max() > 0.09
+    # no jitter: every start is the scenario's
+    plain = sim.BatchedNavEnv("E1-1", num_envs=3, config=TrainConfig().env.model_copy(
+        update={"random_start": False}), seed=0)
+    plain.reset()
+    np.testing.assert_array_equal(plain.robot_pose, np.tile(start, (3, 1)))

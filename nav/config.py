@@ -1,0 +1,31 @@
+"""The navigator's settings (config keys ``nav.*``)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, PositiveFloat, PositiveInt
+
+from sim.config import StrictModel
+
+
+class NavConfig(StrictModel):
+    """Global planning around the local policy: ``planner: none`` hands the policy the goal
+    (a reactive agent); ``planner: map`` plans over the occupancy map built online and hands it
+    a waypoint ``lookahead`` metres along the path."""
+
+    planner: Literal["none", "map"] = Field("none", description="none | map")
+    resolution: PositiveFloat = Field(0.05, description="cell size of the occupancy map (m)")
+    lookahead: PositiveFloat = Field(0.5, description="waypoint distance along the path (m)")
+    replan_every: PositiveInt = Field(
+        10, description="steps between replans (and at once when the path is blocked)"
+    )
+    clear_range: float = Field(
+        1.5, ge=0, description="beams mark the cells they pass through free up to this range (m)"
+    )
+    safety_margin: float = Field(
+        0.15, ge=0, description="paths prefer this clearance beyond the robot's radius (m)"
+    )
+    safety_cost: float = Field(
+        2.0, ge=0, description="extra cost per metre next to the radius, 0 at the margin"
+    )

@@ -1,0 +1,160 @@
+"""The navigator: online map + global planner around a local policy, for N worlds at once.
+
+Every step it adds each world's scan (at its odometry pose) to that world's occupancy map,
+replans the worlds whose path is stale (a new episode, ``replan_every`` steps since the last
+plan, or a newly seen obstacle on the path ahead), and hands the local policy the observation
+with the goal replaced by a waypoint ``lookahead`` metres along the path. Planning is one
+block-diagonal Dijkstra over the replanning worlds' grids (``nav.planner.GridGraph.search``);
+the cost of a cell grows near obstacles seen occupied, and cells within the robot's radius of
+one are blocked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from nav.config import NavConfig
+from nav.occupancy import OccupancyMap
+from nav.planner import GridGraph
+from sim.lidar import beam_angles
+
+BLOCKED_COST = 1e3  # cost of a cell within the robot's radius of an obstacle: crossed only if
+# no other way is known (a robot already that close to a wall, a map that seems closed)
+
+Policy = Callable[[np.ndarray, Any], np.ndarray]
+
+
+class Navigator:
+    """Wraps a local ``policy(obs, env) -> actions`` for the worlds of ``env`` (a
+    ``sim.BatchedNavEnv`` or ``sim.NavEnv``): the policy sees a waypoint in place of the goal.
+
+    Attributes for pictures and checks (world index first): ``map.occupied`` (N, H * W),
+    ``path`` (N, P, 2) the planned paths (m), ``waypoint`` (N, 2), ``replans`` (N,) counts.
+    """
+
+    def __init__(self, policy: Policy, config: NavConfig, env: Any) -> None:
+        self.policy, self.config = policy, config
+        cfg, sc = env.config, env.scenario
+        res = config.resolution
+        shape = (int(np.ceil(sc.height / res)), int(np.ceil(sc.width / res)))
+        self.graph = GridGraph(shape, res)
+        self.map = OccupancyMap(
+            env.num_envs,
+            self.graph,
+            beam_angles(cfg.lidar.n_beams),
+            cfg.lidar.range_max,
+            config.clear_range,
+        )
+        self.goal = np.asarray(sc.goal, dtype=np.float64)
+        self.goal_cell = int(self.graph.cells(self.goal[0], self.goal[1]))
+        self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
+        self.blocked_radius = cfg.robot.radius + res / 2  # a hit lies anywhere in its cell
+        n, self.max_cells = env.num_envs, 2 * (shape[0] + shape[1])
+        self.path = np.zeros((n, self.max_cells, 2))
+        self._arc = np.zeros((n, self.max_cells))  # arc length along each path (m)
+        self._progress = np.zeros(n, dtype=np.intp)  # path index nearest the robot
+        self._since = np.zeros(n, dtype=np.int64)  # steps since the last plan
+        self.waypoint = np.zeros((n, 2))
+        self.replans = np.zeros(n, dtype=np.int64)
+        x, y = self.graph.centres(np.arange(self.graph.size))
+        self._border = np.minimum.reduce([x, y, sc.width - x, sc.height - y])  # arena walls
+        self._window = int(np.ceil(2 * config.lookahead / res)) + 2  # path points checked
+
+    def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """Actions of the local policy for the observations with the goal replaced."""
+        return self.policy(self.rewrite(obs, env), env)
+
+    def rewrite(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal
+        distance and bearing of each world replaced by those of its waypoint."""
+        pose, steps = env.robot_pose, env.episode_steps
+        fresh = steps == 0
+        if fresh.any():
+            self.map.clear(np.flatnonzero(fresh))
+        every = np.arange(len(pose))
+        hit_pos, hit_cells = self.map.update(every, pose, env.ranges)
+        self._since += 1
+        replan = fresh | (self._since >= self.config.replan_every)
+        replan[np.unique(hit_pos[self._on_path(hit_pos, hit_cells)])] = True
+        if replan.any():
+            self._plan(np.flatnonzero(replan), pose)
+        self._advance(pose)
+        out = obs.copy()
+        dx, dy = self.waypoint[:, 0] - pose[:, 0], self.waypoint[:, 1] - pose[:, 1]
+        bearing = np.arctan2(dy, dx) - pose[:, 2]
+        b = self.n_beams
+        out[:, b] = np.minimum(np.hypot(dx, dy) / self.goal_distance_max, 1.0)
+        out[:, b + 1], out[:, b + 2] = np.sin(bearing), np.cos(bearing)
+        return out
+
+    def _cost(self, idx: np.ndarray) -> np.ndarray:
+        """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
+        toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it."""
+        cfg, (h, w) = self.config, self.graph.shape
+        occupied = self.map.occupied[idx].reshape(len(idx), h, w)
+        # distance to the nearest occupied cell of the same world (the huge spacing along the
+        # world axis keeps worlds apart; a world with no occupied cell gets a huge distance)
+        dist = ndimage.distance_transform_edt(
+            ~occupied, sampling=(1e9, self.graph.cell, self.graph.cell)
+        ).reshape(len(idx), -1)
+        dist = np.minimum(dist, self._border[None] + self.graph.cell / 2)
+        margin = max(cfg.safety_margin, 1e-9)
+        near = np.clip((self.blocked_radius + margin - dist) / margin, 0.0, 1.0)
+        return np.where(dist < self.blocked_radius, BLOCKED_COST, 1.0 + cfg.safety_cost * near)
+
+    def _plan(self, idx: np.ndarray, pose: np.ndarray) -> None:
+        """New paths for worlds ``idx`` from their robots' cells to the goal."""
+        cost = self._cost(idx)
+        start = self.graph.cells(pose[idx, 0], pose[idx, 1])
+        cost[np.arange(len(idx)), start] = 1.0  # the robot stands where it stands
+        _, nxt = self.graph.search(cost, np.full(len(idx), self.goal_cell))
+        cells = self.graph.trace(nxt, start, self.max_cells)
+        px, py = self.graph.centres(cells)
+        at_goal = cells == self.goal_cell  # the path ends exactly at the goal
+        px[at_goal], py[at_goal] = self.goal[0], self.goal[1]
+        path = np.stack([px, py], axis=-1)
+        path[:, 0] = pose[idx, :2]
+        self.path[idx] = path
+        seg = np.hypot(*np.diff(path, axis=1).transpose(2, 0, 1))
+        self._arc[idx] = np.concatenate([np.zeros((len(idx), 1)), np.cumsum(seg, axis=1)], axis=1)
+        self._progress[idx] = 0
+        self._since[idx] = 0
+        self.replans[idx] += 1
+
+    def _ahead(self, idx: np.ndarray) -> np.ndarray:
+        """Indices (k, window) of the path points ahead of the robots of worlds ``idx``."""
+        return np.minimum(self._progress[idx, None] + np.arange(self._window), self.max_cells - 1)
+
+    def _on_path(self, pos: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Which newly occupied cells (in worlds ``pos``) block the path ahead of their robot."""
+        if not len(pos):
+            return np.zeros(0, dtype=bool)
+        ahead = self._ahead(pos)
+        pts = self.path[pos[:, None], ahead]  # (Q, window, 2)
+        cx, cy = self.graph.centres(cells)
+        gap = np.hypot(pts[..., 0] - cx[:, None], pts[..., 1] - cy[:, None])
+        return (gap[:, 1:] < self.blocked_radius).any(axis=1)
+
+    def _advance(self, pose: np.ndarray) -> None:
+        """Move each world's progress to its path point nearest the robot (never back) and put
+        its waypoint ``lookahead`` metres further along the path."""
+        rows = np.arange(len(pose))
+        ahead = self._ahead(rows)
+        pts = self.path[rows[:, None], ahead]
+        gap = np.hypot(pts[..., 0] - pose[:, 0:1], pts[..., 1] - pose[:, 1:2])
+        self._progress = ahead[rows, gap.argmin(axis=1)]
+        target = self._arc[rows, self._progress] + self.config.lookahead
+        k = np.minimum((self._arc < target[:, None]).sum(axis=1), self.max_cells - 1)
+        self.waypoint = self.path[rows, k]
+
+
+def navigated(policy: Policy, config: NavConfig) -> Callable[[Any], Policy]:
+    """A factory of the policy to evaluate in an env: ``policy`` itself for ``planner: none``,
+    else a fresh :class:`Navigator` around it (one per env: it holds that env's maps)."""
+    if config.planner == "none":
+        return lambda env: policy
+    return lambda env: Navigator(policy, config, env)
