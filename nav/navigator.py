@@ -25,6 +25,8 @@ from sim.lidar import beam_angles
 BLOCKED_COST = 1e3  # cost of a cell within the robot's radius of an obstacle: crossed only if
 # no other way is known (a robot already that close to a wall, a map that seems closed)
 
+SEARCH_SLACK = 1.5  # a replan searches up to this times the last plan's cost to go (+ 1 m)
+
 Policy = Callable[[np.ndarray, Any], np.ndarray]
 
 
@@ -60,6 +62,7 @@ class Navigator:
         self._since = np.zeros(n, dtype=np.int64)  # steps since the last plan
         self.waypoint = np.zeros((n, 2))
         self.replans = np.zeros(n, dtype=np.int64)
+        self._cost_to_go = np.full(n, np.inf)  # the robot's cost to go at its last plan
         x, y = self.graph.centres(np.arange(self.graph.size))
         self._border = np.minimum.reduce([x, y, sc.width - x, sc.height - y])  # arena walls
         self._window = int(np.ceil(2 * config.lookahead / res)) + 2  # path points checked
@@ -75,6 +78,7 @@ class Navigator:
         fresh = steps == 0
         if fresh.any():
             self.map.clear(np.flatnonzero(fresh))
+            self._cost_to_go[fresh] = np.inf
         every = np.arange(len(pose))
         hit_pos, hit_cells = self.map.update(every, pose, env.ranges)
         self._since += 1
@@ -111,7 +115,14 @@ class Navigator:
         cost = self._cost(idx)
         start = self.graph.cells(pose[idx, 0], pose[idx, 1])
         cost[np.arange(len(idx)), start] = 1.0  # the robot stands where it stands
-        _, nxt = self.graph.search(cost, np.full(len(idx), self.goal_cell))
+        # search only as far from the goal as the robot is likely to be (the last plan's cost
+        # to go with room to spare), and again without bound where that did not reach it
+        goals = np.full(len(idx), self.goal_cell)
+        dist, nxt = self.graph.search(cost, goals, SEARCH_SLACK * self._cost_to_go[idx] + 1.0)
+        missed = np.flatnonzero(~np.isfinite(dist[np.arange(len(idx)), start]))
+        if len(missed):
+            dist[missed], nxt[missed] = self.graph.search(cost[missed], goals[missed])
+        self._cost_to_go[idx] = dist[np.arange(len(idx)), start]
         cells = self.graph.trace(nxt, start, self.max_cells)
         px, py = self.graph.centres(cells)
         at_goal = cells == self.goal_cell  # the path ends exactly at the goal

@@ -1,10 +1,10 @@
-"""Shortest paths on grids: a neighbour graph of one (H, W) grid, searched for k grids at once as
-one block-diagonal graph with scipy's Dijkstra (no Python loop over grids).
+"""Shortest paths on grids: the neighbour graph of an (H, W) grid, searched with scipy's
+Dijkstra for k cost grids of that shape.
 
 Cells are indexed row-major, row = y: cell ``(i, j)`` has its centre at
 ``((j + 0.5) cell, (i + 0.5) cell)``. A cell's *cost* (k, H * W) multiplies the length of the
 edges at it (an edge costs its length times the mean of its two cells' costs); ``inf`` keeps a
-path out.
+path out (scipy's Dijkstra never improves a distance through an infinite edge).
 """
 
 from __future__ import annotations
@@ -43,6 +43,12 @@ class GridGraph:
         order = np.argsort(src, kind="stable")  # CSR order: edges grouped by their source
         self.src, self.dst, self.length = src[order], dst[order], length[order]
         self.indptr = np.searchsorted(self.src, np.arange(h * w + 1))
+        # int32 indices, as scipy's graph routines take them (no conversion per search)
+        n = h * w
+        self._graph = csr_matrix(
+            (self.length.copy(), self.dst.astype(np.int32), self.indptr.astype(np.int32)),
+            shape=(n, n),
+        )
 
     @property
     def size(self) -> int:
@@ -61,30 +67,30 @@ class GridGraph:
         i, j = np.divmod(cells, self.shape[1])
         return (j + 0.5) * self.cell, (i + 0.5) * self.cell
 
-    def search(self, cost: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def search(
+        self, cost: np.ndarray, goals: np.ndarray, limit: np.ndarray | float = np.inf
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Cost to go (k, H * W) from every cell to the goal cell of each of k grids, and the
-        next cell toward the goal (k, H * W; -1 at the goal and where none is reachable)."""
+        next cell toward the goal (k, H * W; -1 at the goal and where none is reachable).
+        Cells farther than ``limit`` (per grid) from the goal are left unsearched (``inf``).
+
+        One scipy Dijkstra per grid on a graph whose structure is built once: on the
+        navigator's grids that is several times faster than one block-diagonal graph of all k
+        (bench/bench_nav.py --planner-only)."""
         cost = np.atleast_2d(cost)
-        k, n = cost.shape[0], self.size
         weight = self.length * 0.5 * (cost[:, self.src] + cost[:, self.dst])
-        keep = np.isfinite(weight)  # an infinite cost removes the edge
-        offsets = (np.arange(k) * n)[:, None]
-        kept = np.concatenate([np.zeros((k, 1), np.intp), np.cumsum(keep, axis=1)], axis=1)
-        counts = kept[:, self.indptr[1:]] - kept[:, self.indptr[:-1]]
-        indptr = np.concatenate([[0], np.cumsum(counts.ravel())])
-        graph = csr_matrix(
-            (weight[keep], (self.dst[None, :] + offsets)[keep], indptr), shape=(k * n, k * n)
-        )
-        # the graph is symmetric: distances from the goals are the costs to go to them, and a
-        # cell's predecessor on the path from its goal is its next cell toward it
-        dist, pred, _ = dijkstra(
-            graph,
-            indices=np.asarray(goals).reshape(-1) + offsets[:, 0],
-            min_only=True,
-            return_predecessors=True,
-        )
-        nxt = np.where(pred < 0, -1, pred - np.repeat(offsets[:, 0], n))
-        return dist.reshape(k, n), nxt.reshape(k, n)
+        dist = np.empty(cost.shape)
+        nxt = np.empty(cost.shape, dtype=np.intp)
+        limit = np.broadcast_to(limit, len(cost))
+        for i, goal in enumerate(np.reshape(goals, -1)):
+            self._graph.data = weight[i]
+            # the graph is symmetric: distances from the goal are the costs to go to it, and a
+            # cell's predecessor on the path from the goal is its next cell toward it
+            dist[i], nxt[i] = dijkstra(
+                self._graph, indices=int(goal), return_predecessors=True, limit=limit[i]
+            )
+        nxt[nxt < 0] = -1
+        return dist, nxt
 
     def trace(self, nxt: np.ndarray, start: np.ndarray, max_cells: int) -> np.ndarray:
         """Cells (k, max_cells) of the paths from ``start`` (k,) along ``nxt`` (k, H * W); a path

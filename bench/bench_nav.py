@@ -1,0 +1,123 @@
+"""The navigator (issue 10): success, SPL and time per scenario with nav.planner none vs map.
+
+    .venv/bin/python bench/bench_nav.py RUN [RUN ...]               # trained `doe train` folders
+    .venv/bin/python bench/bench_nav.py RUN --scenarios E1-1 lab --episodes 200 --repeats 1
+    .venv/bin/python bench/bench_nav.py --dwa                        # DWA as the local planner
+
+Every agent (or DWA) is evaluated with the protocol of its config (jitter on, by default
+3 x 1000 episodes) on every scenario, once reactive (``nav.planner=none``) and once under the
+map planner; the table gives the mean success over repeats (and its spread over the agents),
+SPL, the evaluation's wall time and the navigator's share of it (time spent in mapping and
+planning, measured around ``Navigator.rewrite``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agent.baselines import DWA
+from agent.config import TrainConfig, parse_set_options, resolve_config
+from agent.evaluate import evaluate, greedy_policy
+from agent.policy import load_policy
+from nav import navigator
+
+SCENARIOS = ["test", "E1-1", "E1-2", "E1-3", "E1-4", "E2-1", "E2-2", "E2-3", "E2-4", "lab"]
+NAV_SECONDS = [0.0]
+
+
+def _timed_rewrite(original):
+    def rewrite(self, obs, env):
+        start = time.perf_counter()
+        try:
+            return original(self, obs, env)
+        finally:
+            NAV_SECONDS[0] += time.perf_counter() - start
+
+    return rewrite
+
+
+def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
+    """Evaluate once; success (mean over repeats), SPL, wall time and the navigator's time."""
+    NAV_SECONDS[0] = 0.0
+    start = time.perf_counter()
+    res = evaluate(policy, config, scenario)
+    wall = time.perf_counter() - start
+    return {
+        "success": float(res.repeats.success_rate.mean()),
+        "spl": float(res.repeats.spl.mean()),
+        "wall": wall,
+        "nav": NAV_SECONDS[0],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="*", type=Path, help="doe train output folders")
+    parser.add_argument("--dwa", action="store_true", help="also DWA as the local planner")
+    parser.add_argument("--scenarios", nargs="+", default=SCENARIOS)
+    parser.add_argument("--planners", nargs="+", default=["none", "map"])
+    parser.add_argument("--episodes", type=int, default=None, help="override eval.episodes")
+    parser.add_argument("--repeats", type=int, default=None, help="override eval.repeats")
+    parser.add_argument("--set", nargs="*", default=[], help="more key=value overrides (nav.*)")
+    args = parser.parse_args()
+    navigator.Navigator.rewrite = _timed_rewrite(navigator.Navigator.rewrite)
+    overrides = parse_set_options(args.set)
+    if args.episodes:
+        overrides["eval.episodes"] = args.episodes
+    if args.repeats:
+        overrides["eval.repeats"] = args.repeats
+    agents = []
+    for run in args.runs:
+        net, saved = load_policy(run)
+        agents.append((str(run), greedy_policy(net), saved))
+    if args.dwa:
+        base = resolve_config({}, {}, source="bench_nav")
+        agents.append(("dwa", DWA(base.env), base))
+    rows = {}
+    for name, policy, saved in agents:
+        for planner in args.planners:
+            config = resolve_config(
+                saved.model_dump(mode="json"),
+                {**overrides, "nav.planner": planner},
+                source="bench_nav",
+            )
+            for scenario in args.scenarios:
+                m = measure(policy, config, scenario)
+                kind = "dwa" if name == "dwa" else "dqn"
+                rows.setdefault((kind, planner, scenario), []).append(m)
+                print(
+                    f"{name} {planner} {scenario}: {m['success']:.1f} % SPL {m['spl']:.3f} "
+                    f"wall {m['wall']:.1f} s nav {m['nav']:.1f} s",
+                    flush=True,
+                )
+    print("\n| local planner | nav.planner | " + " | ".join(args.scenarios) + " |")
+    print("|---|---|" + "---:|" * len(args.scenarios))
+    for kind in ("dqn", "dwa"):
+        for planner in args.planners:
+            cells = []
+            for scenario in args.scenarios:
+                ms = rows.get((kind, planner, scenario))
+                if not ms:
+                    continue
+                s = np.array([m["success"] for m in ms])
+                spread = f" ± {s.std(ddof=1):.1f}" if len(s) > 1 else ""
+                cells.append(f"{s.mean():.1f}{spread}")
+            if cells:
+                print(f"| {kind} | {planner} | " + " | ".join(cells) + " |")
+    print("\n| local planner | nav.planner | scenario | SPL | eval wall s | navigator s (share) |")
+    print("|---|---|---|---:|---:|---:|")
+    for (kind, planner, scenario), ms in rows.items():
+        wall, nav = np.mean([m["wall"] for m in ms]), np.mean([m["nav"] for m in ms])
+        spl = np.mean([m["spl"] for m in ms])
+        print(
+            f"| {kind} | {planner} | {scenario} | {spl:.3f} | {wall:.1f} | "
+            f"{nav:.1f} ({100 * nav / wall:.0f} %) |"
+        )
+
+
+if __name__ == "__main__":
+    main()
