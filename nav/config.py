@@ -15,8 +15,8 @@ class NavConfig(StrictModel):
     a waypoint ``lookahead`` metres along the path."""
 
     planner: Literal["none", "map"] = Field("none", description="none | map")
-    resolution: PositiveFloat = Field(0.05, description="cell size of the occupancy map (m)")
-    lookahead: PositiveFloat = Field(0.5, description="waypoint distance along the path (m)")
+    resolution: PositiveFloat = Field(0.1, description="cell size of the occupancy map (m)")
+    lookahead: PositiveFloat = Field(0.4, description="waypoint distance along the path (m)")
     replan_every: PositiveInt = Field(
         10, description="steps between replans (and at once when the path is blocked)"
     )
@@ -24,8 +24,8 @@ class NavConfig(StrictModel):
         1.5, ge=0, description="beams mark the cells they pass through free up to this range (m)"
     )
     safety_margin: float = Field(
-        0.15, ge=0, description="paths prefer this clearance beyond the robot's radius (m)"
+        0.3, ge=0, description="paths prefer this clearance beyond the robot's radius (m)"
     )
     safety_cost: float = Field(
-        2.0, ge=0, description="extra cost per metre next to the radius, 0 at the margin"
+        4.0, ge=0, description="extra cost per metre next to the radius, 0 at the margin"
     )

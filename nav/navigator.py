@@ -54,10 +54,12 @@ class Navigator:
         self.goal = np.asarray(sc.goal, dtype=np.float64)
         self.goal_cell = int(self.graph.cells(self.goal[0], self.goal[1]))
         self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
+        self.robot_radius = cfg.robot.radius
         self.blocked_radius = cfg.robot.radius + res / 2  # a hit lies anywhere in its cell
         n, self.max_cells = env.num_envs, 2 * (shape[0] + shape[1])
         self.path = np.zeros((n, self.max_cells, 2))
         self._arc = np.zeros((n, self.max_cells))  # arc length along each path (m)
+        self._open = np.zeros((n, self.max_cells), dtype=bool)  # path points clear when planned
         self._progress = np.zeros(n, dtype=np.intp)  # path index nearest the robot
         self._since = np.zeros(n, dtype=np.int64)  # steps since the last plan
         self.waypoint = np.zeros((n, 2))
@@ -99,7 +101,7 @@ class Navigator:
         """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
         toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it."""
         cfg, (h, w) = self.config, self.graph.shape
-        occupied = self.map.occupied[idx].reshape(len(idx), h, w)
+        occupied = (self.map.score[idx] > 0).reshape(len(idx), h, w)
         # distance to the nearest occupied cell of the same world (the huge spacing along the
         # world axis keeps worlds apart; a world with no occupied cell gets a huge distance)
         dist = ndimage.distance_transform_edt(
@@ -130,6 +132,7 @@ class Navigator:
         path = np.stack([px, py], axis=-1)
         path[:, 0] = pose[idx, :2]
         self.path[idx] = path
+        self._open[idx] = cost[np.arange(len(idx))[:, None], cells] < BLOCKED_COST
         seg = np.hypot(*np.diff(path, axis=1).transpose(2, 0, 1))
         self._arc[idx] = np.concatenate([np.zeros((len(idx), 1)), np.cumsum(seg, axis=1)], axis=1)
         self._progress[idx] = 0
@@ -141,14 +144,17 @@ class Navigator:
         return np.minimum(self._progress[idx, None] + np.arange(self._window), self.max_cells - 1)
 
     def _on_path(self, pos: np.ndarray, cells: np.ndarray) -> np.ndarray:
-        """Which newly occupied cells (in worlds ``pos``) block the path ahead of their robot."""
+        """Which newly occupied cells (in worlds ``pos``) lie within the robot's radius of the
+        path ahead where it was clear when planned (a path already through a tight spot keeps
+        its plan)."""
         if not len(pos):
             return np.zeros(0, dtype=bool)
         ahead = self._ahead(pos)
         pts = self.path[pos[:, None], ahead]  # (Q, window, 2)
         cx, cy = self.graph.centres(cells)
         gap = np.hypot(pts[..., 0] - cx[:, None], pts[..., 1] - cy[:, None])
-        return (gap[:, 1:] < self.blocked_radius).any(axis=1)
+        blocks = (gap < self.robot_radius) & self._open[pos[:, None], ahead]
+        return blocks[:, 1:].any(axis=1)
 
     def _advance(self, pose: np.ndarray) -> None:
         """Move each world's progress to its path point nearest the robot (never back) and put

@@ -1,8 +1,10 @@
 """Occupancy grids built from the robot's own scans and odometry, one per world (no prior map).
 
-A beam's return marks the cell it ends in occupied; the cells a beam passes through (up to
-``clear_range``) are marked free, so that a moving obstacle's trail clears once the robot sees
-through it. Unknown space is free. Cells are those of :class:`nav.planner.GridGraph`.
+Each cell keeps a small evidence score: a beam's return adds ``HIT`` to the cell it ends in, a
+beam passing through a cell (up to ``clear_range``) takes ``MISS`` off, within [0, ``MAX_SCORE``];
+a cell is occupied while its score is positive. A wall hit again and again stays, a grazing beam
+does not erase it, and a moving obstacle's trail clears once the robot has seen through it a
+few times. Unknown space is free. Cells are those of :class:`nav.planner.GridGraph`.
 """
 
 from __future__ import annotations
@@ -11,9 +13,11 @@ import numpy as np
 
 from nav.planner import GridGraph
 
+HIT, MISS, MAX_SCORE = 2, 1, 6
+
 
 class OccupancyMap:
-    """``occupied`` (N, H * W) bool: the cells seen occupied in each of N worlds."""
+    """``score`` (N, H * W) uint8 evidence per cell in each of N worlds; :attr:`occupied`."""
 
     def __init__(
         self,
@@ -26,13 +30,18 @@ class OccupancyMap:
         self.graph = graph
         self.beams = np.asarray(beam_angles, dtype=np.float64)
         self.range_max = float(range_max)
-        self.occupied = np.zeros((num_worlds, graph.size), dtype=bool)
+        self.score = np.zeros((num_worlds, graph.size), dtype=np.uint8)
         steps = int(np.ceil(min(clear_range, range_max) / graph.cell))
         self._ray = (np.arange(steps) + 0.5) * graph.cell  # sample distances along a beam
 
+    @property
+    def occupied(self) -> np.ndarray:
+        """(N, H * W) bool: the cells seen occupied."""
+        return self.score > 0
+
     def clear(self, idx: np.ndarray) -> None:
         """Forget the maps of worlds ``idx`` (a new episode)."""
-        self.occupied[idx] = False
+        self.score[idx] = 0
 
     def update(
         self, idx: np.ndarray, pose: np.ndarray, ranges: np.ndarray
@@ -53,12 +62,13 @@ class OccupancyMap:
             t = self._ray
             fx, fy = x[..., None] + t * c[..., None], y[..., None] + t * s[..., None]
             ok = (t < reach) & (fx >= 0) & (fy >= 0) & (fx < w * g.cell) & (fy < h * g.cell)
-            cells = g.cells(fx[ok], fy[ok])
-            self.occupied[np.broadcast_to(rows[..., None], ok.shape)[ok], cells] = False
+            at = np.broadcast_to(rows[..., None], ok.shape)[ok], g.cells(fx[ok], fy[ok])
+            self.score[at] = np.maximum(self.score[at], MISS) - MISS
         hx, hy = x + r * c, y + r * s
         hit &= (hx >= 0) & (hy >= 0) & (hx < w * g.cell) & (hy < h * g.cell)
         world, cells = rows[hit], g.cells(hx[hit], hy[hit])
-        new = ~self.occupied[world, cells]
-        self.occupied[world, cells] = True
+        before = self.score[world, cells]
+        self.score[world, cells] = np.minimum(before, MAX_SCORE - HIT) + HIT
+        new = before == 0
         pos = np.broadcast_to(np.arange(len(idx))[:, None], r.shape)[hit]
         return pos[new], cells[new]

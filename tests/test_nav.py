@@ -14,6 +14,7 @@ from agent.baselines import DWA
 from agent.config import TrainConfig, resolve_config
 from agent.evaluate import eval_env_config, run_episodes, spl
 from nav import GridGraph, NavConfig, Navigator, OccupancyMap, shortest_path_length
+from nav.occupancy import MAX_SCORE, MISS
 from navdoe.errors import InputError
 from sim.scenario import parse_scenario
 
@@ -84,8 +85,7 @@ def test_occupancy_of_a_known_scan_matches_a_brute_force_ray_marcher():
     ranges = np.array([0.7, 3.5, 1.9, 0.33, 3.5, 1.0, 2.4, 0.52])
     pose = np.array([[1.31, 0.97, 0.4]])
     grid = OccupancyMap(1, graph, beams, range_max, clear_range)
-    grid.occupied[:] = True  # everything seen occupied before: the scan clears what it sees
-    grid.occupied[0, graph.cells(2.9, 0.2)] = True
+    grid.score[:] = MISS  # everything seen occupied once: the scan clears what it passes through
     pos, new = grid.update(np.array([0]), pose, ranges[None])
     x, y, th = pose[0]
     hits = {
@@ -131,7 +131,7 @@ def path_y_at_wall(nav) -> float:
 
 def test_a_passage_discovered_closed_makes_the_planner_reroute():
     env, nav, ys = wall_env(gap_low=True)
-    nav.map.occupied[0, nav.graph.cells(np.full(len(ys), 1.5), ys)] = True
+    nav.map.score[0, nav.graph.cells(np.full(len(ys), 1.5), ys)] = MAX_SCORE
     nav._plan(np.array([0]), np.array([[1.0, 1.0, 0.0]]))
     assert path_y_at_wall(nav) > 1.5 or path_y_at_wall(nav) < 0.5
     first = path_y_at_wall(nav)
@@ -139,7 +139,7 @@ def test_a_passage_discovered_closed_makes_the_planner_reroute():
     closing = np.arange(1.5, 2.0, 0.02) if first > 1.5 else np.arange(0.0, 0.5, 0.02)
     cells = nav.graph.cells(np.full(len(closing), 1.5), closing)
     assert nav._on_path(np.zeros(len(cells), int), cells).any()
-    nav.map.occupied[0, cells] = True
+    nav.map.score[0, cells] = MAX_SCORE
     nav._plan(np.array([0]), np.array([[1.0, 1.0, 0.0]]))
     second = path_y_at_wall(nav)
     assert (second < 0.5) if first > 1.5 else (second > 1.5)
