@@ -3,12 +3,18 @@
     .venv/bin/python bench/bench_nav.py RUN [RUN ...]               # trained `doe train` folders
     .venv/bin/python bench/bench_nav.py RUN --scenarios E1-1 lab --episodes 200 --repeats 1
     .venv/bin/python bench/bench_nav.py --dwa                        # DWA as the local planner
+    .venv/bin/python bench/bench_nav.py --train-waypoints runs/wp    # train 3 agents on waypoints
 
 Every agent (or DWA) is evaluated with the protocol of its config (jitter on, by default
 3 x 1000 episodes) on every scenario, once reactive (``nav.planner=none``) and once under the
 map planner; the table gives the mean success over repeats (and its spread over the agents),
 SPL, the evaluation's wall time and the navigator's share of it (time spent in mapping and
 planning, measured around ``Navigator.rewrite``).
+
+``--train-waypoints DIR`` trains agents (seeds 0-2 at the recommended weights, default budget)
+whose observations carry the map planner's waypoint in place of the goal during training too
+(:class:`WaypointEnv`; the reward still counts progress to the goal), to compare with agents
+trained on the goal.
 """
 
 from __future__ import annotations
@@ -19,11 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
+import sim
 from agent.baselines import DWA
 from agent.config import TrainConfig, parse_set_options, resolve_config
 from agent.evaluate import evaluate, greedy_policy
 from agent.policy import load_policy
-from nav import navigator
+from agent.train import train_many
+from nav import NavConfig, navigator
 
 SCENARIOS = ["test", "E1-1", "E1-2", "E1-3", "E1-4", "E2-1", "E2-2", "E2-3", "E2-4", "lab"]
 NAV_SECONDS = [0.0]
@@ -54,6 +62,42 @@ def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
     }
 
 
+RECOMMENDED = {"reward.a1": 0.255, "reward.a2": 10.5, "reward.a3": 0.01, "reward.a4": 1.5,
+               "reward.a5": 1.05}  # `make study`'s recommendation (BENCHMARKS.md)
+
+
+class WaypointEnv:
+    """A batched env whose observations carry a navigator's waypoint in place of the goal (the
+    episodes' last observations, ``info["final_obs"]``, keep the goal)."""
+
+    def __init__(self, scenario, num_envs, config, reward, seed) -> None:
+        self.env = sim.BatchedNavEnv(scenario, num_envs=num_envs, config=config, reward=reward,
+                                     seed=seed)
+        self.navigator = navigator.Navigator(None, NavConfig(planner="map"), self.env)
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self.navigator.rewrite(obs, self.env), info
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self.env.step(actions)
+        return self.navigator.rewrite(obs, self.env), reward, terminated, truncated, info
+
+
+def train_waypoints(out: Path) -> None:
+    """Train seeds 0-2 at the recommended weights on waypoints, as one pack."""
+    configs = [resolve_config({}, {**RECOMMENDED, "seed": s, "eval.episodes": 200,
+                                   "eval.repeats": 1}) for s in range(3)]
+    start = time.perf_counter()
+    results = train_many(configs, [out / f"rec-s{s}" for s in range(3)], make_env=WaypointEnv)
+    print(f"trained 3 agents on waypoints in {time.perf_counter() - start:.0f} s")
+    for s, res in enumerate(results):
+        print(f"  rec-s{s}: {res.evaluation.summary()}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="*", type=Path, help="doe train output folders")
@@ -63,7 +107,11 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=None, help="override eval.episodes")
     parser.add_argument("--repeats", type=int, default=None, help="override eval.repeats")
     parser.add_argument("--set", nargs="*", default=[], help="more key=value overrides (nav.*)")
+    parser.add_argument("--train-waypoints", type=Path, default=None, help="train into DIR")
     args = parser.parse_args()
+    if args.train_waypoints:
+        train_waypoints(args.train_waypoints)
+        return
     navigator.Navigator.rewrite = _timed_rewrite(navigator.Navigator.rewrite)
     overrides = parse_set_options(args.set)
     if args.episodes:

@@ -44,8 +44,9 @@ class Navigator:
         res = config.resolution
         shape = (int(np.ceil(sc.height / res)), int(np.ceil(sc.width / res)))
         self.graph = GridGraph(shape, res)
+        n = len(env.robot_pose)
         self.map = OccupancyMap(
-            env.num_envs,
+            n,
             self.graph,
             beam_angles(cfg.lidar.n_beams),
             cfg.lidar.range_max,
@@ -56,7 +57,7 @@ class Navigator:
         self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
         self.robot_radius = cfg.robot.radius
         self.blocked_radius = cfg.robot.radius + res / 2  # a hit lies anywhere in its cell
-        n, self.max_cells = env.num_envs, 2 * (shape[0] + shape[1])
+        self.max_cells = 2 * (shape[0] + shape[1])
         self.path = np.zeros((n, self.max_cells, 2))
         self._arc = np.zeros((n, self.max_cells))  # arc length along each path (m)
         self._open = np.zeros((n, self.max_cells), dtype=bool)  # path points clear when planned

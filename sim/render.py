@@ -201,3 +201,38 @@ def episode_gif(
             tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
         ),
     )
+
+
+def navigation_png(
+    scenario: Scenario,
+    path: str | Path,
+    occupied: np.ndarray,
+    cell: float,
+    trajectory: np.ndarray,
+    plan: np.ndarray,
+    waypoints: np.ndarray,
+    collided: bool = False,
+    title: str | None = None,
+) -> None:
+    """Write a PNG of a navigated episode: the occupancy map the robot built (``occupied`` (H, W)
+    bool cells of ``cell`` metres), its last planned path ``plan`` (P, 2), the ``waypoints``
+    (T, 2) it followed, its ``trajectory`` (T, 2) and, if it ``collided``, where."""
+    fig, ax = _figure(scenario)
+    draw(ax, scenario, None, [trajectory])
+    h, w = occupied.shape
+    cmap = np.zeros((h, w, 4))
+    cmap[occupied] = (0.8, 0.1, 0.1, 0.45)
+    ax.imshow(cmap, origin="lower", extent=(0, w * cell, 0, h * cell), zorder=3,
+              interpolation="nearest")
+    ax.plot(plan[:, 0], plan[:, 1], color=GOAL, lw=1.5, ls="--", zorder=6, label="last plan")
+    ax.scatter(waypoints[:, 0], waypoints[:, 1], s=6, color="#7048e8", zorder=6,
+               label="waypoints")
+    if collided:
+        ax.scatter(*trajectory[-1], s=120, marker="x", color="#c92a2a", zorder=7,
+                   label="collision")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    ax.set_xlim(-0.05, scenario.width + 0.05)
+    ax.set_ylim(-0.05, scenario.height + 0.05)
+    ax.set_title(title or f"{scenario.name}: map built online, plan and waypoints", fontsize=10)
+    fig.tight_layout()
+    write_with(path, lambda tmp: fig.savefig(tmp, format="png"))

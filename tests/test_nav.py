@@ -191,3 +191,15 @@ def test_bad_nav_keys_are_refused_naming_the_key(tmp_path):
                         tmp_path / "x")
         assert code == 2 and key in err and len(err.strip().splitlines()) == 1
         assert not (tmp_path / "x").exists()
+
+
+def test_a_navigated_rollout_is_drawn_with_its_map_and_plan(tmp_path):
+    from PIL import Image
+
+    from agent.rollout import navigation_rollout
+
+    config = TrainConfig()
+    episode = navigation_rollout(DWA(config.env), config, "E1-2", tmp_path / "nav.png")
+    assert episode.outcome == "goal"  # DWA alone never leaves E1-2's dead end (test above)
+    with Image.open(tmp_path / "nav.png") as image:
+        assert image.format == "PNG" and image.size[0] > 300
