@@ -20,6 +20,9 @@ class NavConfig(StrictModel):
     replan_every: PositiveInt = Field(
         10, description="steps between replans (and at once when the path is blocked)"
     )
+    replan_gap: PositiveInt = Field(
+        1, description="least steps between replans for obstacles newly seen on the path"
+    )
     clear_range: float = Field(
         1.5, ge=0, description="beams mark the cells they pass through free up to this range (m)"
     )

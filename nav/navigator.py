@@ -2,11 +2,12 @@
 
 Every step it adds each world's scan (at its odometry pose) to that world's occupancy map,
 replans the worlds whose path is stale (a new episode, ``replan_every`` steps since the last
-plan, or a newly seen obstacle on the path ahead), and hands the local policy the observation
-with the goal replaced by a waypoint ``lookahead`` metres along the path. Planning is one
-block-diagonal Dijkstra over the replanning worlds' grids (``nav.planner.GridGraph.search``);
-the cost of a cell grows near obstacles seen occupied, and cells within the robot's radius of
-one are blocked.
+plan, or a newly seen obstacle on the path ahead, at most every ``replan_gap`` steps), and
+hands the local policy the observation with the goal replaced by a waypoint ``lookahead``
+metres along the path. A plan is a Dijkstra search from the goal over the world's grid
+(``nav.planner.GridGraph.search``), one per replanning world, bounded by its last cost to go;
+a cell's cost grows near obstacles seen occupied, cells within the robot's radius of one are
+blocked (crossed only if nothing else is known), and occupied cells more so.
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from nav.planner import GridGraph
 from sim.lidar import beam_angles
 
 BLOCKED_COST = 1e3  # cost of a cell within the robot's radius of an obstacle: crossed only if
-# no other way is known (a robot already that close to a wall, a map that seems closed)
-
+# no other way is known (a robot already that close to a wall, a passage narrower than the map)
+OCCUPIED_COST = 1e6  # of a cell seen occupied: a path crosses one only where nothing else is known
 SEARCH_SLACK = 1.5  # a replan searches up to this times the last plan's cost to go (+ 1 m)
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
@@ -86,7 +87,8 @@ class Navigator:
         hit_pos, hit_cells = self.map.update(every, pose, env.ranges)
         self._since += 1
         replan = fresh | (self._since >= self.config.replan_every)
-        replan[np.unique(hit_pos[self._on_path(hit_pos, hit_cells)])] = True
+        blocked = np.unique(hit_pos[self._on_path(hit_pos, hit_cells)])
+        replan[blocked[self._since[blocked] >= self.config.replan_gap]] = True
         if replan.any():
             self._plan(np.flatnonzero(replan), pose)
         self._advance(pose)
@@ -100,7 +102,8 @@ class Navigator:
 
     def _cost(self, idx: np.ndarray) -> np.ndarray:
         """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
-        toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it."""
+        toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it and
+        ``OCCUPIED_COST`` on it."""
         cfg, (h, w) = self.config, self.graph.shape
         occupied = (self.map.score[idx] > 0).reshape(len(idx), h, w)
         # distance to the nearest occupied cell of the same world (the huge spacing along the
@@ -111,7 +114,9 @@ class Navigator:
         dist = np.minimum(dist, self._border[None] + self.graph.cell / 2)
         margin = max(cfg.safety_margin, 1e-9)
         near = np.clip((self.blocked_radius + margin - dist) / margin, 0.0, 1.0)
-        return np.where(dist < self.blocked_radius, BLOCKED_COST, 1.0 + cfg.safety_cost * near)
+        cost = np.where(dist < self.blocked_radius, BLOCKED_COST, 1.0 + cfg.safety_cost * near)
+        cost[dist == 0] = OCCUPIED_COST
+        return cost
 
     def _plan(self, idx: np.ndarray, pose: np.ndarray) -> None:
         """New paths for worlds ``idx`` from their robots' cells to the goal."""
