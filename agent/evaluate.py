@@ -194,7 +194,7 @@ def evaluate(
     scenario = scenario or config.scenario.eval
     n, repeats = config.eval.episodes, config.eval.repeats
     env_config = eval_env_config(config)
-    act = navigated(policy, config.nav)
+    act = navigated(policy, config.nav, first_episode_only=True)  # only the first one counts
     rows, episodes = [], []
     for r in range(repeats):
         env = make_env(

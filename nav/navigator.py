@@ -39,8 +39,11 @@ class Navigator:
     ``path`` (N, P, 2) the planned paths (m), ``waypoint`` (N, 2), ``replans`` (N,) counts.
     """
 
-    def __init__(self, policy: Policy, config: NavConfig, env: Any) -> None:
+    def __init__(
+        self, policy: Policy, config: NavConfig, env: Any, first_episode_only: bool = False
+    ) -> None:
         self.policy, self.config = policy, config
+        self.first_episode_only = first_episode_only  # later episodes get the goal, unplanned
         cfg, sc = env.config, env.scenario
         res = config.resolution
         shape = (int(np.ceil(sc.height / res)), int(np.ceil(sc.width / res)))
@@ -67,6 +70,7 @@ class Navigator:
         self.waypoint = np.zeros((n, 2))
         self.replans = np.zeros(n, dtype=np.int64)
         self._cost_to_go = np.full(n, np.inf)  # the robot's cost to go at its last plan
+        self._episodes = np.zeros(n, dtype=np.int64)  # episodes begun in each world
         x, y = self.graph.centres(np.arange(self.graph.size))
         self._border = np.minimum.reduce([x, y, sc.width - x, sc.height - y])  # arena walls
         self._window = int(np.ceil(2 * config.lookahead / res)) + 2  # path points checked
@@ -80,24 +84,27 @@ class Navigator:
         distance and bearing of each world replaced by those of its waypoint."""
         pose, steps = env.robot_pose, env.episode_steps
         fresh = steps == 0
+        self._episodes += fresh
         if fresh.any():
             self.map.clear(np.flatnonzero(fresh))
             self._cost_to_go[fresh] = np.inf
-        every = np.arange(len(pose))
-        hit_pos, hit_cells = self.map.update(every, pose, env.ranges)
+        live = self._episodes <= 1 if self.first_episode_only else np.ones(len(pose), bool)
+        idx = np.flatnonzero(live)
+        hit_pos, hit_cells = self.map.update(idx, pose[idx], env.ranges[idx])
+        hit_world = idx[hit_pos]
         self._since += 1
-        replan = fresh | (self._since >= self.config.replan_every)
-        blocked = np.unique(hit_pos[self._on_path(hit_pos, hit_cells)])
+        replan = live & (fresh | (self._since >= self.config.replan_every))
+        blocked = np.unique(hit_world[self._on_path(hit_world, hit_cells)])
         replan[blocked[self._since[blocked] >= self.config.replan_gap]] = True
         if replan.any():
             self._plan(np.flatnonzero(replan), pose)
-        self._advance(pose)
+        self._advance(idx, pose[idx])
         out = obs.copy()
-        dx, dy = self.waypoint[:, 0] - pose[:, 0], self.waypoint[:, 1] - pose[:, 1]
-        bearing = np.arctan2(dy, dx) - pose[:, 2]
+        wx, wy = self.waypoint[idx, 0] - pose[idx, 0], self.waypoint[idx, 1] - pose[idx, 1]
+        bearing = np.arctan2(wy, wx) - pose[idx, 2]
         b = self.n_beams
-        out[:, b] = np.minimum(np.hypot(dx, dy) / self.goal_distance_max, 1.0)
-        out[:, b + 1], out[:, b + 2] = np.sin(bearing), np.cos(bearing)
+        out[idx, b] = np.minimum(np.hypot(wx, wy) / self.goal_distance_max, 1.0)
+        out[idx, b + 1], out[idx, b + 2] = np.sin(bearing), np.cos(bearing)
         return out
 
     def _cost(self, idx: np.ndarray) -> np.ndarray:
@@ -162,22 +169,23 @@ class Navigator:
         blocks = (gap < self.robot_radius) & self._open[pos[:, None], ahead]
         return blocks[:, 1:].any(axis=1)
 
-    def _advance(self, pose: np.ndarray) -> None:
-        """Move each world's progress to its path point nearest the robot (never back) and put
-        its waypoint ``lookahead`` metres further along the path."""
-        rows = np.arange(len(pose))
-        ahead = self._ahead(rows)
-        pts = self.path[rows[:, None], ahead]
+    def _advance(self, idx: np.ndarray, pose: np.ndarray) -> None:
+        """Move the progress of worlds ``idx`` to their path point nearest the robot (never
+        back) and put their waypoints ``lookahead`` metres further along the path."""
+        ahead = self._ahead(idx)
+        pts = self.path[idx[:, None], ahead]
         gap = np.hypot(pts[..., 0] - pose[:, 0:1], pts[..., 1] - pose[:, 1:2])
-        self._progress = ahead[rows, gap.argmin(axis=1)]
-        target = self._arc[rows, self._progress] + self.config.lookahead
-        k = np.minimum((self._arc < target[:, None]).sum(axis=1), self.max_cells - 1)
-        self.waypoint = self.path[rows, k]
+        self._progress[idx] = ahead[np.arange(len(idx)), gap.argmin(axis=1)]
+        target = self._arc[idx, self._progress[idx]] + self.config.lookahead
+        k = np.minimum((self._arc[idx] < target[:, None]).sum(axis=1), self.max_cells - 1)
+        self.waypoint[idx] = self.path[idx, k]
 
 
-def navigated(policy: Policy, config: NavConfig) -> Callable[[Any], Policy]:
-    """A factory of the policy to evaluate in an env: ``policy`` itself for ``planner: none``,
-    else a fresh :class:`Navigator` around it (one per env: it holds that env's maps)."""
+def navigated(
+    policy: Policy, config: NavConfig, first_episode_only: bool = False
+) -> Callable[[Any], Policy]:
+    """A factory of the policy to run in an env: ``policy`` itself for ``planner: none``, else
+    a fresh :class:`Navigator` around it (one per env: it holds that env's maps)."""
     if config.planner == "none":
         return lambda env: policy
-    return lambda env: Navigator(policy, config, env)
+    return lambda env: Navigator(policy, config, env, first_episode_only)
