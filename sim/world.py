@@ -137,6 +137,7 @@ class Worlds:
         self._ranges = np.full((lid.n_beams, n), lid.range_max, dtype=F32)  # (B, N): beams first
         self.goal_distance = np.zeros(n)
         self.static_segments = _readonly(self.scenario.geometry.all_segments())
+        self._start_clearance = float(self.scenario.geometry.clearance(*self.scenario.start[:2]))
         self.keys = np.zeros(n, dtype=np.uint64)
         self.episodes = np.zeros(n, dtype=np.int64)
         self.seed(seed)
@@ -383,8 +384,9 @@ class Worlds:
             )
             px, py, pth, check_static = self._start_poses(u[:3])
             ok = np.ones(len(pending), dtype=bool)
-            if check_static:
-                ok &= sc.geometry.clearance(px, py) >= r + margin
+            if check_static:  # a jittered start as clear as the scenario's own, if that is tighter
+                need = r + margin if cfg.random_start else min(r + margin, self._start_clearance)
+                ok &= sc.geometry.clearance(px, py) >= need
                 ok &= sc.is_reachable(px, py)
             if cfg.random_start:
                 ok &= np.hypot(sc.goal[0] - px, sc.goal[1] - py) >= cfg.random_start_goal_distance

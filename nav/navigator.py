@@ -1,0 +1,191 @@
+"""The navigator: online map + global planner around a local policy, for N worlds at once.
+
+Every step it adds each world's scan (at its odometry pose) to that world's occupancy map,
+replans the worlds whose path is stale (a new episode, ``replan_every`` steps since the last
+plan, or a newly seen obstacle on the path ahead, at most every ``replan_gap`` steps), and
+hands the local policy the observation with the goal replaced by a waypoint ``lookahead``
+metres along the path. A plan is a Dijkstra search from the goal over the world's grid
+(``nav.planner.GridGraph.search``), one per replanning world, bounded by its last cost to go;
+a cell's cost grows near obstacles seen occupied, cells within the robot's radius of one are
+blocked (crossed only if nothing else is known), and occupied cells more so.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from nav.config import NavConfig
+from nav.occupancy import OccupancyMap
+from nav.planner import GridGraph
+from sim.lidar import beam_angles
+
+BLOCKED_COST = 1e3  # cost of a cell within the robot's radius of an obstacle: crossed only if
+# no other way is known (a robot already that close to a wall, a passage narrower than the map)
+OCCUPIED_COST = 1e6  # of a cell seen occupied: a path crosses one only where nothing else is known
+SEARCH_SLACK = 1.5  # a replan searches up to this times the last plan's cost to go (+ 1 m)
+
+Policy = Callable[[np.ndarray, Any], np.ndarray]
+
+
+class Navigator:
+    """Wraps a local ``policy(obs, env) -> actions`` for the worlds of ``env`` (a
+    ``sim.BatchedNavEnv`` or ``sim.NavEnv``): the policy sees a waypoint in place of the goal.
+
+    Attributes for pictures and checks (world index first): ``map.occupied`` (N, H * W),
+    ``path`` (N, P, 2) the planned paths (m), ``waypoint`` (N, 2), ``replans`` (N,) counts.
+    """
+
+    def __init__(
+        self, policy: Policy, config: NavConfig, env: Any, first_episode_only: bool = False
+    ) -> None:
+        self.policy, self.config = policy, config
+        self.first_episode_only = first_episode_only  # later episodes get the goal, unplanned
+        cfg, sc = env.config, env.scenario
+        res = config.resolution
+        shape = (int(np.ceil(sc.height / res)), int(np.ceil(sc.width / res)))
+        self.graph = GridGraph(shape, res)
+        n = len(env.robot_pose)
+        self.map = OccupancyMap(
+            n,
+            self.graph,
+            beam_angles(cfg.lidar.n_beams),
+            cfg.lidar.range_max,
+            config.clear_range,
+        )
+        self.goal = np.asarray(sc.goal, dtype=np.float64)
+        self.goal_cell = int(self.graph.cells(self.goal[0], self.goal[1]))
+        self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
+        self.robot_radius = cfg.robot.radius
+        self.blocked_radius = cfg.robot.radius + res / 2  # a hit lies anywhere in its cell
+        self.max_cells = 2 * (shape[0] + shape[1])
+        self.path = np.zeros((n, self.max_cells, 2))
+        self._arc = np.zeros((n, self.max_cells))  # arc length along each path (m)
+        self._open = np.zeros((n, self.max_cells), dtype=bool)  # path points clear when planned
+        self._progress = np.zeros(n, dtype=np.intp)  # path index nearest the robot
+        self._since = np.zeros(n, dtype=np.int64)  # steps since the last plan
+        self.waypoint = np.zeros((n, 2))
+        self.replans = np.zeros(n, dtype=np.int64)
+        self._cost_to_go = np.full(n, np.inf)  # the robot's cost to go at its last plan
+        self._episodes = np.zeros(n, dtype=np.int64)  # episodes begun in each world
+        x, y = self.graph.centres(np.arange(self.graph.size))
+        self._border = np.minimum.reduce([x, y, sc.width - x, sc.height - y])  # arena walls
+        self._window = int(np.ceil(2 * config.lookahead / res)) + 2  # path points checked
+
+    def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """Actions of the local policy for the observations with the goal replaced."""
+        return self.policy(self.rewrite(obs, env), env)
+
+    def rewrite(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal
+        distance and bearing of each world replaced by those of its waypoint."""
+        pose, steps = env.robot_pose, env.episode_steps
+        fresh = steps == 0
+        self._episodes += fresh
+        if fresh.any():
+            self.map.clear(np.flatnonzero(fresh))
+            self._cost_to_go[fresh] = np.inf
+        live = self._episodes <= 1 if self.first_episode_only else np.ones(len(pose), bool)
+        idx = np.flatnonzero(live)
+        hit_pos, hit_cells = self.map.update(idx, pose[idx], env.ranges[idx])
+        hit_world = idx[hit_pos]
+        self._since += 1
+        replan = live & (fresh | (self._since >= self.config.replan_every))
+        blocked = np.unique(hit_world[self._on_path(hit_world, hit_cells)])
+        replan[blocked[self._since[blocked] >= self.config.replan_gap]] = True
+        if replan.any():
+            self._plan(np.flatnonzero(replan), pose)
+        self._advance(idx, pose[idx])
+        out = obs.copy()
+        wx, wy = self.waypoint[idx, 0] - pose[idx, 0], self.waypoint[idx, 1] - pose[idx, 1]
+        bearing = np.arctan2(wy, wx) - pose[idx, 2]
+        b = self.n_beams
+        out[idx, b] = np.minimum(np.hypot(wx, wy) / self.goal_distance_max, 1.0)
+        out[idx, b + 1], out[idx, b + 2] = np.sin(bearing), np.cos(bearing)
+        return out
+
+    def _cost(self, idx: np.ndarray) -> np.ndarray:
+        """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
+        toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it and
+        ``OCCUPIED_COST`` on it."""
+        cfg, (h, w) = self.config, self.graph.shape
+        occupied = (self.map.score[idx] > 0).reshape(len(idx), h, w)
+        # distance to the nearest occupied cell of the same world (the huge spacing along the
+        # world axis keeps worlds apart; a world with no occupied cell gets a huge distance)
+        dist = ndimage.distance_transform_edt(
+            ~occupied, sampling=(1e9, self.graph.cell, self.graph.cell)
+        ).reshape(len(idx), -1)
+        dist = np.minimum(dist, self._border[None] + self.graph.cell / 2)
+        margin = max(cfg.safety_margin, 1e-9)
+        near = np.clip((self.blocked_radius + margin - dist) / margin, 0.0, 1.0)
+        cost = np.where(dist < self.blocked_radius, BLOCKED_COST, 1.0 + cfg.safety_cost * near)
+        cost[dist == 0] = OCCUPIED_COST
+        return cost
+
+    def _plan(self, idx: np.ndarray, pose: np.ndarray) -> None:
+        """New paths for worlds ``idx`` from their robots' cells to the goal."""
+        cost = self._cost(idx)
+        start = self.graph.cells(pose[idx, 0], pose[idx, 1])
+        cost[np.arange(len(idx)), start] = 1.0  # the robot stands where it stands
+        # search only as far from the goal as the robot is likely to be (the last plan's cost
+        # to go with room to spare), and again without bound where that did not reach it
+        goals = np.full(len(idx), self.goal_cell)
+        dist, nxt = self.graph.search(cost, goals, SEARCH_SLACK * self._cost_to_go[idx] + 1.0)
+        missed = np.flatnonzero(~np.isfinite(dist[np.arange(len(idx)), start]))
+        if len(missed):
+            dist[missed], nxt[missed] = self.graph.search(cost[missed], goals[missed])
+        self._cost_to_go[idx] = dist[np.arange(len(idx)), start]
+        cells = self.graph.trace(nxt, start, self.max_cells)
+        px, py = self.graph.centres(cells)
+        at_goal = cells == self.goal_cell  # the path ends exactly at the goal
+        px[at_goal], py[at_goal] = self.goal[0], self.goal[1]
+        path = np.stack([px, py], axis=-1)
+        path[:, 0] = pose[idx, :2]
+        self.path[idx] = path
+        self._open[idx] = cost[np.arange(len(idx))[:, None], cells] < BLOCKED_COST
+        seg = np.hypot(*np.diff(path, axis=1).transpose(2, 0, 1))
+        self._arc[idx] = np.concatenate([np.zeros((len(idx), 1)), np.cumsum(seg, axis=1)], axis=1)
+        self._progress[idx] = 0
+        self._since[idx] = 0
+        self.replans[idx] += 1
+
+    def _ahead(self, idx: np.ndarray) -> np.ndarray:
+        """Indices (k, window) of the path points ahead of the robots of worlds ``idx``."""
+        return np.minimum(self._progress[idx, None] + np.arange(self._window), self.max_cells - 1)
+
+    def _on_path(self, pos: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Which newly occupied cells (in worlds ``pos``) lie within the robot's radius of the
+        path ahead where it was clear when planned (a path already through a tight spot keeps
+        its plan)."""
+        if not len(pos):
+            return np.zeros(0, dtype=bool)
+        ahead = self._ahead(pos)
+        pts = self.path[pos[:, None], ahead]  # (Q, window, 2)
+        cx, cy = self.graph.centres(cells)
+        gap = np.hypot(pts[..., 0] - cx[:, None], pts[..., 1] - cy[:, None])
+        blocks = (gap < self.robot_radius) & self._open[pos[:, None], ahead]
+        return blocks[:, 1:].any(axis=1)
+
+    def _advance(self, idx: np.ndarray, pose: np.ndarray) -> None:
+        """Move the progress of worlds ``idx`` to their path point nearest the robot (never
+        back) and put their waypoints ``lookahead`` metres further along the path."""
+        ahead = self._ahead(idx)
+        pts = self.path[idx[:, None], ahead]
+        gap = np.hypot(pts[..., 0] - pose[:, 0:1], pts[..., 1] - pose[:, 1:2])
+        self._progress[idx] = ahead[np.arange(len(idx)), gap.argmin(axis=1)]
+        target = self._arc[idx, self._progress[idx]] + self.config.lookahead
+        k = np.minimum((self._arc[idx] < target[:, None]).sum(axis=1), self.max_cells - 1)
+        self.waypoint[idx] = self.path[idx, k]
+
+
+def navigated(
+    policy: Policy, config: NavConfig, first_episode_only: bool = False
+) -> Callable[[Any], Policy]:
+    """A factory of the policy to run in an env: ``policy`` itself for ``planner: none``, else
+    a fresh :class:`Navigator` around it (one per env: it holds that env's maps)."""
+    if config.planner == "none":
+        return lambda env: policy
+    return lambda env: Navigator(policy, config, env, first_episode_only)
