@@ -419,6 +419,8 @@ class Worlds:
         rho, phi = cfg.start_jitter * np.sqrt(u[0]), 2.0 * np.pi * u[1]
         px, py = sx + rho * np.cos(phi), sy + rho * np.sin(phi)
         pth = kinematics.wrap_angle(sth + cfg.heading_jitter * (2.0 * u[2] - 1.0))
+        if not cfg.heading_jitter:  # exactly the scenario's heading (wrapping rounds its last bit)
+            pth = np.full_like(px, sth)
         return px, py, pth, cfg.start_jitter > 0
 
     # ----------------------------------------------------------------------------- state

@@ -200,6 +200,6 @@ def test_a_navigated_rollout_is_drawn_with_its_map_and_plan(tmp_path):
 
     config = TrainConfig()
     episode = navigation_rollout(DWA(config.env), config, "E1-2", tmp_path / "nav.png")
-    assert episode.outcome == "goal"  # DWA alone never leaves E1-2's dead end (test above)
+    assert episode.outcome == "success"  # DWA alone never leaves E1-2's dead end (test above)
     with Image.open(tmp_path / "nav.png") as image:
         assert image.format == "PNG" and image.size[0] > 300
