@@ -16,7 +16,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from nav.config import NavConfig
 from nav.occupancy import OccupancyMap
@@ -111,6 +110,8 @@ class Navigator:
         """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
         toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it and
         ``OCCUPIED_COST`` on it."""
+        from scipy import ndimage  # imported here: slow to import, and only planning needs it
+
         cfg, (h, w) = self.config, self.graph.shape
         occupied = (self.map.score[idx] > 0).reshape(len(idx), h, w)
         # distance to the nearest occupied cell of the same world (the huge spacing along the
