@@ -21,7 +21,7 @@ import pytest
 import yaml
 from doe_cli import run
 
-import doe.run.worker
+import doe.run.trainer
 from agent.train import train
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
@@ -219,14 +219,14 @@ def test_second_run_on_a_locked_study_is_refused(study, tmp_path):
 def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, monkeypatch):
     spec = StudySpec.load(study)
     bad_seed = next(j.seed for j in spec.jobs() if j.job_id == "p003-r1")
-    real = doe.run.worker.train_many
+    real = doe.run.trainer.train_many
 
     def nan_loss(configs, *args, **kwargs):
         if any(c.seed == bad_seed for c in configs):
             raise FloatingPointError("TD loss is NaN at step 800")
         return real(configs, *args, **kwargs)
 
-    monkeypatch.setattr(doe.run.worker, "train_many", nan_loss)
+    monkeypatch.setattr(doe.run.trainer, "train_many", nan_loss)
     code, out = run("run", study, "--out", tmp_path, "--jobs", "1")
     assert code == 1
     assert "p003-r1: FloatingPointError: TD loss is NaN at step 800" in out
@@ -238,7 +238,7 @@ def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, mon
     code, out = run("status", tmp_path)
     assert code == 0 and "3 done, 0 running, 0 pending, 1 failed" in out
 
-    monkeypatch.setattr(doe.run.worker, "train_many", real)
+    monkeypatch.setattr(doe.run.trainer, "train_many", real)
     code, out = run("run", study, "--out", tmp_path, "--jobs", "1", "--no-analyze")
     assert code == 1 and "kept as failed" in out and "Reusing 3 finished" in out
     assert folder.state()["state"] == "failed"

@@ -22,8 +22,10 @@ def plan(
     from doe.cli.summary import print_plan
     from doe.design.spec import StudySpec
     from doe.run.folder import StudyFolder
+    from doe.run.trainer import study_trainer
 
     spec = StudySpec.load(study)
+    study_trainer(spec)  # a trainer: function that does not import is refused before writing
     design_csv = StudyFolder.of(spec, out).write_plan(spec)
     print_plan(Console(emoji=False), spec, design_csv)
 

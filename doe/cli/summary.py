@@ -61,18 +61,21 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     for row in table.itertuples(index=False):
         runs.add_row(*(f"{getattr(row, c):g}" for c in table.columns if not c.endswith("_coded")))
     console.print(runs)
-    ev = spec.base_config.eval
-    console.print(
-        f"{design.runs} design points x {d.replicates} replicate(s)"
-        + (f" + {d.center_points} center point(s) per replicate" if d.center_points else "")
-        + f" = [bold]{spec.trainings} trainings[/] of "
-        f"{spec.base_config.train.total_steps:,} steps; "
-        f"evaluation {ev.repeats} x {ev.episodes} episodes each = "
-        f"[bold]{spec.evaluation_episodes:,} episodes[/]")
-    workers = cpu_count()
-    console.print(f"Estimated wall time: about {format_seconds(spec.wall_time_estimate(workers))} "
-                  f"on {workers} workers ({format_seconds(spec.wall_time_estimate(1))} on one; "
-                  "conservative, without the packing gain)")
+    trainings = (f"{design.runs} design points x {d.replicates} replicate(s)"
+                 + (f" + {d.center_points} center point(s) per replicate" if d.center_points
+                    else "") + f" = [bold]{spec.trainings} trainings[/]")
+    if spec.trainer is not None:
+        console.print(f"{trainings}, each one call of {escape(spec.trainer)}")
+    else:
+        ev = spec.base_config.eval
+        console.print(f"{trainings} of {spec.base_config.train.total_steps:,} steps; "
+                      f"evaluation {ev.repeats} x {ev.episodes} episodes each = "
+                      f"[bold]{spec.evaluation_episodes:,} episodes[/]")
+        workers = cpu_count()
+        console.print("Estimated wall time: about "
+                      f"{format_seconds(spec.wall_time_estimate(workers))} on {workers} workers "
+                      f"({format_seconds(spec.wall_time_estimate(1))} on one; "
+                      "conservative, without the packing gain)")
     console.print(f"Wrote {design_csv}")
 
 

@@ -6,12 +6,17 @@
       a1: {low: 0.01, high: 0.5, path: reward.a1}
     design: {type: full, center_points: 0, replicates: 1, randomize: true, blocks: false}
     base: {scenario: {train: train, eval: test}}    # a TrainConfig dict
+    trainer: null                   # or "package.module:function": the study's own training
     analysis: {alpha: 0.05, max_order: null, transform: none, reduce: false}
     run: {pack: 1}                  # how `doe run` executes it (never changes the results)
 
 ``StudySpec.load`` validates everything a plan needs -- the keys, the levels, the design, the
 scenarios, and the training config resolved at every level each factor takes -- and raises
 ``navdoe.errors.InputError`` naming the file, the key and what is expected.
+
+With ``trainer:`` the study trains with its own function (``doe.run.trainer``): ``base`` is then
+any mapping, factor paths are any dotted keys of it (created where missing, ``set_paths``), and
+only their form is checked here; the function is imported when the study is planned or run.
 
 Seeds (``doe.design.seeding.StudyStream``, numpy SeedSequence from the study seed): the run
 order uses stream RUN_ORDER; the training seed of design point ``p`` in replicate ``r`` is drawn
@@ -21,6 +26,7 @@ added, and differs between all trainings.
 
 from __future__ import annotations
 
+import copy
 import math
 import re
 from dataclasses import dataclass
@@ -61,6 +67,8 @@ from sim.scenario import load_scenario
 RESERVED_COLUMNS = {"std_order", "run_order", "block", "center_point", "seed", "repeat", "point",
                     "replicate", "episodes", "successes", "collisions", "timeouts", "success_rate"}
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_DOTTED = re.compile(r"^[^.\s]+(\.[^.\s]+)*$")
+_TRAINER = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 Transform = Literal["none", "logit", "arcsine"]
 TRANSFORMS: tuple[str, ...] = get_args(Transform)
 
@@ -70,7 +78,8 @@ class Factor(StrictModel):
 
     low: float | int
     high: float | int
-    path: str = Field(description="dotted TrainConfig key, e.g. reward.a3")
+    path: str = Field(description="dotted TrainConfig key, e.g. reward.a3 (with a trainer: any "
+                      "dotted key of base, e.g. ppo.lr)")
 
     @field_validator("low", "high", mode="before")
     @classmethod
@@ -112,6 +121,8 @@ class AnalysisSpec(StrictModel):
     """The analysis settings: a study's defaults of `doe analyze`, which CLI flags override."""
 
     alpha: float = Field(0.05, gt=0, lt=1)
+    response: str | None = Field(None, description="results.csv column to analyse (default: "
+                                 "success_rate; with a trainer: the first key it returns)")
     max_order: PositiveInt | None = Field(None, description="highest order; None: all estimable")
     transform: Transform = "none"
     reduce: bool = Field(False, description="hierarchical backward elimination of inactive terms")
@@ -138,9 +149,10 @@ def training_seconds(config: TrainConfig) -> tuple[float, float]:
     return train, config.eval.repeats * config.eval.episodes / EVAL_EPISODES_PER_SECOND
 
 
-def estimate_seconds(configs: list[TrainConfig], workers: int) -> float:
-    """Estimated seconds to train ``configs`` on ``workers`` one-core workers (no packing gain)."""
-    seconds = [sum(training_seconds(c)) for c in configs]
+def estimate_seconds(jobs: list[tuple[float, float]], workers: int) -> float:
+    """Estimated seconds to run jobs of these (training, evaluation) seconds on ``workers``
+    one-core workers (no packing gain)."""
+    seconds = [sum(job) for job in jobs]
     return max(sum(seconds) / workers, max(seconds)) if seconds else 0.0
 
 
@@ -154,6 +166,8 @@ class StudySpec(StrictModel):
     base: dict[str, Any] = Field(default_factory=dict)
     analysis: AnalysisSpec = Field(default_factory=AnalysisSpec)
     run: RunSpec = Field(default_factory=RunSpec)
+    trainer: str | None = Field(None, description="package.module:function training one job "
+                                "(default: the built-in DQN navigator)")
     _source: str = PrivateAttr("<study>")
     _text: str | None = PrivateAttr(None)
 
@@ -210,9 +224,13 @@ class StudySpec(StrictModel):
             if f.path == "seed":
                 raise InputError(source, f"{key}.path", "a config key other than seed (training "
                                  "seeds come from the study seed and design.replicates)")
-            if not is_config_path(f.path):
+            if self.trainer is not None and not _DOTTED.match(f.path):
+                raise InputError(source, f"{key}.path", "a dotted key of base such as ppo.lr "
+                                 f"(got {f.path!r})")
+            if self.trainer is None and not is_config_path(f.path):
                 raise InputError(source, f"{key}.path", "an existing numeric config key such as "
-                                 f"reward.a3 or dqn.lr (got {f.path!r})")
+                                 f"reward.a3 or dqn.lr, or any key with a trainer: "
+                                 f"(got {f.path!r})")
             if f.path in paths:
                 raise InputError(source, f"{key}.path", f"a config key no other factor sets "
                                  f"({f.path!r} is also factors.{paths[f.path]}.path)")
@@ -220,6 +238,10 @@ class StudySpec(StrictModel):
         if "seed" in self.base:
             raise InputError(source, "base.seed", "no seed in base: set the study's top-level seed "
                              "(every training seed derives from it)")
+        if self.trainer is not None:
+            self._check_trainer(source)
+            self._check_design(source)
+            return
         try:
             base = resolve_config(self.base, {}, source)
         except InputError as err:
@@ -247,6 +269,21 @@ class StudySpec(StrictModel):
                     raise InputError(source, key, f"a {what} that {f.path} accepts (got {value!r}: "
                                      f"{err.expected})") from None
         self._check_design(source)
+
+    def _check_trainer(self, source: str | Path) -> None:
+        if not _TRAINER.match(self.trainer or ""):
+            raise InputError(source, "trainer", f"'package.module:function' (got "
+                             f"{self.trainer!r})")
+        if self.run.pack != 1:
+            raise InputError(source, "run.pack", "1 with a trainer: (each job is one call of "
+                             f"the function; got {self.run.pack})")
+        levels: dict[str, float | int] = {}
+        for name, f in self.factors.items():
+            levels[f.path] = f.low
+            try:
+                set_paths(self.base, levels)
+            except ValueError as err:
+                raise InputError(source, f"factors.{name}.path", str(err)) from None
 
     def _check_design(self, source: str | Path) -> None:
         d = self.design
@@ -348,6 +385,10 @@ class StudySpec(StrictModel):
             ))
         return out
 
+    def job_settings(self, job: Job) -> dict[str, Any]:
+        """The config a ``trainer:`` function gets for one job: base + factor levels."""
+        return set_paths(self.base, job.overrides)
+
     def job_config(self, job: Job) -> TrainConfig:
         """The full training config of one job: base + factor levels + its training seed."""
         return resolve_config(self.base, {**job.overrides, "seed": job.seed}, self.source)
@@ -365,7 +406,8 @@ class StudySpec(StrictModel):
 
     def wall_time_estimate(self, workers: int) -> float:
         """Estimated seconds to run the whole study on ``workers`` one-core workers."""
-        return estimate_seconds([self.job_config(job) for job in self.jobs()], workers)
+        return estimate_seconds([training_seconds(self.job_config(job)) for job in self.jobs()],
+                                workers)
 
     def yaml_text(self) -> str:
         """The spec as YAML: the file's own text when it was loaded from one."""
@@ -386,6 +428,24 @@ class Job:
     seed: int
     levels: dict[str, float | int]
     overrides: dict[str, float | int]
+
+
+def set_paths(base: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``base`` with each dotted path of ``values`` set (mappings created where
+    missing); ValueError when a path runs through a value that is not a mapping, or ends at one.
+    """
+    out = copy.deepcopy(base)
+    for path, value in values.items():
+        node, *parts, last = [out, *path.split(".")]
+        for i, part in enumerate(parts):
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"a key whose parents are mappings ({'.'.join(parts[:i + 1])} "
+                                 f"holds {node!r}, so {path} cannot be set)")
+        if isinstance(node.get(last), dict):
+            raise ValueError(f"a key that holds no mapping ({path} holds {node[last]!r})")
+        node[last] = value
+    return out
 
 
 def _is_number(value: Any) -> bool:

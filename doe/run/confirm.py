@@ -27,15 +27,15 @@ import pandas as pd
 from rich.console import Console
 from rich.live import Live
 
-from agent.config import TrainConfig, resolve_config
 from agent.seeding import derive_seed
 from doe.design.seeding import StudyStream
-from doe.design.spec import StudySpec, training_seconds
+from doe.design.spec import StudySpec
 from doe.run.display import StudyProgress
 from doe.run.folder import StudyFolder
-from doe.run.jobs import JobFolder, State, config_hash, config_json
+from doe.run.jobs import JobFolder, State, config_hash
 from doe.run.lock import study_lock
 from doe.run.study import ensure_analysis
+from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Task, run_pack
 from doe.stats.dataset import read_csv
 from doe.stats.verdict import Prediction, Verdict, judge
@@ -73,13 +73,13 @@ def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path
 
 
 def confirmation_tasks(spec: StudySpec, folder: StudyFolder, levels: dict[str, float | int],
-                       agents: int) -> list[Task]:
-    """One runner task per confirmation agent, with its resolved config."""
+                       agents: int, trainer: Trainer) -> list[Task]:
+    """One runner task per confirmation agent, with its config resolved by ``trainer``."""
     overrides = {spec.factors[name].path: value for name, value in levels.items()}
     tasks = []
     for k in range(1, agents + 1):
         seed = confirmation_seed(spec, k)
-        config = config_json(resolve_config(spec.base, {**overrides, "seed": seed}, spec.source))
+        config = trainer.config(spec, overrides, seed)
         path = folder.agent(k).path
         job = {"job_id": path.name, "agent": k, "seed": seed, "levels": levels,
                "config_hash": config_hash(config), "config": config}
@@ -129,21 +129,21 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
         raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
     console = console or Console()
     folder.read_results()  # before the lock creates anything
+    trainer = study_trainer(spec)
     with study_lock(folder.path) as started:
         ensure_analysis(spec, folder)
         prediction = Prediction.read(folder.analysis_dir / "prediction.csv")
         source = folder.analysis_dir / "recommended.csv"
         levels = recommended_levels(spec, read_csv(source), source)
-        tasks = confirmation_tasks(spec, folder, levels, agents)
+        tasks = confirmation_tasks(spec, folder, levels, agents, trainer)
         settings = ", ".join(f"{k}={v:g}" for k, v in levels.items())
         console.print(f"[bold]Confirming study {spec.name}[/]: {agents} agent(s) at {settings} "
                       f"(from {source})", highlight=False)
         folders = {t.job_id: JobFolder(Path(t.folder)) for t in tasks}
-        costs = {t.job_id: training_seconds(TrainConfig.model_validate(t.job["config"]))
-                 for t in tasks}
+        costs = {t.job_id: trainer.seconds(t.job["config"]) or UNKNOWN_COST for t in tasks}
         display = StudyProgress(folders, costs, started)
         with Live(display, console=console, refresh_per_second=2, transient=True):
-            outcomes = run_pack(tasks, os.getpid())
+            outcomes = run_pack(tasks, os.getpid(), trainer)
             for outcome in outcomes:
                 display.finish(outcome.job_id)
         failed = {o.job_id: o.error or "" for o in outcomes if o.state is State.FAILED}

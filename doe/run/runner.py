@@ -3,11 +3,15 @@
     study = StudySpec.load("studies/smoke.yaml")
     report = run_study(study, StudyFolder.of(study), pool_spec("loky", jobs=2, scheduler=None))
 
+Jobs are trained by the study's trainer (``doe.run.trainer``): the built-in DQN navigator, or
+the spec's ``trainer:`` function.
+
 ``run_study`` plans the study (design.csv, study.yaml), takes the study's lock, and runs one job
 per (design run, training seed) in ``<folder>/jobs/<job_id>/`` (see ``doe.run.jobs``): finished
 jobs are reused, interrupted ones resume from their checkpoints, jobs whose resolved config
 changed rerun from scratch, failed ones stay failed unless retried. When every job is done it
-writes ``<folder>/results.csv``.
+writes ``<folder>/results.csv``: the trainer's rows of every job, whose response columns every
+job must have (a job that lacks one is marked failed, naming it).
 
 Jobs are trained in packs (``run.pack`` agents per process, see ``job_packs``); which jobs share
 a pack depends on the spec alone, and an agent's results do not depend on its pack mates, so
@@ -26,7 +30,7 @@ from joblib import Parallel, delayed
 from rich.console import Console
 from rich.live import Live
 
-from doe.design.spec import Job, StudySpec, estimate_seconds, training_seconds
+from doe.design.spec import Job, StudySpec, estimate_seconds
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress, format_seconds
 from doe.run.folder import StudyFolder
@@ -36,15 +40,12 @@ from doe.run.jobs import (
     State,
     config_changes,
     config_hash,
-    config_json,
     job_status,
 )
 from doe.run.lock import lock_holder, study_lock
+from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Outcome, Task, run_pack
 from navdoe.errors import InputError
-
-METRICS = ("episodes", "successes", "collisions", "timeouts", "success_rate", "wilson_low",
-           "wilson_high", "mean_steps", "mean_path_length", "train_success_rate")
 
 
 @dataclass(frozen=True)
@@ -83,23 +84,28 @@ class RunReport:
         return {i: s.error or "" for i, s in self.statuses.items() if s.state is State.FAILED}
 
 
-def plan_jobs(spec: StudySpec, folder: StudyFolder) -> list[PlannedJob]:
-    """The study's jobs in run order, each with its resolved config and folder."""
+def plan_jobs(spec: StudySpec, folder: StudyFolder, trainer: Trainer | None = None
+              ) -> list[PlannedJob]:
+    """The study's jobs in run order, each with its resolved config (by ``trainer``, default the
+    study's) and folder."""
+    trainer = trainer or study_trainer(spec, check=False)
     planned = []
     for job in spec.jobs():
-        config = config_json(spec.job_config(job))
+        config = trainer.job_config(spec, job)
         planned.append(PlannedJob(job, config, config_hash(config), folder.job(job.job_id)))
     return planned
 
 
-def job_packs(spec: StudySpec, planned: list[PlannedJob]) -> list[list[PlannedJob]]:
-    """Packs of up to ``run.pack`` jobs, consecutive in standard order among the jobs that share
-    their dqn, train and env settings (what ``train_many`` needs); in run order of their first job.
+def job_packs(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer | None = None
+              ) -> list[list[PlannedJob]]:
+    """Packs of up to ``run.pack`` jobs, consecutive in standard order among the jobs of the same
+    ``trainer.pack_key`` (for DQN: their dqn, train and env settings, what ``train_many`` needs);
+    in run order of their first job.
     """
+    trainer = trainer or study_trainer(spec, check=False)
     groups: dict[str, list[PlannedJob]] = {}
     for p in sorted(planned, key=lambda p: p.job.std_order):
-        key = config_hash({k: p.config[k] for k in ("dqn", "train", "env")})
-        groups.setdefault(key, []).append(p)
+        groups.setdefault(trainer.pack_key(p.config), []).append(p)
     size = spec.run.pack
     packs = [g[i:i + size] for g in groups.values() for i in range(0, len(g), size)]
     return sorted(packs, key=lambda pack: min(p.job.run_order for p in pack))
@@ -119,24 +125,31 @@ def study_statuses(spec: StudySpec, folder: StudyFolder
     return planned, job_statuses(planned, started)
 
 
-def collect_results(spec: StudySpec, planned: list[PlannedJob]) -> pd.DataFrame:
-    """results.csv: one row per (job, evaluation repeat), sorted by run order and repeat."""
+def collect_results(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer
+                    ) -> tuple[pd.DataFrame, dict[str, str]]:
+    """results.csv: the trainer's rows of every job (sorted by run order) after the job's columns;
+    and the jobs that lack a response column another job has, with the error naming it."""
     extra = [c for c, used in (("block", spec.design.blocks),
                                ("center_point", spec.design.center_points)) if used]
-    rows = []
+    rows, responses, lacking = [], {}, {}
     for p in sorted(planned, key=lambda p: p.job.run_order):
-        j, path = p.job, p.folder.path
-        evaluation = pd.read_csv(path / "eval.csv")
-        per_repeat = pd.read_csv(path / "episodes.csv").groupby("repeat").agg(
-            mean_steps=("steps", "mean"), mean_path_length=("path_length", "mean"))
-        train_rate = p.folder.train_success_rate()
-        for r in evaluation.to_dict("records"):
+        j = p.job
+        for r in trainer.rows(p.folder):
             rows.append({"std_order": j.std_order, "run_order": j.run_order, **j.levels,
                          "seed": j.seed, "block": j.block, "center_point": int(j.center_point),
-                         **r, **per_repeat.loc[r["repeat"]].to_dict(),
-                         "train_success_rate": train_rate})
-    columns = ["std_order", "run_order", *spec.factor_names, "seed", "repeat", *extra, *METRICS]
-    return pd.DataFrame(rows)[columns]
+                         **r})
+            responses.update(dict.fromkeys((k, p.job_id) for k in r if k != trainer.key_column))
+    names = list(dict.fromkeys(k for k, _ in responses))
+    for p in planned:
+        for r in trainer.rows(p.folder):
+            missing = [k for k in names if k not in r]
+            if missing:
+                other = next(job for k, job in responses if k == missing[0])
+                lacking[p.job_id] = (f"{spec.trainer or 'the trainer'} returned no "
+                                     f"{missing[0]!r}, which job {other} returned")
+    columns = ["std_order", "run_order", *spec.factor_names, "seed", trainer.key_column, *extra,
+               *names]
+    return pd.DataFrame(rows)[columns] if not lacking else pd.DataFrame(), lacking
 
 
 def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed: bool = False,
@@ -149,21 +162,28 @@ def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed
     """
     console = console or Console()
     _check_folder(spec, folder)
-    planned = plan_jobs(spec, folder)
+    trainer = study_trainer(spec)
+    planned = plan_jobs(spec, folder, trainer)
     with open_pool(pool) as n_jobs, study_lock(folder.path) as started:
         folder.write_plan(spec)
         before = job_statuses(planned, None)
-        todo = _announce(console, spec, planned, before, pool, n_jobs, retry_failed)
+        todo = _announce(console, spec, trainer, planned, before, pool, n_jobs, retry_failed)
         if todo:
             folder.results_file.unlink(missing_ok=True)  # stale until every job is done again
-            _run_packs(console, spec, planned, todo, n_jobs, started)
+            _run_packs(console, spec, trainer, planned, todo, n_jobs, started)
         statuses = job_statuses(planned, None)
-        if all(s.state is State.DONE for s in statuses.values()):
-            table = collect_results(spec, planned)
-            results = folder.write_results(table)
-            console.print(f"Wrote {results} ({len(table)} rows)")
-            return RunReport(folder, statuses, results)
-        return RunReport(folder, statuses, None)
+        if not all(s.state is State.DONE for s in statuses.values()):
+            return RunReport(folder, statuses, None)
+        table, lacking = collect_results(spec, planned, trainer)
+        if lacking:
+            for p in planned:
+                if p.job_id in lacking:
+                    p.folder.write_failed(p.config_hash, lacking[p.job_id], lacking[p.job_id],
+                                          [p.job_id])
+            return RunReport(folder, job_statuses(planned, None), None)
+        results = folder.write_results(table)
+        console.print(f"Wrote {results} ({len(table)} rows)")
+        return RunReport(folder, statuses, results)
 
 
 def _check_folder(spec: StudySpec, folder: StudyFolder) -> None:
@@ -174,7 +194,7 @@ def _check_folder(spec: StudySpec, folder: StudyFolder) -> None:
                          f"study {name!r}); choose another --out")
 
 
-def _announce(console: Console, spec: StudySpec, planned: list[PlannedJob],
+def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list[PlannedJob],
               statuses: dict[str, JobStatus], pool: PoolSpec, n_jobs: int,
               retry_failed: bool) -> set[str]:
     """Print what this run will do (and why); return the ids of the jobs to run."""
@@ -194,9 +214,9 @@ def _announce(console: Console, spec: StudySpec, planned: list[PlannedJob],
             elif s.checkpoint:
                 resumed.append(f"{p.job_id} at step {s.checkpoint:,}")
     estimate = ""
-    if todo and n_jobs > 0:  # n_jobs -1: every worker of a remote cluster, however many
-        configs = [spec.job_config(p.job) for p in planned if p.job_id in todo]
-        estimate = f", about {format_seconds(estimate_seconds(configs, n_jobs))}"
+    seconds = [trainer.seconds(p.config) for p in planned if p.job_id in todo]
+    if seconds and None not in seconds and n_jobs > 0:  # n_jobs -1: every worker of a cluster
+        estimate = f", about {format_seconds(estimate_seconds(seconds, n_jobs))}"
     console.print(f"[bold]Study {spec.name}[/]: {len(planned)} jobs in packs of up to "
                   f"{spec.run.pack}; {len(todo)} to run on {pool.describe()}{estimate}",
                   highlight=False)
@@ -216,15 +236,15 @@ def _announce(console: Console, spec: StudySpec, planned: list[PlannedJob],
     return todo
 
 
-def _run_packs(console: Console, spec: StudySpec, planned: list[PlannedJob], todo: set[str],
-               n_jobs: int, started: float) -> None:
-    packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned)]
+def _run_packs(console: Console, spec: StudySpec, trainer: Trainer, planned: list[PlannedJob],
+               todo: set[str], n_jobs: int, started: float) -> None:
+    packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned, trainer)]
     packs = [pack for pack in packs if pack]
     display = StudyProgress({p.job_id: p.folder for p in planned if p.job_id in todo},
-                            {p.job_id: training_seconds(spec.job_config(p.job)) for p in planned},
-                            started)
+                            {p.job_id: trainer.seconds(p.config) or UNKNOWN_COST
+                             for p in planned}, started)
     calls = (delayed(run_pack)([Task(p.record(), str(p.folder.path.resolve())) for p in pack],
-                               os.getpid()) for pack in packs)
+                               os.getpid(), trainer) for pack in packs)
     with Live(display, console=console, refresh_per_second=2, transient=True):
         try:
             parallel = Parallel(n_jobs=n_jobs, batch_size=1, return_as="generator_unordered")
@@ -240,8 +260,8 @@ def _run_packs(console: Console, spec: StudySpec, planned: list[PlannedJob], tod
 
 def _print_outcome(console: Console, outcome: Outcome, planned: list[PlannedJob]) -> None:
     if outcome.state is State.DONE:
-        rate = "" if outcome.success_rate is None else f": success {outcome.success_rate:.1f}%"
-        console.print(f"[green]done[/] {outcome.job_id}{rate} "
+        summary = f": {outcome.summary}" if outcome.summary else ""
+        console.print(f"[green]done[/] {outcome.job_id}{summary} "
                       f"({format_seconds(outcome.wall_time)})", highlight=False)
     else:
         folder = next(p.folder.path for p in planned if p.job_id == outcome.job_id)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import pandas as pd
 
 from agent.train import LOG_FILE
-from doe.design.spec import AnalysisSpec, Job, StudySpec
+from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import Dataset, load_dataset
@@ -58,9 +58,21 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | 
                   factors: list[str] | None = None, response: str | None = None,
                   target: Path | None = None) -> tuple[Analysis, list[Path]]:
     """Analyse the study's results.csv into ``target`` (default: its analysis/), with
-    ``options`` (default: the spec's)."""
+    ``options`` (default: the spec's); the response is ``response``, else the options', else
+    success_rate (with a trainer: the first column its function returned)."""
+    options = options or analysis_options(spec)
+    response = response or options.response or first_response(spec, folder)
     data = load_dataset(folder.results_file, spec, factors, response)
-    return write_analysis(data, options or analysis_options(spec), target or folder.analysis_dir)
+    return write_analysis(data, options, target or folder.analysis_dir)
+
+
+def first_response(spec: StudySpec, folder: StudyFolder) -> str | None:
+    """A trainer study's first response column in results.csv (None for the built-in DQN)."""
+    if spec.trainer is None or not folder.results_file.is_file():
+        return None
+    fixed = RESERVED_COLUMNS | set(spec.factors)
+    columns = pd.read_csv(folder.results_file, nrows=0).columns
+    return next((str(c) for c in columns if c not in fixed), None)
 
 
 def ensure_analysis(spec: StudySpec, folder: StudyFolder) -> bool:

@@ -1,10 +1,10 @@
 """What a pool worker does with one pack of jobs: train and evaluate them, record the outcome.
 
 ``run_pack`` is the one function the pool calls (loky and dask alike). It takes each job's
-folder lock, prepares the folders, trains the pack with ``agent.train.train_many`` (resuming
-from checkpoints), and writes state.json; a job that raises is recorded as failed with its
-traceback, and the study goes on. Progress goes to each folder's progress.json, which the
-parent polls.
+folder lock, prepares the folders, trains the pack with the study's trainer
+(``doe.run.trainer``, resuming from checkpoints), and writes state.json; a job that raises is
+recorded as failed with its traceback, and the study goes on. Progress goes to each folder's
+progress.json, which the parent polls.
 """
 
 from __future__ import annotations
@@ -18,10 +18,9 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from agent.config import TrainConfig
-from agent.train import train_many
 from doe.run.jobs import JobFolder, State
 from doe.run.lock import job_lock
+from doe.run.trainer import Trainer
 
 PROGRESS_INTERVAL = 0.5  # seconds between progress.json writes of one phase
 _STARTED_BY = os.getppid()  # in a pool worker (imported at its first task): who started it
@@ -46,7 +45,7 @@ class Outcome:
     job_id: str
     state: State
     error: str | None = None
-    success_rate: float | None = None  # mean over evaluation repeats (%)
+    summary: str | None = None  # what the trainer says of the finished job
     wall_time: float = 0.0
 
 
@@ -61,7 +60,7 @@ def _check_parent(runner_pid: int) -> None:
 
 
 class _PackProgress:
-    """The ProgressFn of one ``train_many`` call: writes the pack's progress into every folder."""
+    """The ProgressFn of one ``Trainer.train`` call: the pack's progress into every folder."""
 
     def __init__(self, folders: list[JobFolder], runner_pid: int) -> None:
         self.folders = folders
@@ -82,8 +81,9 @@ class _PackProgress:
             f.write_progress(phase, done, total)
 
 
-def run_pack(tasks: list[Task], runner_pid: int) -> list[Outcome]:
-    """Train and evaluate a pack of jobs in this process; record and return their outcomes.
+def run_pack(tasks: list[Task], runner_pid: int, trainer: Trainer) -> list[Outcome]:
+    """Train and evaluate a pack of jobs with ``trainer`` in this process; record and return
+    their outcomes.
 
     ``runner_pid`` is the `doe run` process: a pool worker whose parent process changed (the run
     was killed) exits at its next step.
@@ -103,10 +103,11 @@ def run_pack(tasks: list[Task], runner_pid: int) -> list[Outcome]:
             else:  # never run, interrupted, or failed and retried
                 folder.clear_state()
                 todo.append((task, folder, tuple(changes)))
-        return outcomes + _train(todo, runner_pid) if todo else outcomes
+        return outcomes + _train(todo, runner_pid, trainer) if todo else outcomes
 
 
-def _train(todo: list[tuple[Task, JobFolder, tuple[str, ...]]], runner_pid: int) -> list[Outcome]:
+def _train(todo: list[tuple[Task, JobFolder, tuple[str, ...]]], runner_pid: int,
+           trainer: Trainer) -> list[Outcome]:
     ids = [task.job_id for task, _, _ in todo]
     for _, folder, changes in todo:
         step = folder.checkpoint_step()
@@ -119,18 +120,19 @@ def _train(todo: list[tuple[Task, JobFolder, tuple[str, ...]]], runner_pid: int)
     untrained = [(t, f) for t, f, _ in todo if not f.trained()]
     outcomes = []
     for group in groups + ([untrained] if untrained else []):
-        outcomes += _train_group(group, runner_pid)
+        outcomes += _train_group(group, runner_pid, trainer)
     return outcomes
 
 
-def _train_group(group: list[tuple[Task, JobFolder]], runner_pid: int) -> list[Outcome]:
-    """One ``train_many`` call; its jobs are done, or all failed with its error."""
+def _train_group(group: list[tuple[Task, JobFolder]], runner_pid: int,
+                 trainer: Trainer) -> list[Outcome]:
+    """One ``Trainer.train`` call; its jobs are done, or all failed with its error."""
     ids = [task.job_id for task, _ in group]
     start = time.perf_counter()
     try:
-        configs = [TrainConfig.model_validate(task.job["config"]) for task, _ in group]
-        results = train_many(configs, [folder.path for _, folder in group], resume=True,
-                             progress=_PackProgress([folder for _, folder in group], runner_pid))
+        summaries = trainer.train([task.job["config"] for task, _ in group],
+                                  [folder.path for _, folder in group],
+                                  _PackProgress([folder for _, folder in group], runner_pid))
     except Exception as err:  # noqa: BLE001 (recorded with its traceback; the study goes on)
         error = f"{type(err).__name__}: {err}".splitlines()[0]
         for task, folder in group:
@@ -140,9 +142,8 @@ def _train_group(group: list[tuple[Task, JobFolder]], runner_pid: int) -> list[O
                 for task, _ in group]
     wall = time.perf_counter() - start
     outcomes = []
-    for (task, folder), result in zip(group, results):
-        rate = float(result.evaluation.repeats["success_rate"].mean())
+    for (task, folder), summary in zip(group, summaries):
         folder.write_done(task.job["config_hash"], wall, ids)
-        folder.log(f"done in {wall:.1f} s: success {rate:.1f}%")
-        outcomes.append(Outcome(task.job_id, State.DONE, None, rate, wall))
+        folder.log(f"done in {wall:.1f} s: {summary}")
+        outcomes.append(Outcome(task.job_id, State.DONE, None, summary, wall))
     return outcomes

@@ -23,7 +23,7 @@ import pandas as pd
 from doe.design.spec import StudySpec
 from navdoe.errors import InputError
 
-RESULTS_KEYS = ("std_order", "seed", "repeat")
+RESULTS_KEYS = ("std_order", "seed")  # and repeat (DQN) or replicate (a trainer: function)
 DEFAULT_RESPONSE = "success_rate"
 
 

@@ -1,0 +1,271 @@
+"""A study's own training (``trainer: "module:function"``): free factor paths, one results row
+per job with a column per returned key, the analysis recovering known effects, resume after
+kill -9, and every bad trainer refused with one message.
+
+The trainers here are small modules written into the study's folder; each test module name is
+its own (a module is imported once per process).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from doe_cli import run
+from scipy import stats
+
+from doe.design.spec import StudySpec
+from doe.run.jobs import JobFolder
+from navdoe.errors import InputError
+
+# score = 10 + 2 A - 1.5 B + 0.8 A:B + 0 C + N(0, 0.3) in coded units (A = opt.lr, B = net.width,
+# C = batch); loss = 1 + 0.5 C + N(0, 0.1). Coded from the factors' levels, which the spec sets.
+KNOWN = {"Constant": 10.0, "A": 2.0, "B": -1.5, "C": 0.0, "A:B": 0.8, "A:C": 0.0, "B:C": 0.0,
+         "A:B:C": 0.0}
+LINEAR = """
+import numpy as np
+
+
+def coded(value, low, high):
+    return (value - (low + high) / 2) / ((high - low) / 2)
+
+
+def train(config, out_dir, seed):
+    rng = np.random.default_rng(seed)
+    a = coded(config["opt"]["lr"], 0.001, 0.003)
+    b = coded(config["net"]["width"], 32, 64)
+    c = coded(config["batch"], 16, 48)
+    assert config["fixed"] == "kept"
+    score = 10 + 2 * a - 1.5 * b + 0.8 * a * b + rng.normal(0, 0.3)
+    return {"score": score, "loss": 1 + 0.5 * c + rng.normal(0, 0.1)}
+"""
+
+# ten steps; a checkpoint after each (its step and the running total), resumed from
+RESUMABLE = """
+import json
+import time
+
+import numpy as np
+
+
+def train(config, out_dir, seed):
+    checkpoint = out_dir / "checkpoint.json"
+    state = json.loads(checkpoint.read_text()) if checkpoint.exists() else {"step": 0, "total": 0}
+    for step in range(state["step"], 10):
+        rng = np.random.default_rng([seed, step])  # every draw from the seed, whatever resumed
+        state = {"step": step + 1, "total": state["total"] + config["x"] * rng.normal(1, 0.1)}
+        time.sleep(0.05)
+        tmp = out_dir / "checkpoint.json.part"
+        tmp.write_text(json.dumps(state))
+        tmp.replace(checkpoint)
+    (out_dir / "calls.txt").open("a").write("finished\\n")
+    return {"total": state["total"] + config["y"]}
+"""
+
+
+def study(folder: Path, module: str, source: str, factors: dict, **extra) -> Path:
+    """A study ``folder/study.yaml`` whose trainer is ``module:train`` written from ``source``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{module}.py").write_text(textwrap.dedent(source))
+    data = {"name": module, "seed": 5, "trainer": f"{module}:train", "factors": factors, **extra}
+    path = folder / "study.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+LINEAR_FACTORS = {"A": {"low": 0.001, "high": 0.003, "path": "opt.lr"},
+                  "B": {"low": 32, "high": 64, "path": "net.width"},
+                  "C": {"low": 16, "high": 48, "path": "batch"}}
+
+
+def test_analysis_recovers_the_known_effects_of_a_trainer(tmp_path):
+    spec_file = study(tmp_path / "spec", "linear_trainer", LINEAR, LINEAR_FACTORS,
+                      base={"opt": {"lr": 0.1, "momentum": 0.9}, "fixed": "kept"},
+                      design={"replicates": 3, "center_points": 2})
+    out = tmp_path / "out"
+    code, text = run("run", spec_file, "--out", out, "--jobs", "2")
+    assert code == 0, text
+    table = pd.read_csv(out / "results.csv")
+    assert list(table.columns) == ["std_order", "run_order", "A", "B", "C", "seed", "replicate",
+                                   "center_point", "score", "loss"]
+    assert len(table) == (8 + 2) * 3 and table.replicate.tolist().count(3) == 10
+    job = JobFolder(out / "jobs" / "p001-r1").job()
+    assert job["config"]["config"] == {"opt": {"lr": 0.001, "momentum": 0.9}, "fixed": "kept",
+                                       "net": {"width": 32}, "batch": 16}
+
+    # `doe run` analysed the first key the function returns; --response names another
+    assert pd.read_csv(out / "analysis" / "prediction.csv").response.iloc[0] == "score"
+    code, text = run("analyze", out, "--response", "loss")
+    assert code == 0, text
+    assert pd.read_csv(out / "analysis" / "prediction.csv").response.iloc[0] == "loss"
+    code, text = run("analyze", out, "--response", "score")
+    assert code == 0, text
+    effects = pd.read_csv(out / "analysis" / "effects.csv").set_index("term")
+    df = len(table) - len(KNOWN)
+    t = stats.t.ppf(0.995, df)
+    for term, coef in KNOWN.items():
+        if term == "Constant":
+            continue
+        row = effects.loc[term]
+        assert abs(row.coef - coef) <= t * row.se_coef, (term, row.coef, row.se_coef)
+    assert effects.loc["A"].p_value < 1e-6 and effects.loc["A:B"].p_value < 1e-4
+    # the spread of the residuals is the noise's: S near 0.3
+    s = pd.read_csv(out / "analysis" / "model_summary.csv").s.iloc[0]
+    assert 0.15 < s < 0.5
+    code, text = run("status", out)
+    assert code == 0 and "30 done" in text
+
+
+def test_run_analyses_the_response_the_spec_names(tmp_path):
+    spec_file = study(tmp_path / "spec", "linear_trainer2", LINEAR, LINEAR_FACTORS,
+                      base={"fixed": "kept"}, analysis={"response": "loss"})
+    spec = StudySpec.load(spec_file)
+    assert spec.analysis.response == "loss"
+    code, text = run("run", spec_file, "--out", tmp_path / "out", "--jobs", "1")
+    assert code == 0, text
+    prediction = pd.read_csv(tmp_path / "out" / "analysis" / "prediction.csv")
+    assert prediction.response.iloc[0] == "loss"
+
+
+def test_kill_9_during_a_trainer_run_then_rerun_gives_identical_results(tmp_path):
+    factors = {"x": {"low": 1, "high": 2, "path": "x"}, "y": {"low": 0, "high": 5, "path": "y"}}
+    spec_file = study(tmp_path / "spec", "resumable_trainer", RESUMABLE, factors)
+    reference = tmp_path / "reference"
+    code, text = run("run", spec_file, "--out", reference, "--jobs", "2", "--no-analyze")
+    assert code == 0, text
+
+    out = tmp_path / "out"
+    args = [sys.executable, "-m", "doe.cli", "run", str(spec_file), "--out", str(out),
+            "--jobs", "2", "--no-analyze"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    with open(tmp_path / "log.txt", "a") as log:
+        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                start_new_session=True)
+    try:
+        for _ in range(60_000):  # until a job checkpointed, at most about 10 minutes
+            if list(out.glob("jobs/*/checkpoint.json")) or proc.poll() is not None:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, (tmp_path / "log.txt").read_text()
+        os.killpg(proc.pid, signal.SIGKILL)  # `doe run` and its workers
+        proc.wait(timeout=60)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert not (out / "results.csv").exists()
+    code, text = run("run", spec_file, "--out", out, "--jobs", "2", "--no-analyze")
+    assert code == 0, text
+    assert (out / "results.csv").read_bytes() == (reference / "results.csv").read_bytes()
+    logs = [(out / "jobs" / j / "job.log").read_text() for j in ("p001-r1", "p004-r1")]
+    assert all(log.count("done in") == 1 for log in logs)
+
+
+@pytest.mark.parametrize(("module", "trainer", "message"), [
+    (None, "no_such_module:train", "an importable module 'no_such_module'"),
+    ("has_no_train", "has_no_train:train", "a function 'train' in module 'has_no_train'"),
+    ("not_callable", "not_callable:train", "a callable function(config: dict, out_dir: Path, "
+     "seed: int)"),
+    ("two_arguments", "two_arguments:train", "which cannot take those three arguments"),
+    ("broken_import", "broken_import:train", "a module 'broken_import' that imports (got "
+     "ZeroDivisionError"),
+    (None, "no colon", "'package.module:function'"),
+])
+def test_a_bad_trainer_exits_2_with_one_message_and_writes_nothing(tmp_path, module, trainer,
+                                                                  message):
+    sources = {"has_no_train": "def fit(config, out_dir, seed):\n    return {}\n",
+               "not_callable": "train = 3\n",
+               "two_arguments": "def train(config, out_dir):\n    return {}\n",
+               "broken_import": "1 / 0\n"}
+    spec_file = study(tmp_path / "spec", module or "unused_module", sources.get(module, ""),
+                      LINEAR_FACTORS)
+    data = yaml.safe_load(spec_file.read_text())
+    spec_file.write_text(yaml.safe_dump({**data, "trainer": trainer}))
+    for command in ("plan", "run"):
+        code, text = run(command, spec_file, "--out", tmp_path / "out")
+        assert code == 2 and message in text and "trainer" in text, text
+        assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("returned", "message"), [
+    ('{"score": "high"}', "returned score='high': a finite number is expected"),
+    ('{"score": float("nan")}', "returned score=nan: a finite number is expected"),
+    ('[1, 2]', "returned list [1, 2], not a mapping"),
+    ('{"seed": 1.0}', "returned the key 'seed'"),
+    ('{"A": 1.0}', "returned the key 'A'"),
+])
+def test_a_wrong_return_is_a_failed_job_naming_the_key(tmp_path, returned, message):
+    module = f"returns_{abs(hash(returned))}"
+    source = f"def train(config, out_dir, seed):\n    return {returned}\n"
+    spec_file = study(tmp_path / "spec", module, source, LINEAR_FACTORS,
+                      design={"type": "fractional", "generators": ["C = AB"]})
+    code, text = run("run", spec_file, "--out", tmp_path / "out", "--jobs", "1")
+    assert code == 1 and message in text, text
+    assert "4 of 4 jobs failed" in text
+    state = JobFolder(tmp_path / "out" / "jobs" / "p001-r1").state()
+    assert state["state"] == "failed" and message in state["error"]
+
+
+def test_a_job_that_misses_a_key_another_returned_fails_naming_it(tmp_path):
+    source = """
+    def train(config, out_dir, seed):
+        out = {"score": config["batch"] * 1.0}
+        if config["opt"]["lr"] > 0.002:
+            out["loss"] = 1.0
+        return out
+    """
+    spec_file = study(tmp_path / "spec", "misses_a_key", source, LINEAR_FACTORS,
+                      design={"type": "fractional", "generators": ["C = AB"]})
+    code, text = run("run", spec_file, "--out", tmp_path / "out", "--jobs", "1")
+    assert code == 1 and "2 of 4 jobs failed" in text, text
+    assert "returned no 'loss', which job" in text
+    assert not (tmp_path / "out" / "results.csv").exists()
+
+
+def test_trainer_frees_factor_paths_and_checks_their_form(tmp_path):
+    base = {"name": "free", "factors": {"lr": {"low": 0.1, "high": 0.2, "path": "ppo.lr"},
+                                        "n": {"low": 1, "high": 2, "path": "ppo.n_steps"}}}
+    with pytest.raises(InputError, match="factors.lr.path.*an existing numeric config key"):
+        StudySpec.from_yaml(yaml.safe_dump(base), source="s.yaml")
+    spec = StudySpec.from_yaml(yaml.safe_dump({**base, "trainer": "m:train"}), source="s.yaml")
+    job = spec.jobs()[0]
+    assert spec.job_settings(job) == {"ppo": {"lr": job.levels["lr"], "n_steps": job.levels["n"]}}
+    bad = [({"base": {"ppo": 3}}, "factors.lr.path", "ppo holds 3"),
+           ({"base": {"ppo": {"lr": {"a": 1}}}}, "factors.lr.path", "ppo.lr holds"),
+           ({"factors": {**base["factors"], "m": {"low": 0, "high": 1, "path": "ppo.lr.x"}}},
+            "factors.m.path", "ppo.lr holds"),
+           ({"factors": {**base["factors"], "m": {"low": 0, "high": 1, "path": "a..b"}}},
+            "factors.m.path", "a dotted key"),
+           ({"run": {"pack": 2}}, "run.pack", "1 with a trainer"),
+           ({"trainer": "m"}, "trainer", "'package.module:function'")]
+    for change, key, message in bad:
+        with pytest.raises(InputError) as err:
+            StudySpec.from_yaml(yaml.safe_dump({**base, "trainer": "m:train", **change}),
+                                source="s.yaml")
+        assert err.value.key == key and message in err.value.expected, (change, str(err.value))
+
+
+def test_responses_json_holds_what_the_function_returned(tmp_path):
+    spec_file = study(tmp_path / "spec", "linear_trainer3", LINEAR, LINEAR_FACTORS,
+                      base={"fixed": "kept"},
+                      design={"type": "fractional", "generators": ["C = AB"]})
+    code, text = run("run", spec_file, "--out", tmp_path / "out", "--jobs", "1", "--no-analyze")
+    assert code == 0, text
+    table = pd.read_csv(tmp_path / "out" / "results.csv")
+    for row in table.itertuples():
+        folder = next((tmp_path / "out" / "jobs").glob(f"p*-r{row.replicate}"))
+        assert folder.exists()
+    first = table.sort_values("std_order").iloc[0]
+    saved = json.loads((tmp_path / "out" / "jobs" / "p001-r1" / "responses.json").read_text())
+    assert np.isclose(saved["score"], first.score) and np.isclose(saved["loss"], first.loss)
