@@ -124,6 +124,9 @@ def test_analysis_recovers_the_known_effects_of_a_trainer(tmp_path):
     assert 0.15 < s < 0.5
     code, text = run("status", out)
     assert code == 0 and "30 done" in text
+    for command in ("confirm", "report"):
+        code, text = run(command, out)
+        assert code == 2 and "a study of the built-in DQN navigator" in text, text
 
 
 def test_run_analyses_the_response_the_spec_names(tmp_path):

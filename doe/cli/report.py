@@ -24,8 +24,10 @@ def report_command(
     """Write DIR/report/: report.md, report.html, tables (CSV, LaTeX) and figures."""
     from doe.report.build import write_report
     from doe.run.folder import StudyFolder
+    from doe.run.trainer import require_builtin
 
     spec, folder = StudyFolder.open(source)
+    require_builtin(spec, "doe report")
     console = Console(emoji=False)
     with progress_bar(console) as progress:
         html = write_report(spec, folder, policy, gif, episodes, rich_progress(progress))
@@ -44,8 +46,10 @@ def confirm_command(
     """
     from doe.run.confirm import confirm
     from doe.run.folder import StudyFolder
+    from doe.run.trainer import require_builtin
 
     spec, folder = StudyFolder.open(source)
+    require_builtin(spec, "doe confirm")
     console = Console(emoji=False)
     result = confirm(spec, folder, seeds, console)
     if result.failed:

@@ -131,25 +131,25 @@ def collect_results(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer
     and the jobs that lack a response column another job has, with the error naming it."""
     extra = [c for c, used in (("block", spec.design.blocks),
                                ("center_point", spec.design.center_points)) if used]
-    rows, responses, lacking = [], {}, {}
-    for p in sorted(planned, key=lambda p: p.job.run_order):
-        j = p.job
-        for r in trainer.rows(p.folder):
-            rows.append({"std_order": j.std_order, "run_order": j.run_order, **j.levels,
-                         "seed": j.seed, "block": j.block, "center_point": int(j.center_point),
-                         **r})
-            responses.update(dict.fromkeys((k, p.job_id) for k in r if k != trainer.key_column))
-    names = list(dict.fromkeys(k for k, _ in responses))
-    for p in planned:
-        for r in trainer.rows(p.folder):
-            missing = [k for k in names if k not in r]
-            if missing:
-                other = next(job for k, job in responses if k == missing[0])
-                lacking[p.job_id] = (f"{spec.trainer or 'the trainer'} returned no "
-                                     f"{missing[0]!r}, which job {other} returned")
+    ordered = sorted(planned, key=lambda p: p.job.run_order)
+    rows = {p.job_id: trainer.rows(p.folder) for p in ordered}
+    first: dict[str, str] = {}  # response column -> the first job (in run order) that has it
+    for job_id, job_rows in rows.items():
+        for r in job_rows:
+            first.update({k: job_id for k in r if k != trainer.key_column and k not in first})
+    lacking = {}
+    for job_id, job_rows in rows.items():
+        missing = [k for k in first if any(k not in r for r in job_rows)]
+        if missing:
+            lacking[job_id] = (f"{spec.trainer or 'the trainer'} returned no {missing[0]!r}, "
+                               f"which job {first[missing[0]]} returned")
+    table = pd.DataFrame([{"std_order": p.job.std_order, "run_order": p.job.run_order,
+                           **p.job.levels, "seed": p.job.seed, "block": p.job.block,
+                           "center_point": int(p.job.center_point), **r}
+                          for p in ordered for r in rows[p.job_id]])
     columns = ["std_order", "run_order", *spec.factor_names, "seed", trainer.key_column, *extra,
-               *names]
-    return pd.DataFrame(rows)[columns] if not lacking else pd.DataFrame(), lacking
+               *first]
+    return (pd.DataFrame() if lacking else table[columns]), lacking
 
 
 def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed: bool = False,
