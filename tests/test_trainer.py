@@ -266,9 +266,28 @@ def test_responses_json_holds_what_the_function_returned(tmp_path):
     code, text = run("run", spec_file, "--out", tmp_path / "out", "--jobs", "1", "--no-analyze")
     assert code == 0, text
     table = pd.read_csv(tmp_path / "out" / "results.csv")
-    for row in table.itertuples():
-        folder = next((tmp_path / "out" / "jobs").glob(f"p*-r{row.replicate}"))
-        assert folder.exists()
+    assert len(table) == 4 and set(table.replicate) == {1}
     first = table.sort_values("std_order").iloc[0]
     saved = json.loads((tmp_path / "out" / "jobs" / "p001-r1" / "responses.json").read_text())
     assert np.isclose(saved["score"], first.score) and np.isclose(saved["loss"], first.loss)
+
+
+def test_dask_runs_a_trainer_study_as_loky_does(tmp_path):
+    pytest.importorskip("distributed")
+    spec_file = study(tmp_path / "spec", "linear_trainer4", LINEAR, LINEAR_FACTORS,
+                      base={"fixed": "kept"},
+                      design={"type": "fractional", "generators": ["C = AB"]})
+    for backend in ("loky", "dask"):
+        code, text = run("run", spec_file, "--out", tmp_path / backend, "--jobs", "2",
+                         "--backend", backend, "--no-analyze")
+        assert code == 0, text
+    assert (tmp_path / "dask" / "results.csv").read_bytes() == \
+        (tmp_path / "loky" / "results.csv").read_bytes()
+
+
+def test_plan_of_a_trainer_study_names_the_function(tmp_path):
+    spec_file = study(tmp_path / "spec", "linear_trainer5", LINEAR, LINEAR_FACTORS)
+    code, text = run("plan", spec_file, "--out", tmp_path / "out")
+    assert code == 0, text
+    assert "8 trainings" in text and "each one call of linear_trainer5:train" in text
+    assert (tmp_path / "out" / "design.csv").is_file()
