@@ -333,7 +333,9 @@ def test_round_trip_recovers_known_effects_of_the_half_fraction():
     rec = a.recommended.set_index("factor")
     assert rec.loc["a1", "value"] == 0.5 and rec.loc["a3", "value"] == 0.01
     assert rec.loc["a4", "value"] == 2 and rec.loc["a2", "value"] == 10.5
-    assert a.prediction.iloc[0].fit == pytest.approx(50 + 10 + 6 + 8)
+    assert a.final.predict(rec.coded.to_numpy())[0] == pytest.approx(50 + 10 + 6 + 8)
+    # the reported prediction is the binomial GLM's (logit scale), close to the additive truth
+    assert a.predictions[0].fit == pytest.approx(74, abs=1)
 
 
 def test_round_trip_with_seeds_blocks_and_center_points():

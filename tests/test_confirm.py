@@ -19,7 +19,8 @@ from doe_cli import TINY, handmade_study, run
 from scipy import stats
 
 from doe.design.spec import StudySpec
-from doe.stats.verdict import Prediction, judge
+from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
+from doe.stats.verdict import judge, read_predictions
 
 
 @pytest.fixture(scope="module")
@@ -45,13 +46,21 @@ def confirmed(study, tmp_path_factory) -> tuple[Path, str]:
 
 # -- the verdict, on hand-made numbers ----------------------------------------------------------
 
-PRED = Prediction(fit=50.0, ci=(45.0, 55.0), pi=(30.0, 70.0), level=0.95, transformed=False)
+def ols_prediction(fit: float, ci_half: float, pi_half: float, df: float = 10,
+                   link: str = "none") -> Prediction:
+    """A prediction on a linear scale with the given CI and PI half-widths there."""
+    t = stats.t.ppf(0.975, df)
+    se = ci_half / t
+    return Prediction(RECOMMENDED, "success_rate", "success_rate", "OLS", link, True, fit, se,
+                      (pi_half / t) ** 2 - se**2, df, 0.95, False, "a")
+
+
+PRED = ols_prediction(50.0, 5.0, 20.0)
 
 
 def test_mean_of_n_interval_is_fit_plus_minus_t_sqrt_se2_plus_s2_over_n():
     t, se, s = stats.t.ppf(0.975, 6), 3.0, 8.0
-    pred = Prediction(20.0, (20 - t * se, 20 + t * se),
-                      (20 - t * math.hypot(se, s), 20 + t * math.hypot(se, s)), 0.95, False)
+    pred = ols_prediction(20.0, t * se, t * math.hypot(se, s), df=6)
     for n in (1, 2, 3, 10):
         half = t * math.sqrt(se**2 + s**2 / n)
         assert pred.mean_interval(n) == pytest.approx((20 - half, 20 + half))
@@ -73,29 +82,42 @@ def test_verdict_fails_outside_even_when_every_agent_is_inside_the_one_agent_pi(
     v = judge([65.0, 66.0, 64.0], PRED)  # mean 65 > 62.25, each agent < 70
     assert v.holds is False and v.inside == [True, True, True]
     assert "does NOT hold" in v.message() and "lies above" in v.message()
+    assert "better than the model predicts" in v.message()
+    assert "worse than" in judge([65.0, 66.0, 64.0], PRED, goal="minimize").message()
     v = judge([10.0, 20.0, 31.0], PRED)
     assert v.holds is False and v.inside == [False, False, True]
     assert "lies below" in v.message() and "1 of 3 agents" in v.message()
 
 
-def test_one_agent_or_a_transformed_scale_uses_the_one_agent_pi():
-    assert judge([69.0], PRED).interval == (30.0, 70.0) and judge([69.0], PRED).holds
-    transformed = Prediction(50.0, (45.0, 55.0), (30.0, 70.0), 0.95, True)
-    assert judge([65.0, 66.0, 64.0], transformed).holds is True
+def test_a_logit_scale_interval_is_computed_there_and_stays_inside_0_100():
+    pred = ols_prediction(3.0, 0.5, 2.5, link="logit")  # logit 3: 95.3 %
+    t = stats.t.ppf(0.975, 10)
+    se, v = 0.5 / t, (2.5 / t) ** 2 - (0.5 / t) ** 2
+    expit = lambda x: 100 / (1 + math.exp(-x))  # noqa: E731
+    half = t * math.sqrt(se**2 + v / 3)
+    assert pred.mean_interval(3) == pytest.approx((expit(3 - half), expit(3 + half)))
+    assert pred.fit == pytest.approx(expit(3)) and 0 < pred.pi[0] < pred.pi[1] < 100
 
 
-def test_no_interval_means_no_verdict():
-    pred = Prediction(50.0, (math.nan, math.nan), (math.nan, math.nan), 0.95, False)
+def test_no_interval_or_a_constant_response_means_no_verdict():
+    pred = ols_prediction(50.0, math.nan, math.nan)
     v = judge([40.0, 45.0], pred)
     assert v.holds is None
     assert v.message().startswith("The confirmation cannot be judged")
+    flat = Prediction(RECOMMENDED, "success_rate", "success_rate", "constant", "none", True,
+                      0.0, math.nan, math.nan, 3, 0.95, True, "(constant)")
+    v = judge([0.0, 0.0], flat)
+    assert v.holds is None and "cannot be judged" in v.message() and "0% in every run" in \
+        v.message() and "NOT" not in v.message()
 
 
 # -- doe confirm on the tiny study --------------------------------------------------------------
 
 def test_confirm_csv_holds_every_repeat_each_agent_and_the_mean(confirmed):
     folder, _ = confirmed
-    table = pd.read_csv(folder / "confirm.csv")
+    every = pd.read_csv(folder / "confirm.csv")
+    assert set(every.point) <= {RECOMMENDED, BEST_OBSERVED}
+    table = every[every.point == RECOMMENDED]
     assert list(table.row) == ["repeat", "repeat", "agent"] * 2 + ["mean"]
     means = []
     for k in (1, 2):
@@ -112,72 +134,73 @@ def test_confirm_csv_holds_every_repeat_each_agent_and_the_mean(confirmed):
     assert mean.successes == table[table.row == "repeat"].successes.sum()
 
 
-def test_intervals_match_the_final_model_of_the_analysis(confirmed):
-    """The one-agent PI and the interval for a mean of 2 agents, against statsmodels OLS fitted
-    here to the agents' mean success rates on the terms of the analysis' final model."""
-    import statsmodels.api as sm
-
+def test_confirm_csv_intervals_are_the_predictions_of_the_analysis(confirmed):
+    """Per confirmed point: the one-agent PI and the interval for a mean of 2 agents are those of
+    analysis/prediction.csv, inside 0-100 %, and the verdict printed follows them."""
     folder, out = confirmed
-    spec = StudySpec.load(folder / "study.yaml")
-    agents = pd.read_csv(folder / "results.csv").groupby(["std_order", "seed"]).mean()
-    coded = pd.DataFrame({n: (agents[n] - (f.low + f.high) / 2) / ((f.high - f.low) / 2)
-                          for n, f in spec.factors.items()})
-    recommended = pd.read_csv(folder / "analysis" / "recommended.csv").set_index("factor").coded
-    model = pd.read_csv(folder / "analysis" / "prediction.csv").terms.iloc[0]
-    terms = [] if model == "(constant)" else model.split(" + ")
-    assert set(terms) <= {"a2", "a3", "a5", "a2:a3", "a2:a5", "a3:a5"}
-
-    def columns(levels: pd.DataFrame) -> pd.DataFrame:
-        x = pd.DataFrame({t: np.prod([levels[f] for f in t.split(":")], axis=0) for t in terms},
-                         index=levels.index)
-        return sm.add_constant(x, has_constant="add")
-
-    ols = sm.OLS(agents.success_rate.to_numpy(), columns(coded)).fit()
-    at = columns(pd.DataFrame([recommended[list(spec.factors)]]))
-    frame = ols.get_prediction(at).summary_frame(alpha=0.05).iloc[0]
-    t = stats.t.ppf(0.975, ols.df_resid)
-    half_2 = t * math.sqrt(frame.mean_se**2 + ols.scale / 2)
+    predictions = read_predictions(folder / "analysis" / "prediction.csv")
     table = pd.read_csv(folder / "confirm.csv")
-    agent, mean = table[table.row == "agent"].iloc[0], table[table.row == "mean"].iloc[0]
-    assert (agent.low, agent.high) == pytest.approx((frame.obs_ci_lower, frame.obs_ci_upper))
-    assert (mean.low, mean.high) == pytest.approx((frame["mean"] - half_2,
-                                                   frame["mean"] + half_2))
-    assert mean.predicted == pytest.approx(frame["mean"])
-    assert mean.high - mean.low <= agent.high - agent.low  # a mean of 2 is known better
-    assert bool(mean.inside) == (mean.low <= mean.success_rate <= mean.high)
-    assert ("The confirmation holds" if mean.inside else "does NOT hold") in out
+    for point, rows in table.groupby("point"):
+        p = predictions[point]
+        agent, mean = rows[rows.row == "agent"].iloc[0], rows[rows.row == "mean"].iloc[0]
+        if p.constant:
+            assert np.isnan(mean.low) and "cannot be judged" in out
+            continue
+        assert (agent.low, agent.high) == pytest.approx(p.pi)
+        assert (mean.low, mean.high) == pytest.approx(p.mean_interval(2))
+        assert 0 <= mean.low <= agent.high <= 100 and mean.predicted == pytest.approx(p.fit)
+        assert mean.high - mean.low <= agent.high - agent.low  # a mean of 2 is known better
+        assert bool(mean.inside) == (mean.low <= mean.success_rate <= mean.high)
+        assert ("The confirmation holds" if mean.inside else "does NOT hold") in out
     assert "Wrote " in out and "confirm.csv" in out
 
 
-def test_prediction_and_its_intervals_match_statsmodels_on_hand_made_results(tmp_path):
-    """On results whose agents differ (the tiny study's real agents may all score 0%): the
-    prediction at the recommended settings, its CI, the one-agent PI and the interval for a mean
-    of 2 agents against statsmodels OLS get_prediction of the main-effects model."""
+def test_prediction_and_its_intervals_match_statsmodels_glm_on_hand_made_results(tmp_path):
+    """On results whose agents differ: the recommendation maximizes the final model; its
+    prediction, CI, one-agent PI and interval for a mean of 2 agents against the quasi-binomial
+    GLM fitted here with statsmodels (dispersion Pearson chi2 / df, t on its df)."""
     import statsmodels.api as sm
 
     folder, agents = handmade_study(tmp_path)
     code, out = run("analyze", folder)
     assert code == 0, out
-    prediction = Prediction.read(folder / "analysis" / "prediction.csv")
+    predictions = read_predictions(folder / "analysis" / "prediction.csv")
+    prediction = predictions[RECOMMENDED]
     recommended = pd.read_csv(folder / "analysis" / "recommended.csv").set_index("factor")
     y, factors = agents.y.to_numpy(float), ["a2", "a3", "a5"]
     full = sm.OLS(y, sm.add_constant(agents[factors].to_numpy(float))).fit()
     active = [bool(full.pvalues[j] < 0.05) for j in (1, 2, 3)]
     assert active == [True, True, False] == list(recommended.active[factors])
-    # the final model holds the active terms; the recommendation maximizes its fit
-    assert pd.read_csv(folder / "analysis" / "prediction.csv").terms.iloc[0] == "a2 + a3"
-    ols = sm.OLS(y, sm.add_constant(agents[["a2", "a3"]].to_numpy(float))).fit()
+    assert prediction.terms == "a2 + a3" and "binomial GLM" in prediction.method
+    X = sm.add_constant(agents[["a2", "a3"]].to_numpy(float))
+    ols = sm.OLS(y, X).fit()
     best = [float(np.sign(ols.params[1])), float(np.sign(ols.params[2]))]
     assert list(recommended.coded[factors]) == [*best, 0.0]
-    frame = ols.get_prediction(np.array([[1.0, *best]])).summary_frame(alpha=0.05).iloc[0]
-    assert prediction.fit == pytest.approx(frame["mean"])
-    assert prediction.ci == pytest.approx((frame.mean_ci_lower, frame.mean_ci_upper))
-    assert prediction.pi == pytest.approx((frame.obs_ci_lower, frame.obs_ci_upper))
-    half = stats.t.ppf(0.975, ols.df_resid) * math.sqrt(frame.mean_se**2 + ols.scale / 2)
-    assert prediction.mean_interval(2) == pytest.approx((frame["mean"] - half,
-                                                         frame["mean"] + half))
-    assert judge([frame["mean"] + 0.99 * half] * 2, prediction).holds is True
-    assert judge([frame["mean"] + 1.01 * half] * 2, prediction).holds is False
+    successes = 2 * y  # two repeats of 100 episodes per agent
+    endog = np.column_stack([successes, 200 - successes])
+    plain = sm.GLM(endog, X, family=sm.families.Binomial()).fit()
+    phi = plain.pearson_chi2 / plain.df_resid
+    assert phi > 1  # seed-to-seed spread overdisperses the counts
+    glm = sm.GLM(endog, X, family=sm.families.Binomial()).fit(scale=phi, use_t=True)
+    frame = glm.get_prediction(np.array([[1.0, *best]])).summary_frame(alpha=0.05).iloc[0]
+    assert prediction.fit == pytest.approx(100 * frame["mean"])
+    assert prediction.ci == pytest.approx((100 * frame.mean_ci_lower, 100 * frame.mean_ci_upper))
+    eta, mu = math.log(frame["mean"] / (1 - frame["mean"])), frame["mean"]
+    se_eta = frame.mean_se / (mu * (1 - mu))
+    t = stats.t.ppf(0.975, glm.df_resid)
+    expit = lambda x: 100 / (1 + math.exp(-x))  # noqa: E731
+    for n in (1, 2):
+        half = t * math.sqrt(se_eta**2 + phi / (200 * mu * (1 - mu)) / n)
+        assert prediction.mean_interval(n) == pytest.approx((expit(eta - half), expit(eta + half)))
+    low, high = prediction.mean_interval(2)
+    assert judge([high - 0.01] * 2, prediction).holds is True
+    assert judge([high + 0.01] * 2, prediction).holds is False
+    # the best observed design point: the highest agents' mean, predicted by the same model
+    observed = recommended.best_observed_coded[factors].to_numpy()
+    means = agents.groupby(factors).y.mean()
+    assert means.loc[tuple(observed)] == means.max() == recommended.best_observed_mean.iloc[0]
+    at = glm.get_prediction(np.array([[1.0, *observed[:2]]])).summary_frame().iloc[0]
+    assert predictions[BEST_OBSERVED].fit == pytest.approx(100 * at["mean"])
 
 
 def test_agents_train_at_the_recommended_levels_with_their_own_seeds(confirmed):
@@ -208,7 +231,7 @@ def test_confirm_resumes_and_extends_without_retraining(confirmed, tmp_path):
     assert code == 0, out
     table = pd.read_csv(copy / "confirm.csv")
     old = pd.read_csv(folder / "confirm.csv")
-    keep = ["row", "agent", "seed", "repeat", "success_rate"]
+    keep = ["point", "row", "agent", "seed", "repeat", "success_rate"]
     pd.testing.assert_frame_equal(table[table.agent <= 2][keep].reset_index(drop=True),
                                   old[old.agent <= 2][keep].reset_index(drop=True))
     for k in (1, 2, 3):
@@ -225,10 +248,11 @@ def test_report_shows_the_confirmation_and_the_first_agents_trajectories(confirm
     md = (copy / "report" / "report.md").read_text()
     table = pd.read_csv(copy / "confirm.csv")
     shown = pd.read_csv(copy / "report" / "tables" / "confirm.csv")
-    assert list(shown.row) == ["agent", "agent", "mean"]
+    assert list(shown.row) == ["agent", "agent", "mean"] * table.point.nunique()
     assert list(shown.success_rate) == list(table[table.row != "repeat"].success_rate)
     mean = table[table.row == "mean"].iloc[0]
-    assert f"{mean.success_rate:.4g}%" in md and f"[{mean.low:.4g}, {mean.high:.4g}]" in md
+    assert "## 6. Confirmation" in md and f"{mean.success_rate:.4g}%" in md
+    assert f"[{mean.low:.4g}, {mean.high:.4g}]" in md
     assert "## 7. Trajectories" in md and str(copy / "confirm" / "agent-1") in md
 
 

@@ -37,10 +37,11 @@ def confirm_command(
     source: Path = typer.Argument(..., help=STUDY_HELP),
     seeds: int = typer.Option(3, "--seeds", help="Agents (training seeds) to train."),
 ) -> None:
-    """Train agents at the recommended settings and check them against the prediction interval.
+    """Train agents at the recommended settings and at the best observed design point and check
+    them against the prediction intervals.
 
-    Writes DIR/confirm.csv and DIR/confirm/agent-<k>/ (resumable). Exit status 1 when agents
-    failed to train.
+    Writes DIR/confirm.csv, DIR/confirm/agent-<k>/ and best-<k>/ (resumable). Exit status 1 when
+    agents failed to train.
     """
     from doe.run.confirm import confirm
     from doe.run.folder import StudyFolder
@@ -53,18 +54,21 @@ def confirm_command(
             console.print(f"[red]failed[/] {job_id}: {error} (see {folder.path}/confirm/"
                           f"{job_id}/error.txt)", highlight=False)
         raise typer.Exit(1)
-    table = Table(title=f"Confirmation of study {spec.name}", title_justify="left")
-    for col in ("agent", "seed", "success % per repeat", "mean %", "in PI"):
-        table.add_column(col, justify="right")
     rows = result.table
-    for agent in rows[rows.row == "agent"].itertuples():
-        repeats = rows[(rows.row == "repeat") & (rows.agent == agent.agent)].success_rate
-        table.add_row(str(agent.agent), str(agent.seed), ", ".join(f"{r:.1f}" for r in repeats),
-                      f"{agent.success_rate:.1f}", "yes" if agent.inside else "no")
-    console.print(table)
-    verdict = result.verdict
-    color = {True: "green", False: "red", None: "yellow"}[verdict.holds]
-    console.print(f"[{color}]{verdict.message()}[/]", highlight=False)
+    for verdict in result.verdicts:
+        table = Table(title=f"Confirmation of study {spec.name} at the {verdict.point} settings",
+                      title_justify="left")
+        for col in ("agent", "seed", "success % per repeat", "mean %", "in PI"):
+            table.add_column(col, justify="right")
+        at = rows[rows.point == verdict.point]
+        for agent in at[at.row == "agent"].itertuples():
+            repeats = at[(at.row == "repeat") & (at.agent == agent.agent)].success_rate
+            table.add_row(str(agent.agent), str(agent.seed),
+                          ", ".join(f"{r:.1f}" for r in repeats), f"{agent.success_rate:.1f}",
+                          "yes" if agent.inside else "no")
+        console.print(table)
+        color = {True: "green", False: "red", None: "yellow"}[verdict.holds]
+        console.print(f"[{color}]{verdict.message()}[/]", highlight=False)
     console.print(f"Wrote {result.path}", highlight=False)
 
 

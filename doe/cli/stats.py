@@ -53,10 +53,12 @@ def analyze_command(
     transform: str | None = typer.Option(None, "--transform", help="none | logit | arcsine."),
     reduce: bool | None = typer.Option(None, "--reduce/--no-reduce",
                                        help="Hierarchical backward elimination of inactive terms."),
+    goal: str | None = typer.Option(None, "--goal", help="maximize | minimize the response "
+                                    "(default: the spec's analysis.goal, else maximize)."),
 ) -> None:
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
     from doe.cli.summary import print_analysis
-    from doe.design.spec import TRANSFORMS
+    from doe.design.spec import GOALS, TRANSFORMS
     from doe.run.folder import ANALYSIS_DIR, RESULTS_FILE, STUDY_FILE, StudyFolder
     from doe.run.study import analysis_options, analyze_study, write_analysis
     from doe.stats.dataset import load_dataset
@@ -67,6 +69,8 @@ def analyze_command(
         raise InputError("--max-order", None, f"a positive integer (got {max_order})")
     if transform is not None and transform not in TRANSFORMS:
         raise InputError("--transform", None, f"one of {', '.join(TRANSFORMS)} (got {transform!r})")
+    if goal is not None and goal not in GOALS:
+        raise InputError("--goal", None, f"one of {', '.join(GOALS)} (got {goal!r})")
     columns, repeated = names(factors, "--factors"), names(replicates, "--replicates")
     target = out / ANALYSIS_DIR if out else None
     if source.suffix.lower() in (".yaml", ".yml") or (source / STUDY_FILE).is_file():
@@ -74,12 +78,12 @@ def analyze_command(
             raise InputError("--replicates", None, "a plain CSV; a study's results.csv has one "
                              "row per evaluation repeat already (use --response)")
         spec, folder = StudyFolder.open(source)
-        options = analysis_options(spec, alpha, max_order, transform, reduce)
+        options = analysis_options(spec, alpha, max_order, transform, reduce, goal)
         result, written = analyze_study(spec, folder, options, columns, response, target)
     else:
         csv = source / RESULTS_FILE if source.is_dir() else source
         data = load_dataset(csv, None, columns, response, repeated)
-        options = analysis_options(None, alpha, max_order, transform, reduce)
+        options = analysis_options(None, alpha, max_order, transform, reduce, goal)
         result, written = write_analysis(data, options, target or csv.parent / ANALYSIS_DIR)
     print_analysis(Console(emoji=False), result, written)
 

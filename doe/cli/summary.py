@@ -26,6 +26,10 @@ def _num(x: float, digits: int = 4) -> str:
     return "*" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
 
 
+def _coded(x: float) -> str:
+    return f"{x:+g}" if x else "0"
+
+
 def _pct(x: float) -> str:
     return "*" if math.isnan(x) else f"{100 * x:.2f}%"
 
@@ -119,17 +123,30 @@ def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> No
     active = a.active_terms()
     console.print("Active terms: "
                   + (escape(", ".join(active)) if active else "none at this alpha"))
-    rec = Table(title="Recommended settings", title_justify="left")
-    for col in ("factor", "value", "coded", "active"):
+    goal = a.options.goal
+    rec = Table(title=f"Recommended settings ({goal} the fitted model) and the best "
+                "observed design point", title_justify="left")
+    for col in ("factor", "value", "coded", "in the model", "best observed", "coded "):
         rec.add_column(col)
     for row in a.recommended.itertuples(index=False):
-        coded = f"{row.coded:+g}" if row.coded else "0"
-        rec.add_row(escape(row.factor), f"{row.value:g}", coded,
-                    "yes" if row.active else "no (mid-range)")
+        role = ("yes" if row.active else
+                f"aliased with {row.aliased_with}" if row.aliased_with else "no (mid-range)")
+        rec.add_row(escape(row.factor), f"{row.value:g}", _coded(row.coded), escape(role),
+                    f"{row.best_observed_value:g}", _coded(row.best_observed_coded))
     console.print(rec)
-    p = a.prediction.iloc[0]
-    console.print(f"Predicted {d.response} there: [bold]{_num(p.fit)}[/]  "
-                  f"{100 * p.level:g}% CI [{_num(p.ci_low)}, {_num(p.ci_high)}], "
-                  f"PI [{_num(p.pi_low)}, {_num(p.pi_high)}]  (model: {escape(p.terms)})")
+    best = a.recommended.iloc[0]
+    console.print(f"Best observed design point: mean {d.response} {_num(best.best_observed_mean)} "
+                  f"over {best.best_observed_units} unit(s)")
+    for p in a.predictions:
+        if p.constant:
+            console.print(f"Predicted {d.response} at the {p.point} settings: {_num(p.fit)} "
+                          "(the response is constant: nothing to predict or confirm)")
+            continue
+        (ci_low, ci_high), (pi_low, pi_high) = p.ci, p.pi
+        console.print(f"Predicted {d.response} at the {p.point} settings: [bold]{_num(p.fit)}[/]"
+                      f"  {100 * p.level:g}% CI [{_num(ci_low)}, {_num(ci_high)}], "
+                      f"PI [{_num(pi_low)}, {_num(pi_high)}]", highlight=False)
+    p = a.predictions[0]
+    console.print(f"  (model: {escape(p.terms)}; intervals from {escape(p.method)})", style="dim")
     if written:
         console.print(f"Wrote {len(written)} files to {written[0].parent}")

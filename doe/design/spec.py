@@ -63,6 +63,8 @@ RESERVED_COLUMNS = {"std_order", "run_order", "block", "center_point", "seed", "
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 Transform = Literal["none", "logit", "arcsine"]
 TRANSFORMS: tuple[str, ...] = get_args(Transform)
+Goal = Literal["maximize", "minimize"]
+GOALS: tuple[str, ...] = get_args(Goal)
 
 
 class Factor(StrictModel):
@@ -115,6 +117,13 @@ class AnalysisSpec(StrictModel):
     max_order: PositiveInt | None = Field(None, description="highest order; None: all estimable")
     transform: Transform = "none"
     reduce: bool = Field(False, description="hierarchical backward elimination of inactive terms")
+    response: str | None = Field(None, description="the analysed column; None: success_rate")
+    goal: Goal = Field("maximize", description="whether the recommendation maximizes or "
+                       "minimizes the response")
+    sigma: float | None = Field(None, gt=0, description="seed-to-seed standard deviation of the "
+                                "response, for the power `doe plan` prints")
+    target_effect: float | None = Field(None, gt=0, description="an effect `doe plan` sizes the "
+                                        "replicates for (80% power at alpha)")
 
 
 class RunSpec(StrictModel):

@@ -200,7 +200,7 @@ def _confirmation(folder: StudyFolder) -> list[Block]:
     level = float(folder.read_analysis("prediction").level.iloc[0])
     summary = table[table.row != "repeat"].drop(columns=["repeat"])
     return blocks + [
-        Text(verdict_of(table, level).message()),
+        *(Text(v.message()) for v in verdict_of(table, level)),
         TableBlock(Table("confirm", "Confirmation agents at the recommended settings: mean "
                          "success rate (%) over their evaluation repeats against the one-agent "
                          "prediction interval, and the mean of the agents against the interval "

@@ -207,19 +207,24 @@ ANALYSIS_TABLES: dict[str, tuple[str, dict[str, str]]] = {
     "glm": ("Binomial GLM (logit link) of the successes",
             {"term": "Term", "coef": "Coef", "odds_ratio": "Odds ratio", "se_coef": "SE Coef",
              "z_value": "Z", "p_value": "P"}),
-    "recommended": ("Recommended settings: active factors at the best corner of the fitted "
-                    "model, inactive ones at mid-range",
-                    {"factor": "Factor", "value": "Value", "coded": "Coded", "active": "Active"}),
-    "prediction": ("Predicted response at the recommended settings with its confidence (CI) "
-                   "and prediction (PI) intervals",
-                   {"response": "Response", "fit": "Fit", "ci_low": "CI low",
+    "recommended": ("Recommended settings: the factors of the final model at its best corner "
+                    "(per the analysis goal), the others at mid-range; beside them the best "
+                    "observed design point and its observed mean",
+                    {"factor": "Factor", "value": "Value", "coded": "Coded", "active": "Active",
+                     "aliased_with": "Aliased with", "best_observed_value": "Best observed",
+                     "best_observed_coded": "Coded", "best_observed_mean": "Observed mean",
+                     "best_observed_units": "Units"}),
+    "prediction": ("Predicted response at the recommended settings and at the best observed "
+                   "design point with confidence (CI) and prediction (PI) intervals",
+                   {"point": "Point", "response": "Response", "method": "Intervals from",
+                    "fit": "Fit", "ci_low": "CI low",
                     "ci_high": "CI high", "pi_low": "PI low", "pi_high": "PI high",
                     "level": "Level", "df": "DF", "terms": "Model"}),
 }
 """analysis/<name>.csv files the report shows: caption and column headings."""
 
-PREDICTION_COLUMNS = ("response", "fit", "ci_low", "ci_high", "pi_low", "pi_high", "level", "df",
-                      "terms")
+PREDICTION_COLUMNS = ("point", "response", "method", "fit", "ci_low", "ci_high", "pi_low",
+                      "pi_high", "level", "df", "terms")
 
 
 def analysis_table(name: str, frame: pd.DataFrame) -> Table:

@@ -1,18 +1,23 @@
-"""`doe confirm`: train new agents at the recommended settings and check the model's prediction.
+"""`doe confirm`: train new agents at the recommended settings (and at the best observed design
+point) and check the model's predictions there.
 
     spec, folder = StudyFolder.open(Path("runs/paper"))
     result = confirm(spec, folder, agents=3)
-    print(result.verdict.message())
+    for verdict in result.verdicts:
+        print(verdict.message())
 
 The settings come from ``analysis/recommended.csv`` (coded levels, turned into the factors'
-actual levels), set on the study's base config. Agent ``k`` (1, 2, ...) is trained with the seed
-of stream ``(StudyStream.CONFIRMATION, k)`` of the study seed, apart from the run order and the
-study's trainings, and the same for agent k whatever N is. Each agent is a runner job in
-``DIR/confirm/agent-<k>/`` (``doe.run.worker.run_pack``): finished agents are reused,
-interrupted ones resume, and changed settings retrain. It is evaluated with the study's protocol
-(``eval`` of its config).
+actual levels), set on the study's base config: column ``coded`` for the recommendation,
+``best_observed_coded`` for the best observed point (confirmed too where it differs). Agent ``k``
+(1, 2, ...) at the recommendation is trained with the seed of stream
+``(StudyStream.CONFIRMATION, k)`` of the study seed, at the best observed point with
+``(StudyStream.CONFIRMATION, k, 1)``: apart from the run order, the study's trainings and each
+other, and the same for agent k whatever N is. Each agent is a runner job in
+``DIR/confirm/agent-<k>/`` (``best-<k>/`` for the best observed point;
+``doe.run.worker.run_pack``): finished agents are reused, interrupted ones resume, and changed
+settings retrain. It is evaluated with the study's protocol (``eval`` of its config).
 
-The verdict (``doe.stats.verdict``) compares the agents with ``analysis/prediction.csv``.
+The verdicts (``doe.stats.verdict``) compare the agents with ``analysis/prediction.csv``.
 """
 
 from __future__ import annotations
@@ -38,27 +43,33 @@ from doe.run.lock import study_lock
 from doe.run.study import ensure_analysis
 from doe.run.worker import Task, run_pack
 from doe.stats.dataset import read_csv
-from doe.stats.verdict import Prediction, Verdict, judge
+from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED
+from doe.stats.verdict import Verdict, judge, read_predictions
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 
 COUNTS = ("episodes", "successes", "collisions", "timeouts")
 
 
-def confirmation_seed(spec: StudySpec, agent: int) -> int:
-    """The training seed of confirmation agent ``agent`` (1, 2, ...)."""
-    return derive_seed(spec.seed, StudyStream.CONFIRMATION, agent)
+# per confirmed point: recommended.csv's column of coded levels, the agents' folder prefix and
+# the extra index of their seed stream
+POINTS = {RECOMMENDED: ("coded", "agent", ()), BEST_OBSERVED: ("best_observed_coded", "best", (1,))}
 
 
-def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path
-                       ) -> dict[str, float | int]:
-    """Actual levels of every factor at recommended.csv's coded levels (factors it lacks, not
-    analysed, at mid-range)."""
-    for col in ("factor", "coded"):
+def confirmation_seed(spec: StudySpec, agent: int, point: str = RECOMMENDED) -> int:
+    """The training seed of confirmation agent ``agent`` (1, 2, ...) at ``point``."""
+    return derive_seed(spec.seed, StudyStream.CONFIRMATION, agent, *POINTS[point][2])
+
+
+def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path,
+                       column: str = "coded") -> dict[str, float | int]:
+    """Actual levels of every factor at recommended.csv's coded levels in ``column`` (factors it
+    lacks, not analysed, at mid-range)."""
+    for col in ("factor", column):
         if col not in recommended.columns:
             raise InputError(source, col, "a recommended.csv as `doe analyze` writes it "
                              "(columns factor, value, coded, active)")
-    coded = dict(zip(recommended.factor.astype(str), recommended.coded))
+    coded = dict(zip(recommended.factor.astype(str), recommended[column]))
     unknown = [f for f in coded if f not in spec.factors]
     if unknown:
         raise InputError(source, unknown[0], f"factors of study {spec.name} "
@@ -73,26 +84,27 @@ def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path
 
 
 def confirmation_tasks(spec: StudySpec, folder: StudyFolder, levels: dict[str, float | int],
-                       agents: int) -> list[Task]:
-    """One runner task per confirmation agent, with its resolved config."""
+                       agents: int, point: str = RECOMMENDED) -> list[Task]:
+    """One runner task per confirmation agent at ``point``, with its resolved config."""
     overrides = {spec.factors[name].path: value for name, value in levels.items()}
     tasks = []
     for k in range(1, agents + 1):
-        seed = confirmation_seed(spec, k)
+        seed = confirmation_seed(spec, k, point)
         config = config_json(resolve_config(spec.base, {**overrides, "seed": seed}, spec.source))
-        path = folder.agent(k).path
-        job = {"job_id": path.name, "agent": k, "seed": seed, "levels": levels,
+        path = folder.agent(k, POINTS[point][1]).path
+        job = {"job_id": path.name, "agent": k, "seed": seed, "levels": levels, "point": point,
                "config_hash": config_hash(config), "config": config}
         tasks.append(Task(job, str(path.resolve())))
     return tasks
 
 
 def confirm_table(tasks: list[Task], evals: list[pd.DataFrame], verdict: Verdict) -> pd.DataFrame:
-    """confirm.csv: a row per (agent, repeat), a row per agent (its mean; the one-agent PI) and a
-    row for the mean of the agents (the interval for a mean of N)."""
+    """confirm.csv's rows of one point: a row per (agent, repeat), a row per agent (its mean;
+    the one-agent PI) and a row for the mean of the agents (the interval for a mean of N)."""
     rows: list[dict[str, Any]] = []
+    point = {"point": verdict.point, "goal": verdict.goal, "constant": verdict.constant}
     for task, ev, inside in zip(tasks, evals, verdict.inside):
-        agent = {"agent": task.job["agent"], "seed": task.job["seed"]}
+        agent = {**point, "agent": task.job["agent"], "seed": task.job["seed"]}
         for r in ev.to_dict("records"):
             rows.append({"row": "repeat", **agent, "repeat": r["repeat"],
                          **{c: r[c] for c in COUNTS}, "success_rate": r["success_rate"]})
@@ -102,20 +114,21 @@ def confirm_table(tasks: list[Task], evals: list[pd.DataFrame], verdict: Verdict
                      "high": verdict.pi[1], "inside": inside})
     totals = {c: int(sum(ev[c].sum() for ev in evals)) for c in COUNTS}
     holds = verdict.holds
-    rows.append({"row": "mean", **totals, "success_rate": verdict.mean,
+    rows.append({"row": "mean", **point, **totals, "success_rate": verdict.mean,
                  "predicted": verdict.predicted, "low": verdict.interval[0],
                  "high": verdict.interval[1], "inside": math.nan if holds is None else holds})
-    columns = ["row", "agent", "seed", "repeat", *COUNTS, "success_rate", "predicted", "low",
-               "high", "inside"]
+    columns = ["point", "row", "agent", "seed", "repeat", *COUNTS, "success_rate", "predicted",
+               "low", "high", "inside", "goal", "constant"]
     return pd.DataFrame(rows, columns=columns).astype({"agent": "Int64", "seed": "Int64",
                                                        "repeat": "Int64"})
 
 
 @dataclass(frozen=True)
 class Confirmation:
-    """What `doe confirm` did: the verdict and confirm.csv, or the agents that failed."""
+    """What `doe confirm` did: the verdicts (recommendation first) and confirm.csv, or the agents
+    that failed."""
 
-    verdict: Verdict | None
+    verdicts: list[Verdict]
     table: pd.DataFrame | None
     path: Path | None
     failed: dict[str, str]
@@ -123,35 +136,47 @@ class Confirmation:
 
 def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
             console: Console | None = None) -> Confirmation:
-    """Train and evaluate ``agents`` agents at the recommended settings (resumable), judge them
-    and write ``folder/confirm.csv``. Analyses the study first if its analysis is missing."""
+    """Train and evaluate ``agents`` agents at the recommended settings and, where it differs, at
+    the best observed design point (resumable), judge them and write ``folder/confirm.csv``.
+    Analyses the study first if its analysis is missing."""
     if agents < 1:
         raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
     console = console or Console()
     folder.read_results()  # before the lock creates anything
     with study_lock(folder.path) as started:
         ensure_analysis(spec, folder)
-        prediction = Prediction.read(folder.analysis_dir / "prediction.csv")
+        predictions = read_predictions(folder.analysis_dir / "prediction.csv")
         source = folder.analysis_dir / "recommended.csv"
-        levels = recommended_levels(spec, read_csv(source), source)
-        tasks = confirmation_tasks(spec, folder, levels, agents)
-        settings = ", ".join(f"{k}={v:g}" for k, v in levels.items())
-        console.print(f"[bold]Confirming study {spec.name}[/]: {agents} agent(s) at {settings} "
-                      f"(from {source})", highlight=False)
-        folders = {t.job_id: JobFolder(Path(t.folder)) for t in tasks}
+        recommended = read_csv(source)
+        points = {p: recommended_levels(spec, recommended, source, POINTS[p][0])
+                  for p in POINTS if p in predictions and POINTS[p][0] in recommended}
+        if points.get(BEST_OBSERVED) == points[RECOMMENDED]:
+            del points[BEST_OBSERVED]
+        tasks = {p: confirmation_tasks(spec, folder, levels, agents, p)
+                 for p, levels in points.items()}
+        for p, levels in points.items():
+            settings = ", ".join(f"{k}={v:g}" for k, v in levels.items())
+            console.print(f"[bold]Confirming study {spec.name}[/] at the {p} settings: {agents} "
+                          f"agent(s) at {settings} (from {source})", highlight=False)
+        every = [t for ts in tasks.values() for t in ts]
+        folders = {t.job_id: JobFolder(Path(t.folder)) for t in every}
         costs = {t.job_id: training_seconds(TrainConfig.model_validate(t.job["config"]))
-                 for t in tasks}
+                 for t in every}
         display = StudyProgress(folders, costs, started)
         with Live(display, console=console, refresh_per_second=2, transient=True):
-            outcomes = run_pack(tasks, os.getpid())
+            outcomes = run_pack(every, os.getpid())
             for outcome in outcomes:
                 display.finish(outcome.job_id)
         failed = {o.job_id: o.error or "" for o in outcomes if o.state is State.FAILED}
         if failed:
-            return Confirmation(None, None, None, failed)
-        evals = [pd.read_csv(folders[t.job_id].path / "eval.csv") for t in tasks]
-        verdict = judge([float(ev.success_rate.mean()) for ev in evals], prediction)
-        table = confirm_table(tasks, evals, verdict)
+            return Confirmation([], None, None, failed)
+        goal = spec.analysis_settings.goal
+        verdicts, tables = [], []
+        for p, ts in tasks.items():
+            evals = [pd.read_csv(folders[t.job_id].path / "eval.csv") for t in ts]
+            verdict = judge([float(ev.success_rate.mean()) for ev in evals], predictions[p], goal)
+            verdicts.append(verdict)
+            tables.append(confirm_table(ts, evals, verdict))
+        table = pd.concat(tables, ignore_index=True)
         write_with(folder.confirm_file, lambda p: table.to_csv(p, index=False))
-    return Confirmation(verdict, table, folder.confirm_file, {})
-
+    return Confirmation(verdicts, table, folder.confirm_file, {})

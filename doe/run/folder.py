@@ -88,9 +88,10 @@ class StudyFolder:
         """The folder of one training of the design."""
         return JobFolder(self.path / JOBS_DIR / job_id)
 
-    def agent(self, k: int) -> JobFolder:
-        """The folder of confirmation agent ``k`` (1, 2, ...)."""
-        return JobFolder(self.path / CONFIRM_DIR / f"agent-{k}")
+    def agent(self, k: int, prefix: str = "agent") -> JobFolder:
+        """The folder of confirmation agent ``k`` (1, 2, ...): ``agent-<k>`` at the
+        recommendation, ``best-<k>`` at the best observed design point."""
+        return JobFolder(self.path / CONFIRM_DIR / f"{prefix}-{k}")
 
     def study_name(self) -> str | None:
         """The name in study.yaml, or None when there is none (or it is unreadable)."""

@@ -32,11 +32,13 @@ ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.
 
 def analysis_options(spec: StudySpec | None, alpha: float | None = None,
                      max_order: int | None = None, transform: str | None = None,
-                     reduce: bool | None = None) -> AnalysisSpec:
+                     reduce: bool | None = None, goal: str | None = None,
+                     response: str | None = None) -> AnalysisSpec:
     """The analysis settings: the spec's (defaults without a spec), each overridden by the
     argument that is not None."""
     defaults = spec.analysis_settings if spec else AnalysisSpec()
-    flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce}
+    flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce,
+             "goal": goal, "response": response}
     return defaults.model_copy(update={k: v for k, v in flags.items() if v is not None})
 
 
@@ -58,9 +60,10 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | 
                   factors: list[str] | None = None, response: str | None = None,
                   target: Path | None = None) -> tuple[Analysis, list[Path]]:
     """Analyse the study's results.csv into ``target`` (default: its analysis/), with
-    ``options`` (default: the spec's)."""
-    data = load_dataset(folder.results_file, spec, factors, response)
-    return write_analysis(data, options or analysis_options(spec), target or folder.analysis_dir)
+    ``options`` (default: the spec's; their ``response`` unless ``response`` is given)."""
+    options = options or analysis_options(spec)
+    data = load_dataset(folder.results_file, spec, factors, response or options.response)
+    return write_analysis(data, options, target or folder.analysis_dir)
 
 
 def ensure_analysis(spec: StudySpec, folder: StudyFolder) -> bool:

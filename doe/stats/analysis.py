@@ -11,10 +11,13 @@ The steps, on the units of a ``doe.stats.dataset.Dataset`` (one per trained agen
    flags exactly the effects beyond Lenth's margin of error ME.
 3. ``reduce``: hierarchical backward elimination at ``alpha`` (starting, for an unreplicated
    design, from the Lenth-active terms and the terms they contain).
-4. Active terms (p < alpha) and the terms they contain form the final model; its active
-   factors are set to the corner that maximizes the fitted response, inactive ones to mid-range;
-   the prediction there comes with 95% confidence and prediction intervals (the final model
-   pools the inactive terms into its error, so it has error df even when the full model has not).
+4. Active terms (p < alpha) and the terms they contain form the final model; its factors are
+   set to the corner that maximizes (``goal: minimize``: minimizes) the fitted response, the
+   others (which the fit does not depend on) to mid-range. Beside it stands the best observed
+   design point. Both get a prediction from the final model with 95% confidence and prediction
+   intervals (the final model pools the inactive terms into its error, so it has error df even
+   when the full model has not); for rates the intervals come from the quasi-binomial GLM and
+   stay inside 0-100 % (``doe.stats.prediction``).
 5. With success counts, a binomial GLM (logit link) of the reported model's terms (of the final
    model's when the reported one is saturated); its dispersion is max(1, Pearson chi2 / df), so
    training-to-training overdispersion widens the standard errors.
@@ -25,8 +28,10 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -34,8 +39,10 @@ from scipy import stats
 
 from doe.design.spec import AnalysisSpec as Options  # the spec's section; CLI flags override it
 from doe.design.terms import Term, candidate_terms, term_label
-from doe.stats.dataset import Dataset
+from doe.stats.dataset import DEFAULT_RESPONSE, Dataset
 from doe.stats.model import Fit, Frame, block_columns, closure
+from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
+from doe.stats.prediction import back_transform as back_transform  # re-exported
 from navdoe.atomic import write_text, write_with
 
 PREDICTION_LEVEL = 0.95
@@ -87,14 +94,6 @@ def transform_response(data: Dataset, how: str) -> tuple[np.ndarray, str]:
     return np.log(p / (1 - p)), f"logit({data.response})"
 
 
-def back_transform(value: np.ndarray | float, how: str, percent: bool) -> np.ndarray | float:
-    """Undo ``transform_response`` (to the response's own scale)."""
-    if how == "none":
-        return value
-    p = 1 / (1 + np.exp(-value)) if how == "logit" else np.sin(np.clip(value, 0, np.pi / 2)) ** 2
-    return 100 * p if percent else p
-
-
 @dataclass
 class Analysis:
     """Everything `doe analyze` reports."""
@@ -108,7 +107,7 @@ class Analysis:
     lenth: Lenth | None
     final: Fit
     recommended: pd.DataFrame
-    prediction: pd.DataFrame
+    predictions: list[Prediction]
     aliased: dict[str, str | None] = field(default_factory=dict)
     glm: pd.DataFrame | None = None
     glm_summary: dict[str, float] | None = None
@@ -129,6 +128,11 @@ class Analysis:
         e = self.term_effects()
         e = e[e.p_value < self.options.alpha]
         return list(e.reindex(e.effect.abs().sort_values(ascending=False).index).term)
+
+    @property
+    def prediction(self) -> pd.DataFrame:
+        """prediction.csv: the prediction at the recommendation, then at the best observed point."""
+        return pd.DataFrame([p.row() for p in self.predictions])
 
     def anova(self) -> pd.DataFrame:
         """ANOVA table of the reported model."""
@@ -186,9 +190,9 @@ def analyze(data: Dataset, options: Options) -> Analysis:
     p_value = effects.set_index("term").p_value
     significant = [t for t in fit.terms if p_value[term_label(t, names)] < options.alpha]
     final = Fit(frame, closure(significant, fit.terms), y)
-    recommended, prediction = _recommend(data, final, options, label)
+    recommended, predictions = _recommend(data, final, options)
     analysis = Analysis(data, options, label, y, fit, effects, screen, final, recommended,
-                        prediction, aliased)
+                        predictions, aliased)
     glm_model = fit if fit.df_resid > 0 else final
     analysis.glm, analysis.glm_summary = _glm(data, glm_model, analysis.notes)
     analysis.variance = _variance(data)
@@ -230,44 +234,112 @@ def _reduce(frame: Frame, allowed: list[Term], y: np.ndarray, fit: Fit,
         terms.remove(worst)
 
 
-def _recommend(data: Dataset, final: Fit, options: Options, label: str
-               ) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Active factors at the fitted-best corner, inactive ones at mid-range; prediction there."""
+def _recommend(data: Dataset, final: Fit, options: Options
+               ) -> tuple[pd.DataFrame, list[Prediction]]:
+    """The corner that optimizes the final model's fit (per ``options.goal``) and the best
+    observed design point, each with its prediction.
+
+    The model's factors are searched over all their corners (exact: a multilinear model on a
+    box takes its extremes at corners); factors outside the model do not change the fit and stay
+    at mid-range. Ties go to the lower levels (the first factor's first).
+    """
+    sign = 1.0 if options.goal == "maximize" else -1.0
     k = len(data.factors)
-    active = sorted({i for t in final.terms for i in t})
-    corners = np.zeros((2 ** len(active), k))
-    corners[:, active] = list(itertools.product((-1.0, 1.0), repeat=len(active)))
-    values = final.result.predict(final.rows(corners))
-    best, best_fit = corners[0], -math.inf
-    for corner, value in zip(corners, values):
-        if value > best_fit + 1e-12:
-            best, best_fit = corner, value
+    model = sorted({i for t in final.terms for i in t})
+    corners = np.zeros((2 ** len(model), k))
+    corners[:, model] = list(itertools.product((-1.0, 1.0), repeat=len(model)))
+    values = sign * final.result.predict(final.rows(corners))
+    best = corners[int(np.argmax(values >= values.max() - 1e-9))]
+    setting = data.settings()
+    means = np.bincount(setting, data.y) / np.bincount(setting)
+    top = int(np.argmax(sign * means >= (sign * means).max() - 1e-9))
+    observed = data.coded[np.flatnonzero(setting == top)[0]]
+    aliased_with = _aliased_factors(final, data)
     recommended = pd.DataFrame({
         "factor": data.factors,
         "value": [data.actual(j, best[j]) for j in range(k)],
         "coded": best,
-        "active": [j in active for j in range(k)],
+        "active": [j in model for j in range(k)],
+        "aliased_with": [aliased_with.get(j, "") for j in range(k)],
+        "best_observed_value": [data.actual(j, observed[j]) for j in range(k)],
+        "best_observed_coded": observed,
+        "best_observed_mean": float(means[top]),
+        "best_observed_units": int(np.sum(setting == top)),
     })
-    (fit, se), (ci, pi) = final.predict(best), final.intervals(best, PREDICTION_LEVEL)
-    df = final.df_resid
-
-    def back(value: float) -> float:
-        return float(back_transform(value, options.transform, data.percent))
-
-    prediction = pd.DataFrame([{
-        "response": data.response, "scale": label, "fit": back(fit), "ci_low": back(ci[0]),
-        "ci_high": back(ci[1]), "pi_low": back(pi[0]), "pi_high": back(pi[1]),
-        "fit_scale": fit, "se_fit_scale": se, "level": PREDICTION_LEVEL, "df": df,
-        "terms": " + ".join(term_label(t, data.factors) for t in final.terms) or "(constant)",
-    }])
-    return recommended, prediction
+    predict = _predictor(data, final, options)
+    return recommended, [predict(best, RECOMMENDED), predict(observed, BEST_OBSERVED)]
 
 
-def _glm(data: Dataset, fit: Fit, notes: list[str]
-         ) -> tuple[pd.DataFrame | None, dict[str, float] | None]:
-    """Binomial GLM (logit) of successes out of episodes on the columns of ``fit``."""
-    if data.successes is None:
-        return None, None
+def _aliased_factors(final: Fit, data: Dataset) -> dict[int, str]:
+    """Factors whose main effect is fully aliased with another factor (same column up to sign)."""
+    out: dict[int, str] = {}
+    for j in range(len(data.factors)):
+        for i in range(j):
+            if i not in out and abs(abs(data.coded[:, i] @ data.coded[:, j])
+                                    - data.coded[:, j] @ data.coded[:, j]) < 1e-9:
+                out[j] = data.factors[i]
+                break
+    return out
+
+
+def _predictor(data: Dataset, final: Fit, options: Options
+               ) -> Callable[[np.ndarray, str], Prediction]:
+    """Predictions of the final model at coded points, bounded for rates.
+
+    Rates (success counts known, no transform): the quasi-binomial GLM (logit link) of the final
+    model's terms, or, where the GLM separates, OLS of the empirical logits. A success_rate
+    without counts: OLS of arcsin(sqrt(p)). Otherwise OLS on the analysed scale.
+    """
+    terms = " + ".join(term_label(t, data.factors) for t in final.terms) or "(constant)"
+    common = {"response": data.response, "percent": data.percent, "level": PREDICTION_LEVEL,
+              "terms": terms}
+    if np.ptp(data.y) == 0:
+        return lambda point, name: Prediction(
+            name, scale=data.response, method="constant response: nothing to predict",
+            link="none", fit_scale=float(data.y[0]) + 0.0, se_fit_scale=math.nan,
+            unit_var_scale=math.nan, df=final.df_resid, constant=True, **common)
+    how, fit = options.transform, final
+    if how == "none" and data.successes is not None:
+        glm = _binomial(data, final.X)
+        if glm is not None:
+            res, dispersion = glm
+            episodes = float(np.mean(data.trials))
+            cov = np.asarray(res.cov_params())
+            method = (f"binomial GLM (logit link), dispersion {dispersion:.4g} = max(1, Pearson "
+                      f"chi2 / df), t on {int(res.df_resid)} df")
+
+            def at_glm(point: np.ndarray, name: str) -> Prediction:
+                x = final.rows(point)[0]
+                eta = float(x @ res.params)
+                mu = 1 / (1 + math.exp(-eta))
+                return Prediction(name, scale=f"logit({data.response})", method=method,
+                                  link="logit", fit_scale=eta,
+                                  se_fit_scale=math.sqrt(float(x @ cov @ x)),
+                                  unit_var_scale=dispersion / (episodes * mu * (1 - mu)),
+                                  df=float(res.df_resid), constant=False, **common)
+            return at_glm
+        how = "logit"
+    elif how == "none" and data.response == DEFAULT_RESPONSE:
+        how = "arcsine"
+    if how != options.transform:
+        y, _ = transform_response(data, how)
+        fit = Fit(final.design, final.terms, y)
+    method = (f"OLS of {how}({data.response}), t on {fit.df_resid} df" if how != "none"
+              else f"OLS, t on {fit.df_resid} df")
+    if how == "logit" and options.transform == "none":
+        method += " (the binomial GLM separates: it fits some 0% or 100% rates exactly)"
+
+    def at_ols(point: np.ndarray, name: str) -> Prediction:
+        eta, se = fit.predict(point)
+        return Prediction(name, scale=data.response if how == "none" else f"{how}({data.response})",
+                          method=method, link=how, fit_scale=eta, se_fit_scale=se,
+                          unit_var_scale=fit.mse, df=fit.df_resid, constant=False, **common)
+    return at_ols
+
+
+def _binomial(data: Dataset, X: np.ndarray) -> tuple[Any, float] | None:
+    """Quasi-binomial GLM (logit) of successes out of trials on ``X`` and its dispersion
+    max(1, Pearson chi2 / df) (1 without residual df); None where it separates."""
     import statsmodels.api as sm
     from statsmodels.tools.sm_exceptions import PerfectSeparationWarning
 
@@ -276,16 +348,31 @@ def _glm(data: Dataset, fit: Fit, notes: list[str]
         # statsmodels also flags an exact fit of observed rates as "separation"; judge it here
         warnings.simplefilter("ignore", PerfectSeparationWarning)
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = sm.GLM(endog, fit.X, family=sm.families.Binomial()).fit()
+        res = sm.GLM(endog, X, family=sm.families.Binomial()).fit()
         mu = res.fittedvalues
         if not res.converged or np.any((mu < 1e-8) | (mu > 1 - 1e-8)):
-            notes.append("binomial GLM skipped: the model fits some 0% or 100% success rates "
-                         "exactly (separation), so its coefficients are unbounded")
-            return None, None
+            return None
         df = int(res.df_resid)
         dispersion = max(1.0, float(res.pearson_chi2) / df) if df > 0 else 1.0
+        # an explicit scale: statsmodels 0.15's scale="X2" divides by the trials of a
+        # two-column binomial endog and comes out m times too small
         if dispersion != 1.0:
-            res = sm.GLM(endog, fit.X, family=sm.families.Binomial()).fit(scale=dispersion)
+            res = sm.GLM(endog, X, family=sm.families.Binomial()).fit(scale=dispersion)
+    return res, dispersion
+
+
+def _glm(data: Dataset, fit: Fit, notes: list[str]
+         ) -> tuple[pd.DataFrame | None, dict[str, float] | None]:
+    """Binomial GLM (logit) of successes out of episodes on the columns of ``fit``."""
+    if data.successes is None:
+        return None, None
+    glm = _binomial(data, fit.X)
+    if glm is None:
+        notes.append("binomial GLM skipped: the model fits some 0% or 100% success rates "
+                     "exactly (separation), so its coefficients are unbounded")
+        return None, None
+    res, dispersion = glm
+    df = int(res.df_resid)
     if df == 0:
         notes.append("binomial GLM has no residual df: its standard errors treat episodes as "
                      "independent trials and ignore training-to-training variation")
