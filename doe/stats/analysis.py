@@ -249,18 +249,20 @@ def _recommend(data: Dataset, final: Fit, options: Options
     corners = np.zeros((2 ** len(model), k))
     corners[:, model] = list(itertools.product((-1.0, 1.0), repeat=len(model)))
     values = sign * final.result.predict(final.rows(corners))
-    best = corners[int(np.argmax(values >= values.max() - 1e-9))]
+    best = corners[int(np.argmax(values >= values.max() - 1e-9))].copy()
+    aliases = _aliased_factors(data)
+    for j, (i, sign_ij) in aliases.items():
+        best[j] = sign_ij * best[i]  # a factor aliased with another moves with it
     setting = data.settings()
     means = np.bincount(setting, data.y) / np.bincount(setting)
     top = int(np.argmax(sign * means >= (sign * means).max() - 1e-9))
     observed = data.coded[np.flatnonzero(setting == top)[0]]
-    aliased_with = _aliased_factors(final, data)
     recommended = pd.DataFrame({
         "factor": data.factors,
         "value": [data.actual(j, best[j]) for j in range(k)],
         "coded": best,
         "active": [j in model for j in range(k)],
-        "aliased_with": [aliased_with.get(j, "") for j in range(k)],
+        "aliased_with": [data.factors[aliases[j][0]] if j in aliases else "" for j in range(k)],
         "best_observed_value": [data.actual(j, observed[j]) for j in range(k)],
         "best_observed_coded": observed,
         "best_observed_mean": float(means[top]),
@@ -270,15 +272,17 @@ def _recommend(data: Dataset, final: Fit, options: Options
     return recommended, [predict(best, RECOMMENDED), predict(observed, BEST_OBSERVED)]
 
 
-def _aliased_factors(final: Fit, data: Dataset) -> dict[int, str]:
-    """Factors whose main effect is fully aliased with another factor (same column up to sign)."""
-    out: dict[int, str] = {}
-    for j in range(len(data.factors)):
+def _aliased_factors(data: Dataset) -> dict[int, tuple[int, float]]:
+    """Factors whose levels equal an earlier factor's up to sign: j -> (that factor, the sign)."""
+    out: dict[int, tuple[int, float]] = {}
+    x = data.coded
+    for j in range(x.shape[1]):
         for i in range(j):
-            if i not in out and abs(abs(data.coded[:, i] @ data.coded[:, j])
-                                    - data.coded[:, j] @ data.coded[:, j]) < 1e-9:
-                out[j] = data.factors[i]
-                break
+            if i not in out and np.array_equal(np.abs(x[:, i]), np.abs(x[:, j])):
+                sign = float(np.sign(x[:, i] @ x[:, j]))
+                if sign and np.array_equal(x[:, j], sign * x[:, i]):
+                    out[j] = (i, sign)
+                    break
     return out
 
 
@@ -327,7 +331,8 @@ def _predictor(data: Dataset, final: Fit, options: Options
     method = (f"OLS of {how}({data.response}), t on {fit.df_resid} df" if how != "none"
               else f"OLS, t on {fit.df_resid} df")
     if how == "logit" and options.transform == "none":
-        method += " (the binomial GLM separates: it fits some 0% or 100% rates exactly)"
+        method += (" (empirical logits: the binomial GLM separates, it fits some 0% or 100% "
+                   "rates exactly)")
 
     def at_ols(point: np.ndarray, name: str) -> Prediction:
         eta, se = fit.predict(point)
@@ -413,7 +418,10 @@ def _variance(data: Dataset) -> pd.DataFrame | None:
 
 def _notes(data: Dataset, a: Analysis) -> list[str]:
     """Warnings a reader of the results must see."""
-    out = []
+    out = [f"factor {row.factor} is fully aliased with {row.aliased_with} (the same column of "
+           f"levels up to sign): their effects cannot be told apart, and {row.factor} moves "
+           f"with {row.aliased_with} in the recommendation"
+           for row in a.recommended.itertuples() if row.aliased_with]
     if np.ptp(data.y) == 0:
         out.append(f"the response is constant ({data.y[0]:g} in every run): no effect can be "
                    "estimated; widen the factor ranges or change the base settings")
