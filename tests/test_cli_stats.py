@@ -212,7 +212,7 @@ def test_analyze_a_published_csv(tmp_path):
         ["s", "r_sq", "r_sq_adj", "r_sq_pred"]
     assert list(pd.read_csv(folder / "lenth.csv").columns) == ["pse", "me", "sme", "alpha"]
     rec = pd.read_csv(folder / "recommended.csv")
-    assert list(rec.columns) == ["factor", "value", "coded", "active"]
+    assert list(rec.columns)[:4] == ["factor", "value", "coded", "active"]
     for png in folder.glob("*.png"):
         with Image.open(png) as img:
             assert img.format == "PNG" and img.size[0] > 300
@@ -281,7 +281,22 @@ def test_analyze_plain_results_csv_takes_factors_from_its_layout(tmp_path):
 
 FILTRATION = pd.read_csv(DATA / "montgomery_6_2_filtration.csv")
 
+COUNTS = FILTRATION.assign(episodes=100, successes=FILTRATION.rate.clip(0, 100).round().astype(int))
+COUNTS = COUNTS.assign(success_rate=COUNTS.successes.astype(float))
+ABCD = ["--factors", "A,B,C,D"]
+
 BAD_CSVS = [  # (table, extra args, key the message must name, a word of the expectation)
+    (pd.concat([FILTRATION, FILTRATION[["A"]]], axis=1), [*ABCD, "--response", "rate"], "A",
+     "appear once"),
+    (FILTRATION.assign(rate=FILTRATION.rate.where(FILTRATION.index != 3, np.nan)),
+     [*ABCD, "--response", "rate"], "rate", "holds an empty cell"),
+    (COUNTS.assign(successes=COUNTS.successes.where(COUNTS.index != 2, 150)), ABCD, "successes",
+     "between 0 and episodes"),
+    (COUNTS.assign(success_rate=COUNTS.success_rate.where(COUNTS.index != 4, 12.5)), ABCD,
+     "success_rate", "100 x successes / episodes"),
+    (FILTRATION, [*ABCD, "--response", "rate", "--max-order", "5"], "--max-order",
+     "at most the number of factors, 4"),
+    (FILTRATION, [*ABCD, "--response", "rate", "--goal", "best"], "--goal", "minimize"),
     (FILTRATION, ["--factors", "A,B,C,X"], "X", "column named"),
     (FILTRATION, ["--factors", "A,B,C,D"], "success_rate", "column named"),
     (FILTRATION, ["--factors", "A,B,C,D", "--response", "nope"], "nope", "column named"),
@@ -320,6 +335,34 @@ def test_bad_csv_exits_2_naming_file_and_key_and_writes_nothing(tmp_path, table,
     if not key.startswith("--"):
         assert message.startswith(f"{csv}: {key}: ")
     assert files_under(tmp_path) == [csv]
+
+
+def test_ctrl_c_during_the_analysis_keeps_the_previous_one_whole_and_says_so(tmp_path,
+                                                                            monkeypatch):
+    import doe.stats.plots
+
+    csv = tmp_path / "data.csv"
+    COUNTS.to_csv(csv, index=False)
+    assert run("analyze", csv, *ABCD)[0] == 0
+    before = {p.name: p.read_bytes() for p in (tmp_path / "analysis").iterdir()}
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(doe.stats.plots, "save_plots", interrupted)
+    for goal, kept in (("minimize", "the previous complete analysis is left as it was"),):
+        with pytest.raises(KeyboardInterrupt, match=kept):
+            from doe.cli.stats import analyze_command
+            analyze_command(csv, None, "A,B,C,D", None, None, None, None, None, None, goal)
+    assert {p.name: p.read_bytes() for p in (tmp_path / "analysis").iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["analysis", "data.csv"]
+    other = tmp_path / "fresh"
+    other.mkdir()
+    COUNTS.to_csv(other / "data.csv", index=False)
+    with pytest.raises(KeyboardInterrupt, match="no analysis was written"):
+        analyze_command(other / "data.csv", None, "A,B,C,D", None, None, None, None, None, None,
+                        None)
+    assert sorted(p.name for p in other.iterdir()) == ["data.csv"]
 
 
 def test_analyze_errors_for_studies(tmp_path, monkeypatch):

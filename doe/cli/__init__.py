@@ -81,8 +81,9 @@ def main() -> None:
     except InputError as err:
         error(str(err))
         code = 2
-    except (KeyboardInterrupt, typer.Abort):
-        Console(stderr=True).print("interrupted")
+    except (KeyboardInterrupt, typer.Abort) as err:
+        Console(stderr=True).print("interrupted" + (f": {err}" if str(err) else ""),
+                                   highlight=False)
         code = 130
     sys.exit(code if isinstance(code, int) else 0)
 

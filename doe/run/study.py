@@ -19,6 +19,7 @@ from doe.design.spec import AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import Dataset, load_dataset
+from navdoe.atomic import atomic_folder
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:
@@ -44,16 +45,27 @@ def analysis_options(spec: StudySpec | None, alpha: float | None = None,
 
 def write_analysis(data: Dataset, options: AnalysisSpec,
                    target: Path) -> tuple[Analysis, list[Path]]:
-    """Analyse ``data``, write the tables and plots into ``target``; return the analysis and the
-    files written."""
+    """Analyse ``data``, write the tables and plots into a new ``target`` folder (whole: a Ctrl-C
+    leaves the previous one, or none, and says which); return the analysis and the files."""
     from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
 
+    k = len(data.factors)
+    if options.max_order is not None and options.max_order > k:
+        raise InputError("--max-order", None, f"at most the number of factors, {k} (got "
+                         f"{options.max_order}; analysis.max_order in a spec alike)")
     try:
         result = analyze(data, options)
     except ValueError as err:
         raise InputError(data.source, data.response, str(err)) from None
-    return result, result.write(target) + save_plots(draw_plots(result), target)
+    try:
+        with atomic_folder(target) as staging:
+            written = result.write(staging) + save_plots(draw_plots(result), staging)
+    except KeyboardInterrupt:
+        kept = ("the previous complete analysis is left as it was" if target.is_dir()
+                else "no analysis was written")
+        raise KeyboardInterrupt(f"{target}: {kept}") from None
+    return result, [target / p.relative_to(staging) for p in written]
 
 
 def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | None = None,

@@ -14,6 +14,7 @@ midpoint). Every problem raises ``InputError`` naming the file, the column and w
 
 from __future__ import annotations
 
+import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,10 +98,16 @@ def read_csv(path: Path) -> pd.DataFrame:
         raise InputError(path, None, f"an existing CSV file{hint}")
     try:
         table = pd.read_csv(path)
+        with open(path, newline="", encoding="utf-8") as f:
+            header = next(csv.reader(f), [])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
         raise InputError(path, None, f"a readable CSV file ({err})") from None
     if table.empty:
         raise InputError(path, None, "a CSV file with a header and at least one row")
+    twice = [c for c in dict.fromkeys(header) if header.count(c) > 1]
+    if twice:
+        raise InputError(path, twice[0], "column names that appear once in the header (this one "
+                         f"appears {header.count(twice[0])} times)")
     return table
 
 
@@ -125,6 +132,8 @@ def from_results(
     numeric = [*RESULTS_KEYS, *factors, response, *(["successes", "episodes"] if counts else [])]
     numeric += [c for c in ("run_order", "block") if c in table.columns]
     _check_numeric(table, source, numeric)
+    if counts:
+        _check_counts(table, source, response)
     groups = table.groupby(["std_order", "seed"], sort=True)
     first = groups.first()
     for f in factors:
@@ -188,6 +197,8 @@ def from_table(
     blocks = ["block"] if "block" in table.columns else []
     numeric = [*factors, *columns, *(["successes", "episodes"] if counts else []), *order, *blocks]
     _check_numeric(table, source, numeric)
+    if counts:
+        _check_counts(table, source, columns[0])
     coded, levels = _code(table[factors], source, None)
     r = len(columns)
     y = table[columns].to_numpy(float).ravel()  # row-major: row 1's replicates, row 2's, ...
@@ -229,9 +240,32 @@ def _check_numeric(table: pd.DataFrame, source: str, columns: list[str]) -> None
         bad = values.isna() | ~np.isfinite(values.to_numpy(float))
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
+            cell = table[col].iloc[row]
+            what = "an empty cell" if pd.isna(cell) else repr(str(cell))
             raise InputError(source, col, f"a number in every row (row {row + 2} of the file "
-                             f"holds {table[col].iloc[row]!r})")
+                             f"holds {what})")
         table[col] = values
+
+
+def _check_counts(table: pd.DataFrame, source: str, response: str) -> None:
+    """successes within 0..episodes, and a success_rate of 100 successes / episodes."""
+    s, n = table["successes"].to_numpy(float), table["episodes"].to_numpy(float)
+    for bad, col, expected in (
+            ((n <= 0) | (n != np.round(n)), "episodes", "a positive whole number of episodes"),
+            ((s < 0) | (s > n) | (s != np.round(s)), "successes",
+             "a whole number of successes between 0 and episodes")):
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise InputError(source, col, f"{expected} (row {row + 2} of the file: "
+                             f"{s[row]:g} successes of {n[row]:g} episodes)")
+    if response == DEFAULT_RESPONSE:
+        rate = table[response].to_numpy(float)
+        off = ~np.isclose(rate, 100 * s / n, rtol=0, atol=0.051)  # allows rates rounded to 0.1
+        if off.any():
+            row = int(np.flatnonzero(off)[0])
+            raise InputError(source, response, f"100 x successes / episodes in percent (row "
+                             f"{row + 2} of the file holds {rate[row]:g}, but {s[row]:g} of "
+                             f"{n[row]:g} episodes is {100 * s[row] / n[row]:g})")
 
 
 def _code(
