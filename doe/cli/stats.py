@@ -17,15 +17,39 @@ from navdoe.errors import InputError
 def plan(
     study: Path = typer.Argument(..., help="Study spec (YAML)."),
     out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>)."),
+    sigma: float | None = typer.Option(None, "--sigma", help="Seed-to-seed standard deviation "
+                                       "of the response, for the power (default: the spec's "
+                                       "analysis.sigma)."),
+    sigma_from: Path | None = typer.Option(None, "--sigma-from", help="An analysed study folder "
+                                           "whose measured standard deviation to use."),
+    target_effect: float | None = typer.Option(None, "--target-effect", help="An effect to size "
+                                               "the replicates for (default: the spec's "
+                                               "analysis.target_effect)."),
 ) -> None:
-    """Build the study's design and write DIR/design.csv (and a copy of the spec, study.yaml)."""
-    from doe.cli.summary import print_plan
+    """Build the study's design and write DIR/design.csv (and a copy of the spec, study.yaml);
+    print its power for a given seed-to-seed standard deviation."""
+    from doe.cli.summary import print_plan, print_power
     from doe.design.spec import StudySpec
     from doe.run.folder import StudyFolder
+    from doe.run.study import measured_sigma
+    from doe.stats.power import design_power
 
+    for flag, value in (("--sigma", sigma), ("--target-effect", target_effect)):
+        if value is not None and not value > 0:
+            raise InputError(flag, None, f"a positive number (got {value})")
+    if sigma is not None and sigma_from is not None:
+        raise InputError("--sigma-from", None, "either --sigma or --sigma-from, not both")
     spec = StudySpec.load(study)
+    source = "--sigma" if sigma is not None else "analysis.sigma"
+    if sigma_from is not None:
+        sigma, source = measured_sigma(StudyFolder(sigma_from))
+    sigma = sigma if sigma is not None else spec.analysis.sigma
+    target = target_effect if target_effect is not None else spec.analysis.target_effect
+    power = design_power(spec, sigma, target) if sigma is not None else None
     design_csv = StudyFolder.of(spec, out).write_plan(spec)
-    print_plan(Console(emoji=False), spec, design_csv)
+    console = Console(emoji=False)
+    print_plan(console, spec, design_csv)
+    print_power(console, power, source)
 
 
 def names(value: str | None, flag: str) -> list[str] | None:

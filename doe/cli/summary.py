@@ -20,6 +20,7 @@ from doe.design.spec import StudySpec
 from doe.design.terms import letter
 from doe.run.display import format_seconds
 from doe.stats.analysis import Analysis
+from doe.stats.power import DesignPower, detectable_effect
 
 
 def _num(x: float, digits: int = 4) -> str:
@@ -80,6 +81,32 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     console.print(f"Wrote {design_csv}")
 
 
+def print_power(console: Console, power: DesignPower | None, source: str) -> None:
+    """The smallest effect the design detects with 80% power, and replicates for a target."""
+    if power is None:
+        console.print("Power: give a seed-to-seed standard deviation (analysis.sigma, --sigma or "
+                      "--sigma-from an analysed study) to see the effects this design detects",
+                      style="dim")
+        return
+    p = power
+    model = ("its full model" if p.order == p.full_order else
+             f"the model up to {p.order}-factor terms (higher ones pooled into error)")
+    console.print(f"Power (sigma {p.sigma:.4g} from {escape(source)}; {p.factorial_units} "
+                  f"factorial units, {p.df} error df of {model}, alpha {p.alpha:g}):",
+                  highlight=False)
+    if math.isnan(p.effect):
+        console.print("  no error degrees of freedom even for main effects: add replicates",
+                      highlight=False)
+    else:
+        console.print(f"  the smallest effect detected with 80% power is [bold]{p.effect:.4g}[/]",
+                      highlight=False)
+    if p.target is not None:
+        need = (f"{p.replicates_for_target} replicate(s)" if p.replicates_for_target
+                else "more than 64 replicates")
+        console.print(f"  an effect of {p.target:g} needs {need} for 80% power "
+                      f"(planned: {p.replicates})", highlight=False)
+
+
 def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> None:
     """Ranked active terms, effect sizes, model quality and the recommended settings."""
     d = a.data
@@ -116,6 +143,12 @@ def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> No
         parts = [f"{r.component}: sd {_num(r.std_dev)} ({r.df} df)"
                  for r in a.variance.itertuples()]
         console.print("Variance components of " + d.response + ": " + "; ".join(parts))
+    if a.fit.df_resid > 0 and s["s"] > 0:
+        n = int((~d.center).sum())
+        effect = detectable_effect(s["s"], n, a.fit.df_resid, a.options.alpha)
+        console.print(f"Power: with S = {_num(s['s'])} on {a.fit.df_resid} df, this design "
+                      f"detects effects of {_num(effect)} with 80% power at alpha "
+                      f"{a.options.alpha:g}", highlight=False)
     if a.glm_summary is not None:
         g = a.glm_summary
         console.print(f"Binomial GLM: deviance {_num(g['deviance'])} on {g['df_resid']} df, "

@@ -9,6 +9,7 @@ The statistics stack (scipy, statsmodels, matplotlib) is imported when an analys
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -76,6 +77,23 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | 
     options = options or analysis_options(spec)
     data = load_dataset(folder.results_file, spec, factors, response or options.response)
     return write_analysis(data, options, target or folder.analysis_dir)
+
+
+def measured_sigma(folder: StudyFolder) -> tuple[float, str]:
+    """The standard deviation of one unit (an agent's mean success rate) an analysed study
+    measured, and where it comes from: its seed-to-seed mean square (variance.csv), else the
+    model's S (model_summary.csv). InputError when it has neither."""
+    variance = folder.read_analysis("variance")
+    if variance is not None and "training seed" in set(variance.component):
+        row = variance.set_index("component").loc["training seed"]
+        where = folder.analysis_dir / "variance.csv"
+        return math.sqrt(float(row.mean_square)), f"seed-to-seed, {where} ({int(row.df)} df)"
+    summary = folder.read_analysis("model_summary")
+    if summary is not None and math.isfinite(float(summary.s.iloc[0])):
+        return float(summary.s.iloc[0]), f"the model's S, {folder.analysis_dir}/model_summary.csv"
+    raise InputError("--sigma-from", None, f"an analysed study folder with variance.csv or a "
+                     f"finite S in model_summary.csv ({folder.analysis_dir} has neither; run "
+                     "`doe analyze` on it)")
 
 
 def ensure_analysis(spec: StudySpec, folder: StudyFolder) -> bool:
