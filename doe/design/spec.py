@@ -139,6 +139,12 @@ class RunSpec(StrictModel):
 TRAIN_STEPS_PER_SECOND = 3000
 EVAL_EPISODES_PER_SECOND = 1000
 JOB_OVERHEAD_SECONDS = 1.0
+# Fixed costs of a whole `doe run` on the same machine (bench/bench_estimate.py, measured on the
+# loaded machine and scaled by its load factor, rounded up): starting the command and its pool
+# (each worker imports torch and the simulator once, the workers in parallel), and the analysis
+# with its plots at the end.
+START_SECONDS = 5.0
+ANALYSIS_SECONDS = 10.0
 
 
 def training_seconds(config: TrainConfig) -> tuple[float, float]:
@@ -373,8 +379,10 @@ class StudySpec(StrictModel):
         return self.trainings * ev.repeats * ev.episodes
 
     def wall_time_estimate(self, workers: int) -> float:
-        """Estimated seconds to run the whole study on ``workers`` one-core workers."""
-        return estimate_seconds([self.job_config(job) for job in self.jobs()], workers)
+        """Estimated seconds of `doe run` of the whole study on ``workers`` one-core workers: the
+        jobs, the command's and its pool's start and the analysis."""
+        jobs = estimate_seconds([self.job_config(job) for job in self.jobs()], workers)
+        return START_SECONDS + jobs + ANALYSIS_SECONDS
 
     def yaml_text(self) -> str:
         """The spec as YAML: the file's own text when it was loaded from one."""
