@@ -91,3 +91,19 @@ def test_a_fully_aliased_factor_is_named_not_called_inactive():
     assert rec.aliased_with["D"] == "A" and rec.aliased_with["A"] == ""
     assert rec.coded["A"] == 1 and rec.coded["D"] == -1  # D = -A moves with A
     assert any("D" in n and "aliased" in n and "A" in n for n in a.notes)
+
+
+def test_doe_analyze_goal_flag(tmp_path):
+    from doe_cli import run
+
+    csv = tmp_path / "t.csv"
+    rates_table(known).to_csv(csv, index=False)
+    code, out = run("analyze", csv, "--factors", "A,B,C", "--goal", "minimize")
+    assert code == 0, out
+    rec = pd.read_csv(tmp_path / "analysis" / "recommended.csv").set_index("factor")
+    assert list(rec.coded[["A", "B"]]) == [-1, 1] and "minimize the fitted model" in out
+    prediction = pd.read_csv(tmp_path / "analysis" / "prediction.csv")
+    assert list(prediction.point) == [RECOMMENDED, BEST_OBSERVED]
+    assert prediction.method.str.contains("binomial GLM").all()
+    assert (prediction[["ci_low", "pi_low"]] > 0).all(axis=None)
+    assert (prediction[["ci_high", "pi_high"]] < 100).all(axis=None)
