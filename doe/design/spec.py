@@ -139,12 +139,13 @@ class RunSpec(StrictModel):
 TRAIN_STEPS_PER_SECOND = 3000
 EVAL_EPISODES_PER_SECOND = 1000
 JOB_OVERHEAD_SECONDS = 1.0
-# Fixed costs of a whole `doe run` on the same machine (bench/bench_estimate.py, measured on the
-# loaded machine and scaled by its load factor, rounded up): starting the command and its pool
-# (each worker imports torch and the simulator once, the workers in parallel), and the analysis
-# with its plots at the end.
-START_SECONDS = 5.0
-ANALYSIS_SECONDS = 10.0
+# Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
+# and the simulator once, the workers in parallel) and the analysis with its plots at the end.
+# Their sum is the smoke study's measured 22 s minus its 3.4 s of jobs (issue 11, on the
+# reference machine); it is split as bench/bench_estimate.py measures start (command and worker
+# imports) against `doe analyze`, about 1 : 4.
+START_SECONDS = 4.0
+ANALYSIS_SECONDS = 15.0
 
 
 def training_seconds(config: TrainConfig) -> tuple[float, float]:
