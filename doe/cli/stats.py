@@ -17,17 +17,41 @@ from navdoe.errors import InputError
 def plan(
     study: Path = typer.Argument(..., help="Study spec (YAML)."),
     out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>)."),
+    sigma: float | None = typer.Option(None, "--sigma", help="Seed-to-seed standard deviation "
+                                       "of the response, for the power (default: the spec's "
+                                       "analysis.sigma)."),
+    sigma_from: Path | None = typer.Option(None, "--sigma-from", help="An analysed study folder "
+                                           "whose measured standard deviation to use."),
+    target_effect: float | None = typer.Option(None, "--target-effect", help="An effect to size "
+                                               "the replicates for (default: the spec's "
+                                               "analysis.target_effect)."),
 ) -> None:
-    """Build the study's design and write DIR/design.csv (and a copy of the spec, study.yaml)."""
-    from doe.cli.summary import print_plan
+    """Build the study's design and write DIR/design.csv (and a copy of the spec, study.yaml);
+    print its power for a given seed-to-seed standard deviation."""
+    from doe.cli.summary import print_plan, print_power
     from doe.design.spec import StudySpec
     from doe.run.folder import StudyFolder
+    from doe.run.study import measured_sigma
     from doe.run.trainer import study_trainer
+    from doe.stats.power import design_power
 
+    for flag, value in (("--sigma", sigma), ("--target-effect", target_effect)):
+        if value is not None and not value > 0:
+            raise InputError(flag, None, f"a positive number (got {value})")
+    if sigma is not None and sigma_from is not None:
+        raise InputError("--sigma-from", None, "either --sigma or --sigma-from, not both")
     spec = StudySpec.load(study)
     study_trainer(spec)  # a trainer: function that does not import is refused before writing
+    source = "--sigma" if sigma is not None else "analysis.sigma"
+    if sigma_from is not None:
+        sigma, source = measured_sigma(StudyFolder(sigma_from))
+    sigma = sigma if sigma is not None else spec.analysis.sigma
+    target = target_effect if target_effect is not None else spec.analysis.target_effect
+    power = design_power(spec, sigma, target) if sigma is not None else None
     design_csv = StudyFolder.of(spec, out).write_plan(spec)
-    print_plan(Console(emoji=False), spec, design_csv)
+    console = Console(emoji=False)
+    print_plan(console, spec, design_csv)
+    print_power(console, power, source)
 
 
 def names(value: str | None, flag: str) -> list[str] | None:
@@ -55,10 +79,12 @@ def analyze_command(
     transform: str | None = typer.Option(None, "--transform", help="none | logit | arcsine."),
     reduce: bool | None = typer.Option(None, "--reduce/--no-reduce",
                                        help="Hierarchical backward elimination of inactive terms."),
+    goal: str | None = typer.Option(None, "--goal", help="maximize | minimize the response "
+                                    "(default: the spec's analysis.goal, else maximize)."),
 ) -> None:
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
     from doe.cli.summary import print_analysis
-    from doe.design.spec import TRANSFORMS
+    from doe.design.spec import GOALS, TRANSFORMS
     from doe.run.folder import ANALYSIS_DIR, RESULTS_FILE, STUDY_FILE, StudyFolder
     from doe.run.study import analysis_options, analyze_study, write_analysis
     from doe.stats.dataset import load_dataset
@@ -69,6 +95,8 @@ def analyze_command(
         raise InputError("--max-order", None, f"a positive integer (got {max_order})")
     if transform is not None and transform not in TRANSFORMS:
         raise InputError("--transform", None, f"one of {', '.join(TRANSFORMS)} (got {transform!r})")
+    if goal is not None and goal not in GOALS:
+        raise InputError("--goal", None, f"one of {', '.join(GOALS)} (got {goal!r})")
     columns, repeated = names(factors, "--factors"), names(replicates, "--replicates")
     target = out / ANALYSIS_DIR if out else None
     if source.suffix.lower() in (".yaml", ".yml") or (source / STUDY_FILE).is_file():
@@ -76,12 +104,12 @@ def analyze_command(
             raise InputError("--replicates", None, "a plain CSV; a study's results.csv has one "
                              "row per evaluation repeat already (use --response)")
         spec, folder = StudyFolder.open(source)
-        options = analysis_options(spec, alpha, max_order, transform, reduce)
+        options = analysis_options(spec, alpha, max_order, transform, reduce, goal)
         result, written = analyze_study(spec, folder, options, columns, response, target)
     else:
         csv = source / RESULTS_FILE if source.is_dir() else source
         data = load_dataset(csv, None, columns, response, repeated)
-        options = analysis_options(None, alpha, max_order, transform, reduce)
+        options = analysis_options(None, alpha, max_order, transform, reduce, goal)
         result, written = write_analysis(data, options, target or csv.parent / ANALYSIS_DIR)
     print_analysis(Console(emoji=False), result, written)
 

@@ -20,10 +20,15 @@ from doe.design.spec import StudySpec
 from doe.design.terms import letter
 from doe.run.display import format_seconds
 from doe.stats.analysis import Analysis
+from doe.stats.power import DesignPower, detectable_effect
 
 
 def _num(x: float, digits: int = 4) -> str:
     return "*" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+def _coded(x: float) -> str:
+    return f"{x:+g}" if x else "0"
 
 
 def _pct(x: float) -> str:
@@ -79,6 +84,32 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     console.print(f"Wrote {design_csv}")
 
 
+def print_power(console: Console, power: DesignPower | None, source: str) -> None:
+    """The smallest effect the design detects with 80% power, and replicates for a target."""
+    if power is None:
+        console.print("Power: give a seed-to-seed standard deviation (analysis.sigma, --sigma or "
+                      "--sigma-from an analysed study) to see the effects this design detects",
+                      style="dim")
+        return
+    p = power
+    model = ("its full model" if p.order == p.full_order else
+             f"the model up to {p.order}-factor terms (higher ones pooled into error)")
+    console.print(f"Power (sigma {p.sigma:.4g} from {escape(source)}; {p.factorial_units} "
+                  f"factorial units, {p.df} error df of {model}, alpha {p.alpha:g}):",
+                  highlight=False)
+    if math.isnan(p.effect):
+        console.print("  no error degrees of freedom even for main effects: add replicates",
+                      highlight=False)
+    else:
+        console.print(f"  the smallest effect detected with 80% power is [bold]{p.effect:.4g}[/]",
+                      highlight=False)
+    if p.target is not None:
+        need = (f"{p.replicates_for_target} replicate(s)" if p.replicates_for_target
+                else "more than 64 replicates")
+        console.print(f"  an effect of {p.target:g} needs {need} for 80% power "
+                      f"(planned: {p.replicates})", highlight=False)
+
+
 def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> None:
     """Ranked active terms, effect sizes, model quality and the recommended settings."""
     d = a.data
@@ -115,6 +146,12 @@ def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> No
         parts = [f"{r.component}: sd {_num(r.std_dev)} ({r.df} df)"
                  for r in a.variance.itertuples()]
         console.print("Variance components of " + d.response + ": " + "; ".join(parts))
+    if a.fit.df_resid > 0 and s["s"] > 0:
+        n = int((~d.center).sum())
+        effect = detectable_effect(s["s"], n, a.fit.df_resid, a.options.alpha)
+        console.print(f"Power: with S = {_num(s['s'])} on {a.fit.df_resid} df, this design "
+                      f"detects effects of {_num(effect)} with 80% power at alpha "
+                      f"{a.options.alpha:g}", highlight=False)
     if a.glm_summary is not None:
         g = a.glm_summary
         console.print(f"Binomial GLM: deviance {_num(g['deviance'])} on {g['df_resid']} df, "
@@ -122,17 +159,30 @@ def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> No
     active = a.active_terms()
     console.print("Active terms: "
                   + (escape(", ".join(active)) if active else "none at this alpha"))
-    rec = Table(title="Recommended settings", title_justify="left")
-    for col in ("factor", "value", "coded", "active"):
+    goal = a.options.goal
+    rec = Table(title=f"Recommended settings ({goal} the fitted model) and the best "
+                "observed design point", title_justify="left")
+    for col in ("factor", "value", "coded", "in the model", "best observed", "coded "):
         rec.add_column(col)
     for row in a.recommended.itertuples(index=False):
-        coded = f"{row.coded:+g}" if row.coded else "0"
-        rec.add_row(escape(row.factor), f"{row.value:g}", coded,
-                    "yes" if row.active else "no (mid-range)")
+        role = ("yes" if row.active else
+                f"aliased with {row.aliased_with}" if row.aliased_with else "no (mid-range)")
+        rec.add_row(escape(row.factor), f"{row.value:g}", _coded(row.coded), escape(role),
+                    f"{row.best_observed_value:g}", _coded(row.best_observed_coded))
     console.print(rec)
-    p = a.prediction.iloc[0]
-    console.print(f"Predicted {d.response} there: [bold]{_num(p.fit)}[/]  "
-                  f"{100 * p.level:g}% CI [{_num(p.ci_low)}, {_num(p.ci_high)}], "
-                  f"PI [{_num(p.pi_low)}, {_num(p.pi_high)}]  (model: {escape(p.terms)})")
+    best = a.recommended.iloc[0]
+    console.print(f"Best observed design point: mean {d.response} {_num(best.best_observed_mean)} "
+                  f"over {best.best_observed_units} unit(s)")
+    for p in a.predictions:
+        if p.constant:
+            console.print(f"Predicted {d.response} at the {p.point} settings: {_num(p.fit)} "
+                          "(the response is constant: nothing to predict or confirm)")
+            continue
+        (ci_low, ci_high), (pi_low, pi_high) = p.ci, p.pi
+        console.print(f"Predicted {d.response} at the {p.point} settings: [bold]{_num(p.fit)}[/]"
+                      f"  {100 * p.level:g}% CI [{_num(ci_low)}, {_num(ci_high)}], "
+                      f"PI [{_num(pi_low)}, {_num(pi_high)}]", highlight=False)
+    p = a.predictions[0]
+    console.print(f"  (model: {escape(p.terms)}; intervals from {escape(p.method)})", style="dim")
     if written:
         console.print(f"Wrote {len(written)} files to {written[0].parent}")

@@ -71,6 +71,8 @@ _DOTTED = re.compile(r"^[^.\s]+(\.[^.\s]+)*$")
 _TRAINER = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_][\w.]*$")
 Transform = Literal["none", "logit", "arcsine"]
 TRANSFORMS: tuple[str, ...] = get_args(Transform)
+Goal = Literal["maximize", "minimize"]
+GOALS: tuple[str, ...] = get_args(Goal)
 
 
 class Factor(StrictModel):
@@ -126,6 +128,12 @@ class AnalysisSpec(StrictModel):
     max_order: PositiveInt | None = Field(None, description="highest order; None: all estimable")
     transform: Transform = "none"
     reduce: bool = Field(False, description="hierarchical backward elimination of inactive terms")
+    goal: Goal = Field("maximize", description="whether the recommendation maximizes or "
+                       "minimizes the response")
+    sigma: float | None = Field(None, gt=0, description="seed-to-seed standard deviation of the "
+                                "response, for the power `doe plan` prints")
+    target_effect: float | None = Field(None, gt=0, description="an effect `doe plan` sizes the "
+                                        "replicates for (80% power at alpha)")
 
 
 class RunSpec(StrictModel):
@@ -141,6 +149,13 @@ class RunSpec(StrictModel):
 TRAIN_STEPS_PER_SECOND = 3000
 EVAL_EPISODES_PER_SECOND = 1000
 JOB_OVERHEAD_SECONDS = 1.0
+# Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
+# and the simulator once, the workers in parallel) and the analysis with its plots at the end.
+# Their sum is the smoke study's measured 22 s minus its 3.4 s of jobs (issue 11, on the
+# reference machine); it is split as bench/bench_estimate.py measures start (command and worker
+# imports) against `doe analyze`, about 1 : 4.
+START_SECONDS = 4.0
+ANALYSIS_SECONDS = 15.0
 
 
 def training_seconds(config: TrainConfig) -> tuple[float, float]:
@@ -405,9 +420,11 @@ class StudySpec(StrictModel):
         return self.trainings * ev.repeats * ev.episodes
 
     def wall_time_estimate(self, workers: int) -> float:
-        """Estimated seconds to run the whole study on ``workers`` one-core workers."""
-        return estimate_seconds([training_seconds(self.job_config(job)) for job in self.jobs()],
+        """Estimated seconds of `doe run` of the whole study on ``workers`` one-core workers: the
+        jobs, the command's and its pool's start and the analysis."""
+        jobs = estimate_seconds([training_seconds(self.job_config(job)) for job in self.jobs()],
                                 workers)
+        return START_SECONDS + jobs + ANALYSIS_SECONDS
 
     def yaml_text(self) -> str:
         """The spec as YAML: the file's own text when it was loaded from one."""

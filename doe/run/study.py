@@ -9,6 +9,7 @@ The statistics stack (scipy, statsmodels, matplotlib) is imported when an analys
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -19,6 +20,7 @@ from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import Dataset, load_dataset
+from navdoe.atomic import atomic_folder
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:
@@ -32,26 +34,39 @@ ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.
 
 def analysis_options(spec: StudySpec | None, alpha: float | None = None,
                      max_order: int | None = None, transform: str | None = None,
-                     reduce: bool | None = None) -> AnalysisSpec:
+                     reduce: bool | None = None, goal: str | None = None,
+                     response: str | None = None) -> AnalysisSpec:
     """The analysis settings: the spec's (defaults without a spec), each overridden by the
     argument that is not None."""
     defaults = spec.analysis_settings if spec else AnalysisSpec()
-    flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce}
+    flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce,
+             "goal": goal, "response": response}
     return defaults.model_copy(update={k: v for k, v in flags.items() if v is not None})
 
 
 def write_analysis(data: Dataset, options: AnalysisSpec,
                    target: Path) -> tuple[Analysis, list[Path]]:
-    """Analyse ``data``, write the tables and plots into ``target``; return the analysis and the
-    files written."""
+    """Analyse ``data``, write the tables and plots into a new ``target`` folder (whole: a Ctrl-C
+    leaves the previous one, or none, and says which); return the analysis and the files."""
     from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
 
+    k = len(data.factors)
+    if options.max_order is not None and options.max_order > k:
+        raise InputError("--max-order", None, f"at most the number of factors, {k} (got "
+                         f"{options.max_order}; analysis.max_order in a spec alike)")
     try:
         result = analyze(data, options)
     except ValueError as err:
         raise InputError(data.source, data.response, str(err)) from None
-    return result, result.write(target) + save_plots(draw_plots(result), target)
+    try:
+        with atomic_folder(target) as staging:
+            written = result.write(staging) + save_plots(draw_plots(result), staging)
+    except KeyboardInterrupt:
+        kept = ("the previous complete analysis is left as it was" if target.is_dir()
+                else "no analysis was written")
+        raise KeyboardInterrupt(f"{target}: {kept}") from None
+    return result, [target / p.relative_to(staging) for p in written]
 
 
 def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | None = None,
@@ -73,6 +88,23 @@ def first_response(spec: StudySpec, folder: StudyFolder) -> str | None:
     fixed = RESERVED_COLUMNS | set(spec.factors)
     columns = pd.read_csv(folder.results_file, nrows=0).columns
     return next((str(c) for c in columns if c not in fixed), None)
+
+
+def measured_sigma(folder: StudyFolder) -> tuple[float, str]:
+    """The standard deviation of one unit (an agent's mean success rate) an analysed study
+    measured, and where it comes from: its seed-to-seed mean square (variance.csv), else the
+    model's S (model_summary.csv). InputError when it has neither."""
+    variance = folder.read_analysis("variance")
+    if variance is not None and "training seed" in set(variance.component):
+        row = variance.set_index("component").loc["training seed"]
+        where = folder.analysis_dir / "variance.csv"
+        return math.sqrt(float(row.mean_square)), f"seed-to-seed, {where} ({int(row.df)} df)"
+    summary = folder.read_analysis("model_summary")
+    if summary is not None and math.isfinite(float(summary.s.iloc[0])):
+        return float(summary.s.iloc[0]), f"the model's S, {folder.analysis_dir}/model_summary.csv"
+    raise InputError("--sigma-from", None, f"an analysed study folder with variance.csv or a "
+                     f"finite S in model_summary.csv ({folder.analysis_dir} has neither; run "
+                     "`doe analyze` on it)")
 
 
 def ensure_analysis(spec: StudySpec, folder: StudyFolder) -> bool:
