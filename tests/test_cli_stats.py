@@ -193,8 +193,9 @@ def test_real_process_exits_2_with_one_line_on_stderr(tmp_path):
 # -- doe analyze -------------------------------------------------------------------------------
 
 ANALYSIS_FILES = {"effects.csv", "anova.csv", "model_summary.csv", "recommended.csv",
-                  "prediction.csv", "normal.png", "half_normal.png", "pareto.png",
-                  "main_effects.png", "interactions.png", "residuals.png"}
+                  "prediction.csv"} | {f"{plot}.{fmt}" for plot in (
+                      "normal", "half_normal", "pareto", "main_effects", "interactions",
+                      "residuals") for fmt in ("png", "pdf", "svg")}
 
 
 def test_analyze_a_published_csv(tmp_path):

@@ -8,15 +8,18 @@ for every test scenario. Table rendering is also checked on hand-made tables.
 
 from __future__ import annotations
 
+import base64
 import math
 import re
 import shutil
 import subprocess
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pandas as pd
 import pytest
 import yaml
+from browser import find_browser, open_page
 from doe_cli import TINY, handmade_study, run
 from PIL import Image
 
@@ -101,22 +104,113 @@ def test_latex_table_is_booktabs_with_escaped_text():
 
 # -- the report of the tiny study ---------------------------------------------------------------
 
-def test_report_is_self_contained_with_relative_links(study):
+def test_report_md_links_files_in_the_report_folder(study):
     report = study / "report"
-    md, page = (report / "report.md").read_text(), (report / "report.html").read_text()
-    md_links = re.findall(r"\]\(([^)]+)\)", md)
-    html_links = re.findall(r'(?:src|href)="([^"]+)"', page)
-    assert set(md_links) == set(html_links)
-    for link in md_links:
+    md = (report / "report.md").read_text()
+    links = re.findall(r"\]\(([^)]+)\)", md)
+    for link in links:
         assert not link.startswith(("/", "http:", "https:")), link
         assert (report / link).is_file(), link
-    assert not re.search(r"<script|<link|@import|url\(", page)
     for name in ("normal", "half_normal", "pareto", "main_effects", "interactions", "residuals"):
-        copied = report / "figures" / f"{name}.png"
-        assert copied.read_bytes() == (study / "analysis" / f"{name}.png").read_bytes()
-        assert f"figures/{name}.png" in md_links
-    assert Image.open(report / "figures" / "learning_curves.png").size[0] > 500
+        for fmt in ("png", "pdf", "svg"):
+            copied = report / "figures" / f"{name}.{fmt}"
+            assert copied.read_bytes() == (study / "analysis" / f"{name}.{fmt}").read_bytes()
+            assert f"figures/{name}.{fmt}" in links
     assert not (study / "report.partial").exists()
+
+
+def test_report_html_embeds_every_file_it_shows_or_links(study):
+    """No relative (or any non-data) src/href: each is the data: URI of the file that the
+    Markdown links at the same place."""
+    report = study / "report"
+    md, page = (report / "report.md").read_text(), (report / "report.html").read_text()
+    targets = re.findall(r'(?:src|href)="([^"]+)"', page)
+    assert targets and all(t.startswith("data:") for t in targets)
+    assert not re.search(r"<script|<link|@import|url\(", page)
+    md_links = re.findall(r"\]\(([^)]+)\)", md)
+    assert len(targets) == len(md_links)
+    for uri, link in zip(targets, md_links):
+        kind, payload = re.fullmatch(r"data:([\w/+.-]+);base64,(.*)", uri).groups()
+        assert base64.b64decode(payload) == (report / link).read_bytes(), link
+        assert kind == {".png": "image/png", ".pdf": "application/pdf", ".svg": "image/svg+xml",
+                        ".csv": "text/csv", ".tex": "text/x-tex"}[Path(link).suffix]
+
+
+def check_figure_files(stem: Path) -> None:
+    """stem.png at 300 dpi, stem.pdf one page with TrueType (not Type 3) fonts, stem.svg valid
+    XML with its text kept as text."""
+    with Image.open(stem.with_suffix(".png")) as png:
+        assert png.format == "PNG"
+        assert png.info["dpi"] == pytest.approx((300, 300), abs=0.01)
+    pdf = stem.with_suffix(".pdf").read_bytes()
+    assert pdf.startswith(b"%PDF-") and pdf.rstrip().endswith(b"%%EOF")
+    assert len(re.findall(rb"/Type\s*/Page\b", pdf)) == 1
+    assert b"/Type3" not in pdf and b"/TrueType" in pdf
+    root = ElementTree.parse(stem.with_suffix(".svg")).getroot()
+    assert root.tag == "{http://www.w3.org/2000/svg}svg"
+    assert any(t.text for t in root.iter("{http://www.w3.org/2000/svg}text"))
+
+
+def test_every_figure_is_png_pdf_and_svg(study):
+    figures = study / "report" / "figures"
+    stems = {p.with_suffix("") for p in figures.rglob("*.png")}
+    assert {s.name for s in stems} >= {"pareto", "normal", "half_normal", "main_effects",
+                                       "interactions", "residuals", "learning_success",
+                                       "learning_return", "trajectories", "test", *MAZES}
+    for stem in stems:
+        check_figure_files(stem)
+    with Image.open(figures / "trajectories" / "test.png") as png:  # a two-column page
+        assert png.size[0] == pytest.approx(7.16 * 300, abs=2)
+
+
+def test_learning_curves_are_one_panel_per_design_point_on_shared_axes(study):
+    from doe.design.spec import StudySpec
+    from doe.report.figures import learning_curves
+    from doe.run.folder import StudyFolder
+    from doe.run.study import training_logs
+
+    spec = StudySpec.load(study / "study.yaml")
+    logs = training_logs(spec, StudyFolder(study))
+    fig = learning_curves(logs, "success_rate")
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(panels) == len(logs) == 4
+    assert [len(ax.lines) for ax in panels] == [1, 1, 1, 1]
+    assert len({ax.get_ylim() for ax in panels}) == 1 and len({ax.get_xlim() for ax in panels}) == 1
+    for ax, (job, log) in zip(panels, logs):
+        assert ax.get_title().startswith(f"std {job.std_order}: ")
+        assert list(ax.lines[0].get_xdata()) == list(log.env_steps)
+
+
+@pytest.mark.skipif(find_browser() is None, reason="no Chromium installed (apt-get install "
+                    "chromium); the report is not checked in a browser")
+def test_report_html_opens_whole_in_a_real_browser(study, tmp_path):
+    """Copied alone into another folder (as an e-mail attachment would be), the page shows every
+    image, fetches nothing but itself and logs no error."""
+    page = tmp_path / "attachment" / "report.html"
+    page.parent.mkdir()
+    shutil.copyfile(study / "report" / "report.html", page)
+    screenshot = tmp_path / "report.png"
+    seen = open_page(find_browser(), page, tmp_path / "profile", screenshot)
+    print(f"screenshot of the report in Chromium: {screenshot}")
+    figures = len(re.findall(r"<img ", page.read_text()))
+    assert len(seen.images) == figures > 10
+    for image in seen.images:
+        assert image["complete"] and image["width"] > 0 and image["height"] > 0, image
+    assert seen.outside() == [] and seen.errors == []
+    with Image.open(screenshot) as shot:
+        assert shot.size[0] >= 1000 and shot.size[1] > 5000
+
+
+@pytest.mark.skipif(find_browser() is None, reason="no Chromium installed")
+def test_browser_check_sees_missing_images_outside_fetches_and_errors(tmp_path):
+    page = tmp_path / "bad.html"
+    page.write_text('<!DOCTYPE html><html><body><img src="missing.png">'
+                    '<img src="http://example.invalid/x.png">'
+                    "<script>console.error('boom')</script></body></html>")
+    seen = open_page(find_browser(), page, tmp_path / "profile")
+    assert [i["width"] for i in seen.images] == [0, 0]
+    assert seen.outside() == [(tmp_path / "missing.png").as_uri(), "http://example.invalid/x.png"]
+    assert "console: boom" in seen.errors and len(seen.errors) > 1
 
 
 # -- the report of a study with hand-made results: its tables against hand-computed truths ------
@@ -275,8 +369,10 @@ def test_trajectories_command_writes_the_chosen_scenarios_and_gifs(study, tmp_pa
     for row in outcomes[outcomes.episode == 0].itertuples():
         assert Image.open(tmp_path / f"{row.scenario}.png").format == "PNG"
         assert Image.open(tmp_path / f"{row.scenario}.gif").n_frames == row.steps + 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == \
-        ["E2-4.gif", "E2-4.png", "lab.gif", "lab.png", "trajectories.csv", "trajectories.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f"{stem}.{fmt}" for stem in ("E2-4", "lab", "trajectories") for fmt in ("pdf", "png",
+                                                                                 "svg")]
+        + ["E2-4.gif", "lab.gif", "trajectories.csv"])
     code, out = run("trajectories", study / "jobs" / "p001-r1", "--out", tmp_path / "bad",
                     "--scenario", "lab", "--scenario", "nowhere")
     assert code == 2 and "nowhere" in out and "E1-1" in out
@@ -299,3 +395,66 @@ def test_bad_input_exits_2_and_writes_nothing(study, tmp_path):
     assert not (copy / "report").exists() and not (copy / "report.partial").exists()
     code, out = run("report", tmp_path)
     assert code == 2 and "study.yaml" in out
+
+
+# -- what the report says instead of an empty table or a degenerate plot -------------------------
+
+def test_saturated_model_summary_is_explained_in_words(study):
+    md = (study / "report" / "report.md").read_text()
+    summary = pd.read_csv(study / "analysis" / "model_summary.csv").iloc[0]
+    assert math.isnan(summary.s) and summary.r_sq == pytest.approx(1)  # 4 agents, 4 terms
+    table = md.split("Model summary", 1)[1]
+    assert table.index("| 1 |") < table.index("S, R-sq(adj) and R-sq(pred) are undefined: the "
+                                               "model is saturated")
+
+
+def test_a_constant_response_gets_a_sentence_and_no_plot(tmp_path):
+    folder, _ = handmade_study(tmp_path)
+    results = pd.read_csv(folder / "results.csv")
+    results[["successes", "success_rate"]] = 0
+    results["collisions"] = results.episodes
+    results.to_csv(folder / "results.csv", index=False)
+    code, out = run("report", folder)
+    assert code == 0, out
+    md = (folder / "report" / "report.md").read_text()
+    assert ("No analysis plots: success_rate is 0 for every one of the 8 agents, so every effect "
+            "is zero") in md
+    assert not list((folder / "analysis").glob("*.png"))
+    assert sorted(p.name for p in (folder / "report" / "figures").iterdir()) == []
+    assert "R-sq is undefined: the response is constant" in md
+
+
+def test_residuals_versus_order_has_integer_ticks(tmp_path):
+    from doe.design.spec import StudySpec
+    from doe.run.study import analysis_options
+    from doe.stats.analysis import analyze
+    from doe.stats.dataset import load_dataset
+    from doe.stats.plots import residual_plots
+
+    folder, _ = handmade_study(tmp_path)
+    spec = StudySpec.load(folder / "study.yaml")
+    a = analyze(load_dataset(folder / "results.csv", spec), analysis_options(spec))
+    versus_order = residual_plots(a).axes[3]
+    assert versus_order.get_title() == "Versus order"
+    ticks = [t for t in versus_order.get_xticks() if 1 <= t <= 8]
+    assert ticks and all(float(t).is_integer() for t in ticks)
+
+
+def test_provenance_names_the_software_and_the_compute_time(study):
+    import json
+    import platform
+
+    md = (study / "report" / "report.md").read_text()
+    provenance = md.split("## 8. Provenance", 1)[1]
+    for text in ("navdoe 0.1.0", f"Python {platform.python_version()}", "numpy ", "torch ",
+                 "CPU: "):
+        assert text in provenance, text
+    compute = pd.read_csv(study / "report" / "tables" / "compute.csv").set_index("phase")
+    walls = [json.loads((job / "state.json").read_text())["wall_time"]
+             for job in (study / "jobs").iterdir()]
+    trained = [pd.read_csv(job / "train_log.csv").wall_time.iloc[-1]
+               for job in (study / "jobs").iterdir()]
+    assert compute.loc["training", "processes"] == 4  # --jobs 1: one pack per job
+    assert compute.loc["training", "core_seconds"] == pytest.approx(sum(trained))
+    assert compute.loc["evaluation", "core_seconds"] == pytest.approx(sum(walls) - sum(trained))
+    assert compute.loc["report", "core_seconds"] > 0

@@ -1,10 +1,17 @@
 """`doe report`: a study's self-contained report for a paper, in ``DIR/report/``.
 
-    report.md  report.html      the study, design, results, analysis, recommendation,
-                                confirmation and trajectories, with numbered tables and figures
+    report.md                   the study, design, results, analysis, recommendation,
+                                confirmation, trajectories and provenance, with numbered tables
+                                and figures (files linked relative to the report)
+    report.html                 the same as one self-contained page (every figure and table
+                                file embedded): it opens whole from any folder or an e-mail
     tables/<name>.csv|.tex      every table (LaTeX: booktabs, for \\input in a paper)
-    figures/                    the analysis plots, the learning curves of all runs and, for a
-                                policy, its trajectories in every test scenario
+    figures/<name>.png|pdf|svg  the analysis plots, the learning curves (small multiples) and,
+                                for a policy, its trajectories in every test scenario
+
+A constant response (every agent at 0 %, say) gets a sentence instead of its analysis plots, and
+table cells that cannot be computed (S and R-sq without error degrees of freedom) are explained
+below their table.
 
 The numbers come from the study folder's files: results.csv, design.csv, analysis/ (analysed
 first if missing or older than results.csv), the jobs' training logs and confirm.csv. The report
@@ -14,7 +21,9 @@ an earlier report stays behind.
 
 from __future__ import annotations
 
+import math
 import shutil
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -33,7 +42,8 @@ from doe.report.document import (
     to_html_document,
     to_markdown_document,
 )
-from doe.report.figures import TRAJECTORY_CSV, TRAJECTORY_PNG, learning_curves, save_png
+from doe.report.figures import CURVES, TRAJECTORIES, TRAJECTORY_CSV, learning_curves
+from doe.report.provenance import compute_table, software
 from doe.report.tables import (
     Table,
     aliases_table,
@@ -44,18 +54,22 @@ from doe.report.tables import (
 )
 from doe.run.folder import ANALYSIS_DIR, REPORT_DIR, StudyFolder
 from doe.run.study import ensure_analysis, training_logs
+from doe.stats.dataset import load_dataset
+from doe.stats.plots import PLOT_NAMES, constant_response
+from doe.stats.style import FORMATS, save_figure
 from doe.stats.verdict import verdict_of
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
 
-PLOTS = {  # captions of the analysis plots, in the order of the report (other PNGs follow)
-    "pareto.png": "Pareto chart of the effects with the critical line",
-    "normal.png": "Normal probability plot of the effects (significant ones labelled)",
-    "half_normal.png": "Half-normal probability plot of the effects (significant ones labelled)",
-    "main_effects.png": "Main effects plot (mean response at each level)",
-    "interactions.png": "Interaction plot matrix",
-    "residuals.png": "Residual plots: normal probability, versus fits, histogram, versus order",
+PLOTS = {  # captions of the analysis plots, in PLOT_NAMES' order
+    "pareto": "Pareto chart of the effects with the critical line",
+    "normal": "Normal probability plot of the effects (significant ones labelled)",
+    "half_normal": "Half-normal probability plot of the effects (significant ones labelled)",
+    "main_effects": "Main effects plot (mean response at each level)",
+    "interactions": "Interaction plot matrix",
+    "residuals": "Residual plots: normal probability, versus fits, histogram, versus order",
 }
+VECTOR = tuple(f for f in FORMATS if f != "png")
 
 
 def default_policy(folder: StudyFolder) -> Path | None:
@@ -82,23 +96,26 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
     if gif and policy is None:
         raise InputError("--gif", None, "a policy to animate: --policy DIR, or run `doe confirm` "
                          "first")
+    start = time.perf_counter()
     analysed = ensure_analysis(spec, folder)
+    analysis_time = time.perf_counter() - start if analysed else None
     staging = folder.path / f"{REPORT_DIR}.partial"
     shutil.rmtree(staging, ignore_errors=True)
     try:
         blocks = _study(spec, folder) + _results(spec, folder, results, staging)
-        blocks += _analysis(folder, staging, analysed) + _recommendation(folder)
+        blocks += _analysis(spec, folder, staging, analysed) + _recommendation(folder)
         blocks += _confirmation(folder)
         if policy is not None:
             trajectory_figures(policy, staging / "figures" / "trajectories", episodes, gif,
                                progress=progress)
             blocks += _trajectories(policy, staging, gif)
+        blocks += _provenance(spec, folder, analysis_time, time.perf_counter() - start)
         for block in blocks:
             if isinstance(block, TableBlock):
                 block.table.write(staging / block.folder)
         title = f"Study {spec.name}: reward weights of a DQN navigator by Design of Experiments"
         write_text(staging / "report.md", to_markdown_document(title, blocks))
-        write_text(staging / "report.html", to_html_document(title, blocks))
+        write_text(staging / "report.html", to_html_document(title, blocks, staging))
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -147,14 +164,35 @@ def _results(spec: StudySpec, folder: StudyFolder, results: pd.DataFrame, stagin
                            Heading("3. Results"),
                            TableBlock(results_table(results, spec.factor_names))]
     logs = training_logs(spec, folder)
-    if logs:
-        save_png(learning_curves(logs), staging / "figures" / "learning_curves.png")
-        blocks.append(Image("figures/learning_curves.png", "Learning curves of every run: the "
-                            "rolling success rate and mean return of the training episodes"))
+    for column, (stem, label) in CURVES.items() if logs else ():
+        save_figure(learning_curves(logs, column), staging / "figures" / stem)
+        blocks.append(Image(f"figures/{stem}.png", f"Learning curves, one panel per design "
+                            f"point on shared axes: the rolling {label} of the training episodes",
+                            VECTOR))
     return blocks
 
 
-def _analysis(folder: StudyFolder, staging: Path, analysed: bool) -> list[Block]:
+def _summary_gaps(frame: pd.DataFrame) -> str | None:
+    """Why the model summary has empty cells (None when it has none)."""
+    row = frame.iloc[0]
+    if row.isna().all():
+        return ("The model summary is empty: the response is constant (no variation to "
+                "explain, so R-sq is undefined) and the model is saturated (no error degrees "
+                "of freedom, so S is undefined).")
+    if pd.isna(row.s):
+        return ("S, R-sq(adj) and R-sq(pred) are undefined: the model is saturated (as many "
+                "terms as agents, no error degrees of freedom), so it fits every agent exactly; "
+                "add replicates (training seeds) or leave out higher-order terms.")
+    if pd.isna(row.r_sq):
+        return "R-sq is undefined: the response is constant, so there is no variation to explain."
+    if pd.isna(row.r_sq_pred):
+        return ("R-sq(pred) is undefined: some agent has leverage 1 (the model predicts it from "
+                "itself alone), so its deleted residual does not exist.")
+    return None
+
+
+def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: bool
+              ) -> list[Block]:
     source = f"`{ANALYSIS_DIR}/`" + (" (analysed now with the study's settings)" if analysed
                                      else " (as `doe analyze` wrote it)")
     blocks: list[Block] = [Heading("4. Analysis"), Text(f"From {source}.")]
@@ -164,15 +202,27 @@ def _analysis(folder: StudyFolder, staging: Path, analysed: bool) -> list[Block]
         blocks.append(Bullets(tuple(f"Note: {ln}" for ln in lines)))
     for name in ("effects", "anova", "model_summary", "lenth", "variance", "glm"):
         frame = folder.read_analysis(name)
-        if frame is not None:
+        if frame is None:
+            continue
+        gaps = _summary_gaps(frame) if name == "model_summary" else None
+        if gaps is None or not frame.iloc[0].isna().all():
             blocks.append(TableBlock(analysis_table(name, frame)))
-    order = list(PLOTS)
-    plots = sorted(folder.analysis_dir.glob("*.png"),
-                   key=lambda p: (order.index(p.name) if p.name in order else len(order), p.name))
-    for src in plots:
-        write_with(staging / "figures" / src.name, lambda p, s=src: shutil.copyfile(s, p))
-        blocks.append(Image(f"figures/{src.name}",
-                            PLOTS.get(src.name, src.stem.replace("_", " ").capitalize())))
+        if gaps:
+            blocks.append(Text(gaps))
+    prediction = folder.read_analysis("prediction")
+    data = load_dataset(folder.results_file, spec, response=prediction.response.iloc[0])
+    constant = constant_response(data.y, data.response)
+    if constant:
+        return blocks + [Text(f"No analysis plots: {constant}")]
+    for stem in PLOT_NAMES:
+        if not (folder.analysis_dir / f"{stem}.png").is_file():
+            continue
+        for fmt in FORMATS:
+            src = folder.analysis_dir / f"{stem}.{fmt}"
+            if src.is_file():
+                write_with(staging / "figures" / src.name, lambda p, s=src: shutil.copyfile(s, p))
+        formats = tuple(f for f in VECTOR if (folder.analysis_dir / f"{stem}.{f}").is_file())
+        blocks.append(Image(f"figures/{stem}.png", PLOTS[stem], formats))
     return blocks
 
 
@@ -221,13 +271,43 @@ def _trajectories(policy: Path, staging: Path, gif: bool) -> list[Block]:
         Text(f"The greedy policy of `{policy}` from each scenario's start pose: the robot's "
              "path, the moving obstacles' tracks (and where they were at the end), start S and "
              "goal G."),
-        Image(f"figures/trajectories/{TRAJECTORY_PNG}", "Trajectories in the test scenario and "
-              "every maze scenario"),
+        Image(f"figures/trajectories/{TRAJECTORIES}.png", "Trajectories in the test scenario "
+              "and every maze scenario (each is shown on its own below)", VECTOR),
         TableBlock(Table("trajectories", "Outcome of each drawn episode", outcomes,
                          {"scenario": "Scenario", "episode": "Episode", "outcome": "Outcome",
                           "steps": "Steps", "path_length": "Path (m)"})),
     ]
-    files = [f"[{s}](figures/trajectories/{s}.png)" + (f" ([GIF](figures/trajectories/{s}.gif))"
-                                                        if gif else "")
-             for s in dict.fromkeys(outcomes.scenario)]
-    return blocks + [Text("Per scenario: " + ", ".join(files) + ".")]
+    for scenario in dict.fromkeys(outcomes.scenario):
+        blocks.append(Heading(f"Scenario {scenario}", 3))
+        blocks.append(Image(f"figures/trajectories/{scenario}.png", f"Trajectories in scenario "
+                            f"`{scenario}`", VECTOR))
+        if gif:
+            blocks.append(Image(f"figures/trajectories/{scenario}.gif", f"The first episode in "
+                                f"scenario `{scenario}`, animated"))
+    return blocks
+
+
+def _provenance(spec: StudySpec, folder: StudyFolder, analysis_time: float | None,
+                report_time: float) -> list[Block]:
+    compute = compute_table(spec, folder)
+    rows = [*compute.itertuples(index=False)]
+    frame = pd.DataFrame([
+        *({"phase": r.phase, "processes": r.processes, "core_seconds": r.core_seconds}
+          for r in rows),
+        {"phase": "analysis", "processes": 1.0 if analysis_time is not None else math.nan,
+         "core_seconds": analysis_time},
+        {"phase": "report", "processes": 1, "core_seconds": report_time},
+    ]).astype({"processes": float, "core_seconds": float})
+    note = ("The analysis was made by an earlier `doe analyze` (its time is not recorded)."
+            if analysis_time is None else "The analysis was made now, by this report.")
+    return [
+        Heading("8. Provenance"),
+        Bullets(tuple(software())),
+        TableBlock(Table("compute", "Compute time per phase: processes and core-seconds (each "
+                         "process runs on one core; training and evaluation from the jobs' "
+                         "state.json and train_log.csv, report: this report including its "
+                         "trajectories)", frame,
+                         {"phase": "Phase", "processes": "Processes",
+                          "core_seconds": "Core-seconds"})),
+        Text(note),
+    ]

@@ -1,6 +1,8 @@
-"""A report as a list of blocks (headings, text, code, tables, figures), written as Markdown and
-as one self-contained HTML file (inline CSS, no scripts or web fonts; figures are PNG files
-linked relative to the report).
+"""A report as a list of blocks (headings, text, code, tables, figures), written as Markdown
+(figures and table files linked relative to the report) and as one self-contained HTML file:
+inline CSS, no scripts or web fonts, and every file it shows or links (figures, tables' CSV and
+LaTeX) embedded as a ``data:`` URI, so that the page opens whole from any folder or as an e-mail
+attachment.
 
 Text may hold ``code`` spans and ``[label](href)`` links; tables and figures are numbered in
 order of appearance.
@@ -8,9 +10,13 @@ order of appearance.
 
 from __future__ import annotations
 
+import base64
 import html
+import mimetypes
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from doe.report.tables import Table, to_html, to_markdown
 
@@ -67,22 +73,43 @@ class TableBlock:
 
 @dataclass(frozen=True)
 class Image:
-    """A figure: a PNG (or GIF) path relative to the report, and its caption."""
+    """A figure: a PNG (or GIF) path relative to the report, its caption, and the other formats
+    written beside it (``("pdf", "svg")``: same name, other suffix)."""
 
     path: str
     caption: str
+    formats: tuple[str, ...] = ()
+
+    def beside(self) -> list[tuple[str, str]]:
+        """(format, relative path) of the figure's other files."""
+        stem = self.path.rsplit(".", 1)[0]
+        return [(fmt.upper(), f"{stem}.{fmt}") for fmt in self.formats]
 
 
 Block = Heading | Text | Bullets | Code | TableBlock | Image
 
 
-def _inline_html(text: str) -> str:
+def data_uri(path: Path) -> str:
+    """The file as a ``data:`` URI (base64, its MIME type guessed from the suffix)."""
+    kind = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+    if path.suffix == ".tex":
+        kind = "text/x-tex"
+    return f"data:{kind};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
+
+
+def _link(href: str, label: str, embed: Callable[[str], str]) -> str:
+    """An ``<a>`` to a report file, embedded (and downloaded under the file's name)."""
+    name = html.escape(href.rsplit("/", 1)[-1])
+    return f'<a href="{embed(href)}" download="{name}">{html.escape(label)}</a>'
+
+
+def _inline_html(text: str, embed: Callable[[str], str]) -> str:
     out, end = [], 0
     for m in _INLINE.finditer(text):
         code, label, href = m.groups()
         out.append(html.escape(text[end:m.start()]))
         out.append(f"<code>{html.escape(code)}</code>" if code is not None
-                   else f'<a href="{html.escape(href)}">{html.escape(label)}</a>')
+                   else _link(href, label, embed))
         end = m.end()
     return "".join(out) + html.escape(text[end:])
 
@@ -111,34 +138,45 @@ def to_markdown_document(title: str, blocks: list[Block]) -> str:
                     f"<sub>[CSV]({csv}) · [LaTeX]({tex})</sub>", ""]
         else:
             figures += 1
-            out += [f"![Figure {figures}]({b.path})", "", f"*Figure {figures}.* {b.caption}", ""]
+            files = " · ".join(f"[{fmt}]({path})" for fmt, path in b.beside())
+            out += [f"![Figure {figures}]({b.path})", "", f"*Figure {figures}.* {b.caption}"
+                    + (f" <sub>{files}</sub>" if files else ""), ""]
     return "\n".join(out)
 
 
-def to_html_document(title: str, blocks: list[Block]) -> str:
-    """The report as one HTML page."""
+def to_html_document(title: str, blocks: list[Block], root: str | Path) -> str:
+    """The report as one self-contained HTML page; ``root``: the folder that the blocks' paths
+    are relative to (their files are embedded)."""
+    root = Path(root)
+
+    def embed(href: str) -> str:
+        return html.escape(data_uri(root / href))
+
     body, tables, figures = [f"<h1>{html.escape(title)}</h1>"], 0, 0
     for b in blocks:
         if isinstance(b, Heading):
             body.append(f"<h{b.level}>{html.escape(b.text)}</h{b.level}>")
         elif isinstance(b, Text):
-            body.append(f"<p>{_inline_html(b.text)}</p>")
+            body.append(f"<p>{_inline_html(b.text, embed)}</p>")
         elif isinstance(b, Bullets):
-            body.append("<ul>" + "".join(f"<li>{_inline_html(i)}</li>" for i in b.items) + "</ul>")
+            body.append("<ul>" + "".join(f"<li>{_inline_html(i, embed)}</li>" for i in b.items)
+                        + "</ul>")
         elif isinstance(b, Code):
             body.append(f"<pre><code>{html.escape(b.text)}</code></pre>")
         elif isinstance(b, TableBlock):
             tables += 1
             csv, tex = _table_files(b)
-            body += [f'<p class="caption"><b>Table {tables}.</b> {_inline_html(b.table.caption)}'
-                     "</p>", to_html(b.table),
-                     f'<p class="files"><a href="{html.escape(csv)}">CSV</a> · '
-                     f'<a href="{html.escape(tex)}">LaTeX</a></p>']
+            body += [f'<p class="caption"><b>Table {tables}.</b> '
+                     f"{_inline_html(b.table.caption, embed)}</p>", to_html(b.table),
+                     f'<p class="files">{_link(csv, "CSV", embed)} · '
+                     f'{_link(tex, "LaTeX", embed)}</p>']
         else:
             figures += 1
-            body.append(f'<figure><img src="{html.escape(b.path)}" alt="Figure {figures}">'
-                        f"<figcaption><b>Figure {figures}.</b> {_inline_html(b.caption)}"
-                        "</figcaption></figure>")
+            files = " · ".join(_link(path, fmt, embed) for fmt, path in b.beside())
+            body.append(f'<figure><img src="{embed(b.path)}" alt="Figure {figures}">'
+                        f"<figcaption><b>Figure {figures}.</b> {_inline_html(b.caption, embed)}"
+                        + (f' <span class="files">{files}</span>' if files else "")
+                        + "</figcaption></figure>")
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             f"<title>{html.escape(title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n"
             + "\n".join(body) + "\n</body>\n</html>\n")

@@ -1,9 +1,11 @@
-"""The report's own figures: the learning curves of every run in one figure, and a policy's
-trajectories in the test scenario and every maze (one multi-panel PNG, a PNG per scenario and,
-on request, an animated GIF per scenario).
+"""The report's own figures: the learning curves of the runs as small multiples (one panel per
+design point, shared axes), and a policy's trajectories in the test scenario and every maze (an
+overview of all scenarios, one figure per scenario and, on request, an animated GIF per
+scenario).
 
-Figures use matplotlib's object API (no pyplot state); scenes are drawn with ``sim.render.draw``,
-so they look like every other picture of a world.
+Figures use matplotlib's object API (no pyplot state) in ``doe.stats.style``'s look and are saved
+as PNG (300 dpi), PDF and SVG; scenes are drawn with ``sim.render.draw``, so they look like every
+other picture of a world.
 """
 
 from __future__ import annotations
@@ -14,49 +16,58 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from agent.config import TrainConfig
 from agent.evaluate import ProgressFn
 from doe.design.spec import Job
+from doe.stats.style import PALETTE, save_figure, size, styled
 from navdoe.atomic import write_with
 from sim import list_scenarios, load_scenario, render
 from sim.episode import Episode
 
-TRAJECTORY_PNG = "trajectories.png"
+TRAJECTORIES = "trajectories"  # stem of the overview figure
 TRAJECTORY_CSV = "trajectories.csv"
-DPI = 110
+CURVES = {"success_rate": ("learning_success", "training success (%)"),
+          "mean_return": ("learning_return", "mean return")}
+"""Learning-curve figures: the train_log.csv column, its figure stem and axis label."""
 
 
-def save_png(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG atomically; return the path."""
-    write_with(path, lambda p: fig.savefig(p, format="png", dpi=DPI))
-    return Path(path)
-
-
-def learning_curves(logs: Sequence[tuple[Job, pd.DataFrame]]) -> Figure:
-    """Rolling training success rate and mean return against env steps, one line per run."""
-    fig = Figure(figsize=(11, 4.8), layout="constrained")
-    rate_ax, return_ax = fig.subplots(1, 2, sharex=True)
-    colors = colormaps["viridis"](np.linspace(0, 0.9, max(1, len(logs))))
-    for (job, log), color in zip(logs, colors):
-        levels = ", ".join(f"{k}={v:g}" for k, v in job.levels.items())
-        label = f"{job.std_order}" + (f".{job.replicate}" if job.replicate > 1 else "")
-        rate_ax.plot(log.env_steps, log.success_rate, color=color, lw=1.2,
-                     label=f"{label}: {levels}")
-        return_ax.plot(log.env_steps, log.mean_return, color=color, lw=1.2)
-    rate_ax.set_ylabel("rolling training success rate (%)")
-    rate_ax.set_ylim(-2, 102)
-    return_ax.set_ylabel("rolling mean return")
-    for ax in (rate_ax, return_ax):
-        ax.set_xlabel("env steps")
-        ax.grid(alpha=0.3)
-    if logs:
-        fig.legend(loc="outside lower center", ncol=min(4, len(logs)), fontsize=7,
-                   title="std order: levels", title_fontsize=7)
-    fig.suptitle(f"Learning curves of all {len(logs)} runs")
+def learning_curves(logs: Sequence[tuple[Job, pd.DataFrame]], column: str) -> Figure:
+    """``column`` of every run's training log against env steps: one panel per design point
+    (its replicates as lines of their own colour), all panels on shared axes."""
+    points: dict[int, list[tuple[Job, pd.DataFrame]]] = {}
+    for job, log in logs:
+        points.setdefault(job.point, []).append((job, log))
+    cols = min(len(points), 8 if len(points) > 16 else 4)
+    rows = math.ceil(len(points) / cols)
+    _, label = CURVES[column]
+    with styled():
+        fig = Figure(figsize=size("two", 0.7 + 1.25 * rows), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(rows, cols, sharex=True, sharey=True,
+                                          squeeze=False)).ravel()
+        for ax, runs in zip(axes, points.values()):
+            job = runs[0][0]
+            for (run, log), color in zip(runs, PALETTE):
+                ax.plot(log.env_steps, log[column], color=color, lw=0.9,
+                        label=f"replicate {run.replicate}")
+            levels = ", ".join(f"{k}={v:g}" for k, v in job.levels.items())
+            name = "center" if job.center_point else f"std {job.std_order}"
+            ax.set_title(f"{name}: {levels}", fontsize=5.5 if cols > 4 else 6.5)
+            ax.tick_params(labelsize=5.5 if cols > 4 else 6.5)
+        for ax in axes[len(points):]:
+            ax.set_visible(False)
+        if column == "success_rate":
+            axes[0].set_ylim(-3, 103)
+        fig.supxlabel("env steps")
+        fig.supylabel(label)
+        replicates = max(len(r) for r in points.values())
+        if replicates > 1:
+            axes[0].legend(fontsize=5.5)
+        fig.suptitle(f"Rolling {label} of {len(logs)} runs at {len(points)} design points"
+                     + (f" (one line per replicate, up to {replicates})" if replicates > 1
+                        else ""))
     return fig
 
 
@@ -76,20 +87,33 @@ def draw_episodes(ax: Axes, scenario: str, episodes: Sequence[Episode]) -> None:
         track = first.obstacle_positions[:, m]
         ax.plot(track[:, 0], track[:, 1], color=render.MOVING, lw=1, alpha=0.8, zorder=3)
     outcomes = ", ".join(f"{e.outcome} ({len(e.rewards)} steps)" for e in episodes)
-    ax.set_title(f"{Path(scenario).stem}: {outcomes}", fontsize=9)
+    ax.set_title(f"{Path(scenario).stem}: {outcomes}")
+
+
+def scenario_figure(scenario: str, episodes: Sequence[Episode], title: str) -> Figure:
+    """One scenario at the width of a two-column figure: its own page of the report."""
+    with styled():
+        fig = Figure(figsize=size("two", 4.6), layout="constrained")
+        draw_episodes(fig.add_subplot(), scenario, episodes)
+        fig.suptitle(title)
+    return fig
 
 
 def trajectory_panels(rollouts: dict[str, list[Episode]], title: str) -> Figure:
-    """One panel per scenario."""
-    cols = min(4, len(rollouts))
+    """One panel per scenario, three to a row."""
+    cols = min(3, len(rollouts))
     rows = math.ceil(len(rollouts) / cols)
-    fig = Figure(figsize=(4.2 * cols, 3.2 * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
-    for ax, (scenario, episodes) in zip(axes, rollouts.items()):
-        draw_episodes(ax, scenario, episodes)
-    for ax in axes[len(rollouts):]:
-        ax.set_visible(False)
-    fig.suptitle(title)
+    with styled():
+        fig = Figure(figsize=size("two", 0.3 + 1.65 * rows), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
+        for ax, (scenario, episodes) in zip(axes, rollouts.items()):
+            draw_episodes(ax, scenario, episodes)
+            ax.tick_params(labelsize=6)
+            ax.set_xlabel(ax.get_xlabel(), fontsize=6)
+            ax.set_ylabel(ax.get_ylabel(), fontsize=6)
+        for ax in axes[len(rollouts):]:
+            ax.set_visible(False)
+        fig.suptitle(title)
     return fig
 
 
@@ -102,9 +126,10 @@ def trajectory_figures(
     progress: ProgressFn | None = None,
 ) -> list[Path]:
     """Roll the policy in ``policy_dir`` out on ``scenarios`` (names or YAML files; default
-    ``trajectory_scenarios``) and write ``trajectories.png`` (all panels), ``<scenario>.png``
-    (and ``<scenario>.gif`` of the first episode with ``gif``) and ``trajectories.csv``
-    (scenario, episode, outcome, steps, path_length) into ``out``; return the paths written."""
+    ``trajectory_scenarios``) and write ``trajectories.png|pdf|svg`` (all panels),
+    ``<scenario>.png|pdf|svg`` (and ``<scenario>.gif`` of the first episode with ``gif``) and
+    ``trajectories.csv`` (scenario, episode, outcome, steps, path_length) into ``out``; return
+    the paths written (the overview's PNG first)."""
     from agent.evaluate import greedy_policy
     from agent.policy import load_policy
     from agent.rollout import rollout
@@ -115,14 +140,14 @@ def trajectory_figures(
     scenarios = list(scenarios or trajectory_scenarios(config))
     for scenario in scenarios:  # every one loads before anything is written
         load_scenario(scenario, config.env.robot.radius)
+    weights = ", ".join(f"{w:g}" for w in config.reward.weights())
+    title = f"{Path(policy_dir).resolve().name}: a = ({weights}), seed {config.seed}"
     rollouts, written = {}, []
     for k, scenario in enumerate(scenarios):
         recorded = rollout(act, config, scenario, episodes)
         name = Path(scenario).stem
         rollouts[scenario] = recorded
-        fig = Figure(figsize=(7, 4.8), layout="constrained")
-        draw_episodes(fig.add_subplot(), scenario, recorded)
-        written.append(save_png(fig, out / f"{name}.png"))
+        written += save_figure(scenario_figure(scenario, recorded, title), out / name)
         if gif:
             first = recorded[0]
             render.episode_gif(load_scenario(scenario), out / f"{name}.gif", first.poses,
@@ -130,9 +155,7 @@ def trajectory_figures(
             written.append(out / f"{name}.gif")
         if progress:
             progress("trajectories", k + 1, len(scenarios))
-    weights = ", ".join(f"{w:g}" for w in config.reward.weights())
-    title = f"{Path(policy_dir).resolve().name}: a = ({weights}), seed {config.seed}"
-    written.insert(0, save_png(trajectory_panels(rollouts, title), out / TRAJECTORY_PNG))
+    written[:0] = save_figure(trajectory_panels(rollouts, title), out / TRAJECTORIES)
     table = pd.DataFrame([{"scenario": Path(s).stem, "episode": i, "outcome": e.outcome,
                            "steps": len(e.rewards), "path_length": e.path_length}
                           for s, recorded in rollouts.items() for i, e in enumerate(recorded)])

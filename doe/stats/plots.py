@@ -1,10 +1,11 @@
-"""Analysis plots (PNG): effects (normal, half-normal, Pareto), residuals, main effects and
-interactions.
-
+"""Analysis plots (PNG at 300 dpi, PDF and SVG in ``doe.stats.style``'s look): effects (normal,
+half-normal, Pareto), residuals, main effects and interactions.
 
 Effects are standardized (t = effect / se) when the model has error degrees of freedom, with the
 critical t as the reference; for an unreplicated design they are the raw effects judged against
 Lenth's margin of error (ME, and the simultaneous SME). Significant terms are labelled.
+A constant response (every agent at 0 %, say) has no effects to plot: ``draw_plots`` then draws
+nothing and ``constant_response`` says why, for the report to print instead.
 Figures use matplotlib's object API (no pyplot state), so they are safe in any process.
 """
 
@@ -15,38 +16,53 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
 from doe.stats.analysis import Analysis
-from navdoe.atomic import write_with
+from doe.stats.style import BLUE, FORMATS, GREY, VERMILLION, save_figure, size, styled
 
-SIGNIFICANT, OTHER = "#c0392b", "#2c3e50"
+SIGNIFICANT, OTHER = VERMILLION, BLUE
+PLOT_NAMES = ("pareto", "normal", "half_normal", "main_effects", "interactions", "residuals")
+"""File stems of the analysis plots, in the order a report shows them."""
+
+
+def constant_response(y: np.ndarray, label: str) -> str | None:
+    """Why a response ``y`` (one value per unit) cannot be plotted, or None when it can."""
+    y = np.asarray(y, float)
+    if len(y) and np.ptp(y) == 0:
+        return (f"{label} is {y[0]:g} for every one of the {len(y)} agents, so every effect is "
+                "zero and there is nothing to plot: no effect, main-effect, interaction or "
+                "residual plot is drawn. Widen the factor ranges or train longer.")
+    return None
 
 
 def draw_plots(a: Analysis) -> dict[str, Figure]:
-    """Every plot of an analysis, by file name."""
-    figures = {
-        "normal.png": normal_plot(a),
-        "half_normal.png": normal_plot(a, half=True),
-        "pareto.png": pareto_chart(a),
-        "main_effects.png": main_effects_plot(a),
-        "interactions.png": interaction_matrix(a),
-    }
-    residuals = residual_plots(a)
+    """Every plot of an analysis, by file stem (none for a constant response)."""
+    if constant_response(a.y, a.label):
+        return {}
+    with styled():
+        figures = {
+            "normal": normal_plot(a),
+            "half_normal": normal_plot(a, half=True),
+            "pareto": pareto_chart(a),
+            "main_effects": main_effects_plot(a),
+            "interactions": interaction_matrix(a),
+        }
+        residuals = residual_plots(a)
     if residuals is not None:
-        figures["residuals.png"] = residuals
+        figures["residuals"] = residuals
     return figures
 
 
 def save_plots(figures: dict[str, Figure], folder: str | Path) -> list[Path]:
-    """Write the figures as PNG files into ``folder``; return their paths."""
+    """Write each figure as <stem>.png, .pdf and .svg into ``folder`` and remove the files of
+    analysis plots not drawn this time; return the paths written."""
     folder = Path(folder)
-    paths = []
-    for name, fig in figures.items():
-        path = folder / name
-        write_with(path, lambda p, f=fig: f.savefig(p, format="png", dpi=110))
-        paths.append(path)
-    return paths
+    for stem in set(PLOT_NAMES) - set(figures):
+        for fmt in FORMATS:
+            (folder / f"{stem}.{fmt}").unlink(missing_ok=True)
+    return [path for stem, fig in figures.items() for path in save_figure(fig, folder / stem)]
 
 
 def _judged(a: Analysis) -> tuple[np.ndarray, list[str], np.ndarray, str, list[tuple[str, float]]]:
@@ -64,7 +80,7 @@ def _judged(a: Analysis) -> tuple[np.ndarray, list[str], np.ndarray, str, list[t
 def normal_plot(a: Analysis, half: bool = False) -> Figure:
     """(Half-)normal probability plot of the effects, significant ones labelled."""
     values, names, sig, xlabel, refs = _judged(a)
-    fig = Figure(figsize=(6.4, 4.8))
+    fig = Figure(figsize=size("one", 2.9), layout="constrained")
     ax = fig.add_subplot()
     x = np.abs(values) if half else values
     order = np.argsort(x)
@@ -80,19 +96,17 @@ def normal_plot(a: Analysis, half: bool = False) -> Figure:
     if m:
         slope = a.lenth.pse if (a.fit.df_resid == 0 and a.lenth is not None) else 1.0
         zz = np.linspace(0 if half else z.min(), z.max(), 2)
-        ax.plot(slope * zz, zz, "--", color="grey", lw=1, label="no effect")
-        for text, value in refs:
+        ax.plot(slope * zz, zz, "--", color=GREY, lw=0.8, label="no effect")
+        for (text, value), style in zip(refs, (":", "-.")):
             if np.isfinite(value):
-                ax.axvline(value, color="grey", lw=0.8, ls=":")
+                ax.axvline(value, color=GREY, lw=0.8, ls=style, label=text)
                 if not half:
-                    ax.axvline(-value, color="grey", lw=0.8, ls=":")
-                ax.annotate(text, (value, zz[0]), rotation=90, fontsize=8, color="grey",
-                            va="bottom", ha="right")
+                    ax.axvline(-value, color=GREY, lw=0.8, ls=style)
+        ax.legend(loc="lower right" if not half else "upper left")
     ax.set_xlabel(("|" + xlabel + "|") if half else xlabel)
     ax.set_ylabel("Half-normal score" if half else "Normal score")
     kind = "Half-normal" if half else "Normal"
     ax.set_title(f"{kind} plot of the effects (alpha = {a.options.alpha})")
-    fig.tight_layout()
     return fig
 
 
@@ -100,7 +114,7 @@ def pareto_chart(a: Analysis) -> Figure:
     """Bars of |effect| (largest on top) with the critical line(s)."""
     values, names, sig, xlabel, refs = _judged(a)
     order = np.argsort(np.abs(values))
-    fig = Figure(figsize=(6.4, max(3.0, 0.28 * len(values) + 1.2)))
+    fig = Figure(figsize=size("one", max(2.2, 0.16 * len(values) + 0.9)), layout="constrained")
     ax = fig.add_subplot()
     ax.barh(np.arange(len(order)), np.abs(values[order]),
             color=[SIGNIFICANT if sig[i] else OTHER for i in order])
@@ -109,10 +123,10 @@ def pareto_chart(a: Analysis) -> Figure:
         if np.isfinite(value):
             ax.axvline(value, color="black", lw=1, ls=style, label=text)
     if refs and any(np.isfinite(v) for _, v in refs):
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(loc="lower right")
+    ax.grid(axis="y", visible=False)
     ax.set_xlabel("|" + xlabel + "|")
     ax.set_title(f"Pareto chart of the effects (alpha = {a.options.alpha})")
-    fig.tight_layout()
     return fig
 
 
@@ -122,23 +136,24 @@ def residual_plots(a: Analysis) -> Figure | None:
     if fit.df_resid <= 0:
         return None
     resid, fitted = fit.resid, fit.fitted
-    fig = Figure(figsize=(9, 6.5))
+    fig = Figure(figsize=size("two", 4.6), layout="constrained")
     axes = fig.subplots(2, 2)
     (osm, osr), (slope, intercept, _) = stats.probplot(resid)
     axes[0, 0].plot(osr, osm, "o", color=OTHER)
-    axes[0, 0].plot(slope * osm + intercept, osm, "--", color="grey")
+    axes[0, 0].plot(slope * osm + intercept, osm, "--", color=GREY)
     axes[0, 0].set(title="Normal probability plot", xlabel="Residual", ylabel="Normal score")
     axes[0, 1].plot(fitted, resid, "o", color=OTHER)
-    axes[0, 1].axhline(0, color="grey", ls="--")
+    axes[0, 1].axhline(0, color=GREY, ls="--")
     axes[0, 1].set(title="Versus fits", xlabel="Fitted value", ylabel="Residual")
-    axes[1, 0].hist(resid, bins="auto", color=OTHER)
+    axes[1, 0].hist(resid, bins="auto", color=OTHER, edgecolor="white")
+    axes[1, 0].yaxis.set_major_locator(MaxNLocator(integer=True))
     axes[1, 0].set(title="Histogram", xlabel="Residual", ylabel="Frequency")
     order = np.argsort(a.data.order, kind="stable")
     axes[1, 1].plot(np.arange(1, len(resid) + 1), resid[order], "o-", color=OTHER)
-    axes[1, 1].axhline(0, color="grey", ls="--")
+    axes[1, 1].axhline(0, color=GREY, ls="--")
+    axes[1, 1].xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     axes[1, 1].set(title="Versus order", xlabel="Run order", ylabel="Residual")
     fig.suptitle(f"Residual plots for {a.label}")
-    fig.tight_layout()
     return fig
 
 
@@ -151,7 +166,8 @@ def main_effects_plot(a: Analysis) -> Figure:
     k = len(a.factors)
     cols = min(k, 5)
     rows = -(-k // cols)
-    fig = Figure(figsize=(2.4 * cols + 0.6, 2.6 * rows + 0.6))
+    fig = Figure(figsize=size("two" if cols > 2 else "one", 1.9 * rows + 0.5),
+                 layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols, sharey=True, squeeze=False)).ravel()
     corner = ~a.data.center
     for j, ax in enumerate(axes):
@@ -163,14 +179,13 @@ def main_effects_plot(a: Analysis) -> Figure:
         ax.plot([-1, 1], means, "o-", color=OTHER)
         if a.data.center.any():
             ax.plot([0], [_mean_at(a, a.data.center)], "D", color=SIGNIFICANT, label="center")
-        ax.axhline(a.y.mean(), color="grey", ls="--", lw=0.8)
+        ax.axhline(a.y.mean(), color=GREY, ls="--", lw=0.8)
         low, high = a.data.levels[j]
         ax.set_xticks([-1, 1], [f"{low:g}", f"{high:g}"])
         ax.set_xlim(-1.4, 1.4)
         ax.set_title(a.factors[j])
     axes[0].set_ylabel(f"Mean of {a.label}")
     fig.suptitle("Main effects plot (data means)")
-    fig.tight_layout()
     return fig
 
 
@@ -178,7 +193,9 @@ def interaction_matrix(a: Analysis) -> Figure:
     """Per pair (row factor i, column factor j): mean response versus j, one line per level of i."""
     k = len(a.factors)
     n = max(k - 1, 1)
-    fig = Figure(figsize=(2.3 * n + 0.8, 2.1 * n + 0.8))
+    width = "two" if n > 2 else "one"
+    fig = Figure(figsize=size(width, size(width, 0)[0] * 0.85 * n / max(n, 2)),
+                 layout="constrained")
     axes = fig.subplots(n, n, sharey=True, squeeze=False)
     corner = ~a.data.center
     for i, j in itertools.product(range(n), range(1, k)):
@@ -197,9 +214,8 @@ def interaction_matrix(a: Analysis) -> Figure:
         if i == 0:
             ax.set_title(a.factors[j])
         if j == i + 1:
-            ax.legend(fontsize=7, loc="best")
+            ax.legend(loc="best", fontsize=6)
             ax.set_ylabel(a.factors[i])
             ax.tick_params(labelleft=True)
     fig.suptitle(f"Interaction plot matrix (data means of {a.label})")
-    fig.tight_layout()
     return fig
