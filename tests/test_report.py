@@ -104,25 +104,31 @@ def test_latex_table_is_booktabs_with_escaped_text():
 
 # -- the report of the tiny study ---------------------------------------------------------------
 
-def test_report_md_links_files_in_the_report_folder(study):
-    report = study / "report"
-    md = (report / "report.md").read_text()
-    links = re.findall(r"\]\(([^)]+)\)", md)
-    for link in links:
-        assert not link.startswith(("/", "http:", "https:")), link
-        assert (report / link).is_file(), link
-    for name in ("normal", "half_normal", "pareto", "main_effects", "interactions", "residuals"):
+ANALYSIS_PLOTS = ("normal", "half_normal", "pareto", "main_effects", "interactions", "residuals")
+
+
+def test_report_md_links_files_in_the_report_folder(study, handmade):
+    folder = handmade[0].parents[1]
+    for path in (study, folder):
+        report = path / "report"
+        links = re.findall(r"\]\(([^)]+)\)", (report / "report.md").read_text())
+        for link in links:
+            assert not link.startswith(("/", "http:", "https:")), link
+            assert (report / link).is_file(), link
+        assert not (path / "report.partial").exists()
+    for name in ANALYSIS_PLOTS:
         for fmt in ("png", "pdf", "svg"):
-            copied = report / "figures" / f"{name}.{fmt}"
-            assert copied.read_bytes() == (study / "analysis" / f"{name}.{fmt}").read_bytes()
+            copied = folder / "report" / "figures" / f"{name}.{fmt}"
+            assert copied.read_bytes() == (folder / "analysis" / f"{name}.{fmt}").read_bytes()
             assert f"figures/{name}.{fmt}" in links
-    assert not (study / "report.partial").exists()
 
 
-def test_report_html_embeds_every_file_it_shows_or_links(study):
+@pytest.mark.parametrize("which", ["study", "handmade"])
+def test_report_html_embeds_every_file_it_shows_or_links(which, request):
     """No relative (or any non-data) src/href: each is the data: URI of the file that the
     Markdown links at the same place."""
-    report = study / "report"
+    found = request.getfixturevalue(which)
+    report = (found if which == "study" else found[0].parents[1]) / "report"
     md, page = (report / "report.md").read_text(), (report / "report.html").read_text()
     targets = re.findall(r'(?:src|href)="([^"]+)"', page)
     assert targets and all(t.startswith("data:") for t in targets)
@@ -145,21 +151,21 @@ def check_figure_files(stem: Path) -> None:
     pdf = stem.with_suffix(".pdf").read_bytes()
     assert pdf.startswith(b"%PDF-") and pdf.rstrip().endswith(b"%%EOF")
     assert len(re.findall(rb"/Type\s*/Page\b", pdf)) == 1
-    assert b"/Type3" not in pdf and b"/TrueType" in pdf
+    fonts = set(re.findall(rb"/Subtype\s*/(Type3|TrueType|CIDFontType2|Type1)\b", pdf))
+    assert fonts and fonts <= {b"TrueType", b"CIDFontType2"}, fonts
     root = ElementTree.parse(stem.with_suffix(".svg")).getroot()
     assert root.tag == "{http://www.w3.org/2000/svg}svg"
     assert any(t.text for t in root.iter("{http://www.w3.org/2000/svg}text"))
 
 
-def test_every_figure_is_png_pdf_and_svg(study):
-    figures = study / "report" / "figures"
-    stems = {p.with_suffix("") for p in figures.rglob("*.png")}
-    assert {s.name for s in stems} >= {"pareto", "normal", "half_normal", "main_effects",
-                                       "interactions", "residuals", "learning_success",
-                                       "learning_return", "trajectories", "test", *MAZES}
+def test_every_figure_is_png_pdf_and_svg(study, handmade):
+    stems = {p.with_suffix("") for folder in (study, handmade[0].parents[1])
+             for p in (folder / "report" / "figures").rglob("*.png")}
+    assert {s.name for s in stems} == {*ANALYSIS_PLOTS, "learning_success", "learning_return",
+                                       "trajectories", "test", *MAZES}
     for stem in stems:
         check_figure_files(stem)
-    with Image.open(figures / "trajectories" / "test.png") as png:  # a two-column page
+    with Image.open(study / "report" / "figures" / "trajectories" / "test.png") as png:
         assert png.size[0] == pytest.approx(7.16 * 300, abs=2)
 
 
@@ -282,10 +288,11 @@ def test_analysis_tables_hold_hand_computed_effects_anova_and_fit(handmade):
                     assert cell == latex_escape(str(value))
 
 
-def test_every_latex_table_is_well_formed(study):
-    tables = sorted((study / "report" / "tables").glob("*.tex"))
+def test_every_latex_table_is_well_formed(study, handmade):
+    tables = sorted([*(study / "report" / "tables").glob("*.tex"), *handmade[0].glob("*.tex")])
     assert {p.stem for p in tables} >= {"factors", "aliases", "design", "results", "effects",
-                                        "anova", "model_summary", "recommended", "prediction"}
+                                        "anova", "model_summary", "recommended", "prediction",
+                                        "trajectories", "compute"}
     for path in tables:
         text = path.read_text()
         begins = re.findall(r"\\begin\{(\w+)\}", text)
@@ -399,9 +406,14 @@ def test_bad_input_exits_2_and_writes_nothing(study, tmp_path):
 
 # -- what the report says instead of an empty table or a degenerate plot -------------------------
 
-def test_saturated_model_summary_is_explained_in_words(study):
-    md = (study / "report" / "report.md").read_text()
-    summary = pd.read_csv(study / "analysis" / "model_summary.csv").iloc[0]
+def test_saturated_model_summary_is_explained_in_words(tmp_path):
+    folder, _ = handmade_study(tmp_path)
+    results = pd.read_csv(folder / "results.csv")
+    results[results.std_order <= 4].to_csv(folder / "results.csv", index=False)  # 4 agents
+    code, out = run("report", folder)
+    assert code == 0, out
+    md = (folder / "report" / "report.md").read_text()
+    summary = pd.read_csv(folder / "analysis" / "model_summary.csv").iloc[0]
     assert math.isnan(summary.s) and summary.r_sq == pytest.approx(1)  # 4 agents, 4 terms
     table = md.split("Model summary", 1)[1]
     assert table.index("| 1 |") < table.index("S, R-sq(adj) and R-sq(pred) are undefined: the "
@@ -420,7 +432,7 @@ def test_a_constant_response_gets_a_sentence_and_no_plot(tmp_path):
     assert ("No analysis plots: success_rate is 0 for every one of the 8 agents, so every effect "
             "is zero") in md
     assert not list((folder / "analysis").glob("*.png"))
-    assert sorted(p.name for p in (folder / "report" / "figures").iterdir()) == []
+    assert not (folder / "report" / "figures").exists()
     assert "R-sq is undefined: the response is constant" in md
 
 
