@@ -12,23 +12,16 @@ import base64
 import json
 import os
 import select
-import shutil
 import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-BROWSERS = ("chromium", "chromium-browser", "chromium-headless-shell", "google-chrome")
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-extensions", "--mute-audio", "--hide-scrollbars", "--window-size=1280,900")
+from doe.report.pdf import FLAGS, find_browser
+
+__all__ = ["PageReport", "find_browser", "open_page"]
 IMAGES = ("JSON.stringify(Array.from(document.images).map(i => ({src: i.src.slice(0, 40), "
           "complete: i.complete, width: i.naturalWidth, height: i.naturalHeight})))")
-
-
-def find_browser() -> str | None:
-    """The path of an installed Chromium, or None."""
-    return next((p for p in map(shutil.which, BROWSERS) if p), None)
 
 
 @dataclass
@@ -98,7 +91,8 @@ def open_page(browser: str, page: Path, profile: Path, screenshot: Path | None =
         os.dup2(commands, 3)
         os.dup2(replies, 4)
 
-    proc = subprocess.Popen([browser, *FLAGS, f"--user-data-dir={profile}",
+    proc = subprocess.Popen([browser, *FLAGS, "--window-size=1280,900",
+                             f"--user-data-dir={profile}",
                              "--remote-debugging-pipe", "about:blank"],
                             preexec_fn=fds, close_fds=False,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -470,3 +470,13 @@ def test_provenance_names_the_software_and_the_compute_time(study):
     assert compute.loc["training", "core_seconds"] == pytest.approx(sum(trained))
     assert compute.loc["evaluation", "core_seconds"] == pytest.approx(sum(walls) - sum(trained))
     assert compute.loc["report", "core_seconds"] > 0
+
+
+@pytest.mark.skipif(find_browser() is None, reason="no Chromium installed: --pdf is skipped")
+def test_report_pdf_is_printed_by_chromium(handmade, tmp_path):
+    folder = tmp_path / "tiny"
+    shutil.copytree(handmade[0].parents[1], folder)
+    code, out = run("report", folder, "--pdf")
+    assert code == 0, out
+    pdf = (folder / "report" / "report.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF-") and len(re.findall(rb"/Type\s*/Page\b", pdf)) > 2

@@ -20,9 +20,13 @@ def report_command(
                                        "`doe confirm`, if it ran)."),
     gif: bool = typer.Option(False, "--gif", help="Also an animated GIF per scenario."),
     episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes drawn per scenario."),
+    pdf: bool = typer.Option(False, "--pdf", help="Also report.pdf, printed from report.html "
+                             "by headless Chromium (skipped with a message without one)."),
 ) -> None:
-    """Write DIR/report/: report.md, report.html, tables (CSV, LaTeX) and figures."""
+    """Write DIR/report/: report.md, report.html (self-contained), tables (CSV, LaTeX) and
+    figures (PNG, PDF, SVG)."""
     from doe.report.build import write_report
+    from doe.report.pdf import print_pdf
     from doe.run.folder import StudyFolder
 
     spec, folder = StudyFolder.open(source)
@@ -31,6 +35,11 @@ def report_command(
         html = write_report(spec, folder, policy, gif, episodes, rich_progress(progress))
     console.print(f"Report: {html}\n        {html.with_suffix('.md')}, tables in "
                   f"{html.parent / 'tables'} (CSV and LaTeX)", highlight=False)
+    if pdf:
+        printed = print_pdf(html, html.with_suffix(".pdf"))
+        console.print(f"        {printed}" if printed else "--pdf skipped: no Chromium installed "
+                      "(apt-get install chromium); report.html prints from any browser",
+                      highlight=False)
 
 
 def confirm_command(
@@ -88,8 +97,8 @@ def trajectories_command(
     with progress_bar(console) as progress:
         written = trajectory_figures(policy, out, episodes, gif, scenarios or None,
                                      rich_progress(progress))
-    console.print(f"Wrote {len(written)} files to {out}: {written[0].name}, one PNG"
-                  + (" and GIF" if gif else "") + " per scenario, trajectories.csv",
+    console.print(f"Wrote {len(written)} files to {out}: {written[0].stem} (PNG, PDF, SVG), the "
+                  "same per scenario" + (" and a GIF" if gif else "") + ", trajectories.csv",
                   highlight=False)
 
 

@@ -102,7 +102,7 @@ def normal_plot(a: Analysis, half: bool = False) -> Figure:
                 ax.axvline(value, color=GREY, lw=0.8, ls=style, label=text)
                 if not half:
                     ax.axvline(-value, color=GREY, lw=0.8, ls=style)
-        ax.legend(loc="lower right" if not half else "upper left")
+        ax.legend(loc="lower right")
     ax.set_xlabel(("|" + xlabel + "|") if half else xlabel)
     ax.set_ylabel("Half-normal score" if half else "Normal score")
     kind = "Half-normal" if half else "Normal"
