@@ -86,10 +86,10 @@ def trajectories_command(
                                         "repeatable (default: the policy's evaluation scenario "
                                         "and every maze)."),
 ) -> None:
-    """Draw a policy's paths in the test scenario and every maze (PNG, optionally GIF).
+    """Draw a policy's paths in the test scenario and every maze (PNG, PDF, SVG; optionally GIF).
 
-    Writes one multi-panel PNG, a PNG (and GIF) per scenario, and trajectories.csv with each
-    episode's outcome.
+    Writes one multi-panel figure, a figure (and GIF) per scenario, and trajectories.csv with
+    each episode's outcome.
     """
     from doe.report.figures import trajectory_figures
 
