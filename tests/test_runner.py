@@ -204,7 +204,9 @@ def test_kill_9_and_ctrl_c_at_several_moments_then_rerun_gives_identical_results
     assert results(folder) == results(reference)
     logs = "".join((folder / "jobs" / j / "job.log").read_text() for j in JOB_IDS)
     assert "resuming at step" in logs
-    assert logs.count("done in") == 4  # no job was finished twice
+    # no job was finished twice (a kill between a job's state.json and its log line leaves the
+    # line out: the job is done, and the rerun does not train it again)
+    assert logs.count("done in") <= 4
     assert not list((folder / "jobs").rglob(".*.tmp*"))  # temporary files of killed writers
 
 
