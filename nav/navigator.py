@@ -1,13 +1,20 @@
 """The navigator: online map + global planner around a local policy, for N worlds at once.
 
 Every step it adds each world's scan (at its odometry pose) to that world's occupancy map,
-replans the worlds whose path is stale (a new episode, ``replan_every`` steps since the last
-plan, or a newly seen obstacle on the path ahead, at most every ``replan_gap`` steps), and
-hands the local policy the observation with the goal replaced by a waypoint ``lookahead``
-metres along the path. A plan is a Dijkstra search from the goal over the world's grid
-(``nav.planner.GridGraph.search``), one per replanning world, bounded by its last cost to go;
-a cell's cost grows near obstacles seen occupied, cells within the robot's radius of one are
-blocked (crossed only if nothing else is known), and occupied cells more so.
+replans the worlds whose path is stale, and hands the local policy the observation with the goal
+replaced by a waypoint ``lookahead`` metres along the path. A plan is a Dijkstra search from the
+goal toward the robot's cell over the world's grid (``nav.planner.GridGraph.search``, an A*);
+a cell's cost grows near obstacles seen occupied, cells within the
+robot's radius of one are blocked (crossed only if nothing else is known), and occupied cells
+more so.
+
+A world replans when its episode begins, when a newly seen obstacle blocks its path within two
+``lookahead`` ahead (at most every ``replan_gap`` steps), when its robot has strayed more than
+``lookahead`` from the path, and every ``replan_every`` steps (cells seen free may open a
+shorter way, obstacles seen farther ahead may block this one).
+The periodic replan keeps the current path unless the new one is cheaper by ``HYSTERESIS`` on
+the new map (two routes of about the same cost would otherwise take turns as the robot moves
+between them).
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ from sim.lidar import beam_angles
 BLOCKED_COST = 1e3  # cost of a cell within the robot's radius of an obstacle: crossed only if
 # no other way is known (a robot already that close to a wall, a passage narrower than the map)
 OCCUPIED_COST = 1e6  # of a cell seen occupied: a path crosses one only where nothing else is known
-SEARCH_SLACK = 1.5  # a replan searches up to this times the last plan's cost to go (+ 1 m)
+HYSTERESIS = 0.3  # a periodic replan changes route only for one this much cheaper (cost ~ m)
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
 
@@ -68,7 +75,6 @@ class Navigator:
         self._since = np.zeros(n, dtype=np.int64)  # steps since the last plan
         self.waypoint = np.zeros((n, 2))
         self.replans = np.zeros(n, dtype=np.int64)
-        self._cost_to_go = np.full(n, np.inf)  # the robot's cost to go at its last plan
         self._episodes = np.zeros(n, dtype=np.int64)  # episodes begun in each world
         x, y = self.graph.centres(np.arange(self.graph.size))
         self._border = np.minimum.reduce([x, y, sc.width - x, sc.height - y])  # arena walls
@@ -86,17 +92,19 @@ class Navigator:
         self._episodes += fresh
         if fresh.any():
             self.map.clear(np.flatnonzero(fresh))
-            self._cost_to_go[fresh] = np.inf
         live = self._episodes <= 1 if self.first_episode_only else np.ones(len(pose), bool)
         idx = np.flatnonzero(live)
         hit_pos, hit_cells = self.map.update(idx, pose[idx], env.ranges[idx])
         hit_world = idx[hit_pos]
         self._since += 1
-        replan = live & (fresh | (self._since >= self.config.replan_every))
+        urgent = fresh & live
+        urgent[idx[self._strayed(idx, pose[idx])]] = True
         blocked = np.unique(hit_world[self._on_path(hit_world, hit_cells)])
-        replan[blocked[self._since[blocked] >= self.config.replan_gap]] = True
-        if replan.any():
-            self._plan(np.flatnonzero(replan), pose)
+        urgent[blocked[self._since[blocked] >= self.config.replan_gap]] = True
+        periodic = live & ~urgent & (self._since >= self.config.replan_every)
+        if urgent.any() or periodic.any():
+            replan = np.flatnonzero(urgent | periodic)
+            self._plan(replan, pose, keep_cheap=periodic[replan])
         self._advance(idx, pose[idx])
         out = obs.copy()
         wx, wy = self.waypoint[idx, 0] - pose[idx, 0], self.waypoint[idx, 1] - pose[idx, 1]
@@ -110,35 +118,33 @@ class Navigator:
         """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
         toward the robot's radius from an obstacle, ``BLOCKED_COST`` within it and
         ``OCCUPIED_COST`` on it."""
-        from scipy import ndimage  # imported here: slow to import, and only planning needs it
-
-        cfg, (h, w) = self.config, self.graph.shape
-        occupied = (self.map.score[idx] > 0).reshape(len(idx), h, w)
-        # distance to the nearest occupied cell of the same world (the huge spacing along the
-        # world axis keeps worlds apart; a world with no occupied cell gets a huge distance)
-        dist = ndimage.distance_transform_edt(
-            ~occupied, sampling=(1e9, self.graph.cell, self.graph.cell)
-        ).reshape(len(idx), -1)
-        dist = np.minimum(dist, self._border[None] + self.graph.cell / 2)
+        cfg = self.config
         margin = max(cfg.safety_margin, 1e-9)
+        # distance to the nearest occupied cell of the same world, where it matters
+        dist = self.graph.near_distance(self.map.score[idx] > 0, self.blocked_radius + margin)
+        dist = np.minimum(dist, self._border[None] + self.graph.cell / 2)
         near = np.clip((self.blocked_radius + margin - dist) / margin, 0.0, 1.0)
         cost = np.where(dist < self.blocked_radius, BLOCKED_COST, 1.0 + cfg.safety_cost * near)
         cost[dist == 0] = OCCUPIED_COST
         return cost
 
-    def _plan(self, idx: np.ndarray, pose: np.ndarray) -> None:
-        """New paths for worlds ``idx`` from their robots' cells to the goal."""
+    def _plan(
+        self, idx: np.ndarray, pose: np.ndarray, keep_cheap: np.ndarray | None = None
+    ) -> None:
+        """New paths for worlds ``idx`` from their robots' cells to the goal; where
+        ``keep_cheap`` (per world of ``idx``), the current path stays unless the new one is
+        cheaper by ``HYSTERESIS`` on the new map."""
         cost = self._cost(idx)
+        rows = np.arange(len(idx))
         start = self.graph.cells(pose[idx, 0], pose[idx, 1])
-        cost[np.arange(len(idx)), start] = 1.0  # the robot stands where it stands
-        # search only as far from the goal as the robot is likely to be (the last plan's cost
-        # to go with room to spare), and again without bound where that did not reach it
-        goals = np.full(len(idx), self.goal_cell)
-        dist, nxt = self.graph.search(cost, goals, SEARCH_SLACK * self._cost_to_go[idx] + 1.0)
-        missed = np.flatnonzero(~np.isfinite(dist[np.arange(len(idx)), start]))
-        if len(missed):
-            dist[missed], nxt[missed] = self.graph.search(cost[missed], goals[missed])
-        self._cost_to_go[idx] = dist[np.arange(len(idx)), start]
+        cost[rows, start] = 1.0  # the robot stands where it stands
+        dist, nxt = self.graph.search(cost, np.full(len(idx), self.goal_cell), targets=start)
+        self.replans[idx] += 1
+        self._since[idx] = 0
+        if keep_cheap is not None:
+            keep = keep_cheap & (self._remaining_cost(idx, cost) <= dist[rows, start] + HYSTERESIS)
+            idx, cost, start, nxt = idx[~keep], cost[~keep], start[~keep], nxt[~keep]
+            rows = np.arange(len(idx))
         cells = self.graph.trace(nxt, start, self.max_cells)
         px, py = self.graph.centres(cells)
         at_goal = cells == self.goal_cell  # the path ends exactly at the goal
@@ -146,12 +152,29 @@ class Navigator:
         path = np.stack([px, py], axis=-1)
         path[:, 0] = pose[idx, :2]
         self.path[idx] = path
-        self._open[idx] = cost[np.arange(len(idx))[:, None], cells] < BLOCKED_COST
+        self._open[idx] = cost[rows[:, None], cells] < BLOCKED_COST
         seg = np.hypot(*np.diff(path, axis=1).transpose(2, 0, 1))
         self._arc[idx] = np.concatenate([np.zeros((len(idx), 1)), np.cumsum(seg, axis=1)], axis=1)
         self._progress[idx] = 0
-        self._since[idx] = 0
-        self.replans[idx] += 1
+
+    def _remaining_cost(self, idx: np.ndarray, cost: np.ndarray) -> np.ndarray:
+        """Cost (k,) of the rest of the current paths of worlds ``idx`` on the cost grids
+        ``cost`` (k, H * W), as the search counts it; ``inf`` for a path that does not end at
+        the goal."""
+        path, ahead = self.path[idx], np.arange(self.max_cells) >= self._progress[idx, None]
+        cells = self.graph.cells(path[..., 0], path[..., 1])
+        c = cost[np.arange(len(idx))[:, None], cells]
+        centres = np.stack(self.graph.centres(cells), axis=-1)
+        seg = np.hypot(*np.diff(centres, axis=1).transpose(2, 0, 1)) * 0.5 * (c[:, 1:] + c[:, :-1])
+        total = (seg * ahead[:, 1:]).sum(axis=1)
+        return np.where(cells[:, -1] == self.goal_cell, total, np.inf)
+
+    def _strayed(self, idx: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """Which robots of worlds ``idx`` (at ``pose``) are farther than ``lookahead`` from
+        their path ahead."""
+        pts = self.path[idx[:, None], self._ahead(idx)]
+        gap = np.hypot(pts[..., 0] - pose[:, 0:1], pts[..., 1] - pose[:, 1:2]).min(axis=1)
+        return gap > self.config.lookahead
 
     def _ahead(self, idx: np.ndarray) -> np.ndarray:
         """Indices (k, window) of the path points ahead of the robots of worlds ``idx``."""

@@ -1,5 +1,5 @@
-"""Shortest paths on grids: the neighbour graph of an (H, W) grid, searched with scipy's
-Dijkstra for k cost grids of that shape.
+"""Shortest paths on grids: the neighbour moves of an (H, W) grid, searched for k cost grids of
+that shape at once (:func:`nav.search.search_grids`).
 
 Cells are indexed row-major, row = y: cell ``(i, j)`` has its centre at
 ``((j + 0.5) cell, (i + 0.5) cell)``. A cell's *cost* (k, H * W) multiplies the length of the
@@ -12,43 +12,24 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+
+from nav.search import near_distance, search_grids, trace_paths
 
 KING = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1))
 KNIGHT = ((1, 2), (2, 1), (2, -1), (1, -2), (-1, -2), (-2, -1), (-2, 1), (-1, 2))
 
 
 class GridGraph:
-    """The directed neighbour graph of an (H, W) grid of ``cell``-metre cells: 8 neighbours, or
-    16 with the knight moves (paths within 2.7 % of the Euclidean length instead of 8.2 %)."""
+    """The neighbour moves of an (H, W) grid of ``cell``-metre cells: 8 neighbours, or 16 with
+    the knight moves (paths within 2.7 % of the Euclidean length instead of 8.2 %)."""
 
     def __init__(self, shape: tuple[int, int], cell: float, neighbours: int = 8) -> None:
         if neighbours not in (8, 16):
             raise ValueError(f"neighbours must be 8 or 16 (got {neighbours})")
         self.shape, self.cell = (int(shape[0]), int(shape[1])), float(cell)
-        h, w = self.shape
-        idx = np.arange(h * w).reshape(h, w)
-        src, dst, length = [], [], []
-        for di, dj in KING + (KNIGHT if neighbours == 16 else ()):
-            i, j = np.meshgrid(
-                np.arange(max(0, -di), h - max(0, di)),
-                np.arange(max(0, -dj), w - max(0, dj)),
-                indexing="ij",
-            )
-            src.append(idx[i, j].ravel())
-            dst.append(idx[i + di, j + dj].ravel())
-            length.append(np.full(i.size, cell * np.hypot(di, dj)))
-        src, dst, length = (np.concatenate(a) for a in (src, dst, length))
-        order = np.argsort(src, kind="stable")  # CSR order: edges grouped by their source
-        self.src, self.dst, self.length = src[order], dst[order], length[order]
-        self.indptr = np.searchsorted(self.src, np.arange(h * w + 1))
-        # int32 indices, as scipy's graph routines take them (no conversion per search)
-        n = h * w
-        self._graph = csr_matrix(
-            (self.length.copy(), self.dst.astype(np.int32), self.indptr.astype(np.int32)),
-            shape=(n, n),
-        )
+        moves = np.array(KING + (KNIGHT if neighbours == 16 else ()), dtype=np.int64)
+        self.di, self.dj = moves[:, 0].copy(), moves[:, 1].copy()
+        self.length = cell * np.hypot(self.di, self.dj)
 
     @property
     def size(self) -> int:
@@ -68,41 +49,58 @@ class GridGraph:
         return (j + 0.5) * self.cell, (i + 0.5) * self.cell
 
     def search(
-        self, cost: np.ndarray, goals: np.ndarray, limit: np.ndarray | float = np.inf
+        self,
+        cost: np.ndarray,
+        goals: np.ndarray,
+        limit: np.ndarray | float = np.inf,
+        targets: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Cost to go (k, H * W) from every cell to the goal cell of each of k grids, and the
         next cell toward the goal (k, H * W; -1 at the goal and where none is reachable).
         Cells farther than ``limit`` (per grid) from the goal are left unsearched (``inf``).
-
-        One scipy Dijkstra per grid on a graph whose structure is built once: on the
-        navigator's grids that is several times faster than one block-diagonal graph of all k
-        (bench/bench_nav.py --planner-only)."""
-        cost = np.atleast_2d(cost)
-        weight = self.length * 0.5 * (cost[:, self.src] + cost[:, self.dst])
+        With ``targets`` (k,) cells, each search stops once its target's cost is known (A*):
+        the costs of the target and of the cells on its path are exact, the others are not."""
+        cost = np.ascontiguousarray(np.atleast_2d(cost), dtype=np.float64)
+        k = len(cost)
         dist = np.empty(cost.shape)
-        nxt = np.empty(cost.shape, dtype=np.intp)
-        limit = np.broadcast_to(limit, len(cost))
-        for i, goal in enumerate(np.reshape(goals, -1)):
-            self._graph.data = weight[i]
-            # the graph is symmetric: distances from the goal are the costs to go to it, and a
-            # cell's predecessor on the path from the goal is its next cell toward it
-            dist[i], nxt[i] = dijkstra(
-                self._graph, indices=int(goal), return_predecessors=True, limit=limit[i]
-            )
-        nxt[nxt < 0] = -1
+        nxt = np.empty(cost.shape, dtype=np.int64)
+        search_grids(
+            cost,
+            self.shape[1],
+            self.di,
+            self.dj,
+            self.length,
+            np.reshape(goals, -1).astype(np.int64),
+            np.full(k, -1, np.int64)
+            if targets is None
+            else np.reshape(targets, -1).astype(np.int64),
+            np.broadcast_to(np.asarray(limit, dtype=np.float64), (k,)).copy(),
+            self.cell,
+            dist,
+            nxt,
+        )
         return dist, nxt
 
     def trace(self, nxt: np.ndarray, start: np.ndarray, max_cells: int) -> np.ndarray:
         """Cells (k, max_cells) of the paths from ``start`` (k,) along ``nxt`` (k, H * W); a path
         that ends early repeats its last cell."""
-        rows = np.arange(len(start))
-        path = np.empty((len(start), max_cells), dtype=np.intp)
-        cur = np.asarray(start, dtype=np.intp).copy()
-        for t in range(max_cells):
-            path[:, t] = cur
-            step = nxt[rows, cur]
-            cur = np.where(step >= 0, step, cur)
+        path = np.empty((len(start), max_cells), dtype=np.int64)
+        trace_paths(np.asarray(nxt, dtype=np.int64), np.asarray(start, dtype=np.int64), path)
         return path
+
+    def near_distance(self, occupied: np.ndarray, reach: float) -> np.ndarray:
+        """Distance (k, H * W, m) from each cell's centre to the nearest occupied cell's centre
+        of its grid (``occupied`` (k, H * W) bool), where that is below ``reach``; ``inf``
+        elsewhere."""
+        r = int(np.ceil(reach / self.cell))
+        di, dj = np.mgrid[-r : r + 1, -r : r + 1].reshape(2, -1)
+        gap = self.cell * np.hypot(di, dj)
+        keep = gap < reach
+        out = np.full(occupied.shape, np.inf)
+        near_distance(
+            np.ascontiguousarray(occupied), self.shape[1], di[keep], dj[keep], gap[keep], out
+        )
+        return out
 
 
 def free_space_cost(scenario: Any, radius: float, cell: float) -> tuple[GridGraph, np.ndarray]:

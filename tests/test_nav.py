@@ -67,6 +67,39 @@ def test_grid_paths_match_a_plain_dijkstra_on_random_grids():
         assert (path[:, -1] == goals[k]).all()
 
 
+def test_a_star_toward_a_target_finds_the_plain_dijkstra_cost_and_path():
+    rng = np.random.default_rng(1)
+    shape, cell = (12, 17), 0.1
+    graph = GridGraph(shape, cell)
+    cost = rng.uniform(1.0, 3.0, (4, graph.size))
+    cost[rng.random(cost.shape) < 0.2] = np.inf
+    goals, targets = rng.integers(0, graph.size, 4), rng.integers(0, graph.size, 4)
+    cost[np.arange(4), goals] = cost[np.arange(4), targets] = 1.0
+    dist, nxt = graph.search(cost, goals, targets=targets)
+    for k in range(4):
+        reference = dijkstra_reference(cost[k], goals[k], shape, cell)
+        assert dist[k, targets[k]] == pytest.approx(reference[targets[k]])
+        if np.isfinite(reference[targets[k]]):  # the traced path costs what the search says
+            path = graph.trace(nxt[k : k + 1], targets[k : k + 1], graph.size)[0]
+            i, j = np.divmod(path, shape[1])
+            steps = cell * np.hypot(np.diff(i), np.diff(j)) * 0.5 * (
+                cost[k, path[1:]] + cost[k, path[:-1]]
+            )
+            assert path[-1] == goals[k] and steps.sum() == pytest.approx(reference[targets[k]])
+
+
+def test_near_distance_matches_a_brute_force_nearest_occupied_cell():
+    rng = np.random.default_rng(2)
+    graph = GridGraph((10, 14), 0.1)
+    occupied = rng.random((3, graph.size)) < 0.05
+    got = graph.near_distance(occupied, 0.35)
+    x, y = graph.centres(np.arange(graph.size))
+    for k in range(3):
+        ox, oy = x[occupied[k]], y[occupied[k]]
+        d = np.hypot(x[:, None] - ox, y[:, None] - oy).min(axis=1)
+        np.testing.assert_allclose(got[k], np.where(d < 0.35, d, np.inf), atol=1e-12)
+
+
 def brute_force_cells(x, y, angle, reach, cell, shape):
     """Chord (m) of one ray from (x, y) over [0, reach) in every cell, marched at 0.1 mm."""
     chord = np.zeros(shape[0] * shape[1])
@@ -144,6 +177,26 @@ def test_a_passage_discovered_closed_makes_the_planner_reroute():
     second = path_y_at_wall(nav)
     assert (second < 0.5) if first > 1.5 else (second > 1.5)
     assert nav.replans[0] == 2
+
+
+def test_a_periodic_replan_keeps_its_route_unless_another_is_clearly_cheaper():
+    env, nav, ys = wall_env(gap_low=True)  # a wall at x = 1.5 from y = 0.5 to 1.5
+    nav.map.score[0, nav.graph.cells(np.full(len(ys), 1.5), ys)] = MAX_SCORE
+    robot = np.array([[1.0, 1.0, 0.0]])
+    nav._plan(np.array([0]), robot)
+    first = path_y_at_wall(nav)
+    cost = nav._cost(np.array([0]))
+    dist, _ = nav.graph.search(cost, [nav.goal_cell])
+    start = nav.graph.cells(1.0, 1.0)
+    # the route's cost as the search counts it (the first path point is the robot's own cell)
+    assert nav._remaining_cost(np.array([0]), cost)[0] == pytest.approx(dist[0, start])
+    # the robot steps a cell toward the other gap: that way is now a little cheaper, and the
+    # periodic replan keeps the route it has; an urgent one takes the cheaper way
+    other = robot + [[0.0, -0.1 if first > 1.5 else 0.1, 0.0]]
+    nav._plan(np.array([0]), other, keep_cheap=np.array([True]))
+    assert path_y_at_wall(nav) == first and nav.replans[0] == 2
+    nav._plan(np.array([0]), other)
+    assert (path_y_at_wall(nav) > 1.5) != (first > 1.5)
 
 
 @pytest.mark.parametrize("scenario", ["E1-2"])
