@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import sim
+from nav.planner import free_space_cost
 from navdoe.errors import InputError
 from sim.obstacles import BOUNCE, PATROL
 from sim.scenario import load_scenario, parse_scenario
@@ -74,6 +75,15 @@ def test_maze_e1_closes_one_passage_after_another():
     e1, e2 = load_scenario("E1-1").geometry.boxes, load_scenario("E1-2").geometry.boxes
     changed = np.flatnonzero((e1 != e2).any(axis=1))
     assert len(changed) == 1 and e2[changed[0], 3] > e1[changed[0], 3]  # one block lengthened
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_route_leaves_the_robot_room_to_pass(name):
+    """A disc of 0.16 m radius (the robot's 0.105 m plus 5.5 cm a side) reaches every goal."""
+    sc = load_scenario(name)
+    graph, free = free_space_cost(sc, 0.16, 0.02)
+    dist, _ = graph.search(free[None], [graph.cells(sc.goal[0], sc.goal[1])])
+    assert np.isfinite(dist[0, graph.cells(sc.start[0], sc.start[1])])
 
 
 GOOD = {

@@ -16,4 +16,4 @@ static:
   - {type: rect, min: [3.2, 0.0], max: [3.35, 1.9]}   # wall standing on the bottom, pass over it
   - {type: rect, min: [3.9, 1.0], max: [4.05, 3.0]}   # wall hanging from the top, pass under it
   - {type: rect, min: [4.5, 1.45], max: [5.0, 1.6]}   # shelf on the right wall
-  - {type: rect, min: [2.8, 0.9], max: [3.05, 1.2]}   # block between the barrier and the first wall
+  - {type: rect, min: [2.95, 0.9], max: [3.2, 1.2]}   # block on the first wall, 0.4 m from the barrier
