@@ -3,7 +3,7 @@
     .venv/bin/python bench/bench_runner.py                     # smoke + paper at 20k steps
     .venv/bin/python bench/bench_runner.py --steps 50000 --episodes 1000
 
-Prints, for studies/smoke.yaml and for studies/paper.yaml with a reduced budget (``--steps``
+Prints, for studies/smoke.yaml and for studies/paper-1seed.yaml with a reduced budget (``--steps``
 training steps, ``--episodes`` per evaluation repeat; the rest as in the study): the wall time
 of a fresh run (plan + jobs + results.csv, no analysis) on 1 worker (in-process) and on 2 loky
 workers, the speed-up 1 -> 2, the reduced paper study again with packs of ``--pack`` agents on
@@ -61,7 +61,7 @@ def main() -> None:
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} (1 min)")
     reduced = {"train": {"total_steps": args.steps}, "eval": {"episodes": args.episodes}}
     studies = {"smoke": load(STUDIES / "smoke.yaml"),
-               f"paper @ {args.steps:,} steps": load(STUDIES / "paper.yaml", reduced)}
+               f"paper @ {args.steps:,} steps": load(STUDIES / "paper-1seed.yaml", reduced)}
     for name, spec in studies.items():
         one, reference = timed_run(spec, 1)
         two, out = timed_run(spec, 2)
@@ -70,7 +70,7 @@ def main() -> None:
               f"speed-up {one / two:.2f}x; estimate {spec.wall_time_estimate(1):.0f} s / "
               f"{spec.wall_time_estimate(2):.0f} s (measured / estimated on 2 workers: "
               f"{two / spec.wall_time_estimate(2):.2f})")
-    packed = load(STUDIES / "paper.yaml", reduced, pack=args.pack)
+    packed = load(STUDIES / "paper-1seed.yaml", reduced, pack=args.pack)
     seconds, out = timed_run(packed, 2)
     assert out == reference, "results.csv differs with packs"
     print(f"paper @ {args.steps:,} steps, packs of {args.pack} on 2 workers: {seconds:.1f} s, "

@@ -1,7 +1,11 @@
-# The original study: a 2^5 full factorial over the reward weights a1..a5 of Eq. (1) (docs/reward.md),
-# one training seed per design point (32 trainings), each agent trained on `train` and evaluated on
-# the unseen `test` scenario with TrainConfig's protocol (3 repeats x 1000 episodes).
-# Budgets (dqn, train, eval) are TrainConfig's defaults.
+# The default study (`make study`): the original 2^5 full factorial over the reward weights a1..a5
+# of Eq. (1) (docs/reward.md), replicated: 3 independent training seeds per design point and 2
+# centre-point trainings per replicate, each replicate one block: (32 + 2) x 3 = 102 trainings.
+# The error term is the seed-to-seed variance of the trained agents (evaluation repeats are
+# averaged within each agent, never counted as replicates); the centre points test for curvature.
+# Each agent trains on `train` and is evaluated on the unseen `test` scenario with TrainConfig's
+# protocol (3 repeats x 1000 episodes); budgets (dqn, train, eval) are TrainConfig's defaults.
+# The original one-seed study is studies/paper-1seed.yaml.
 name: paper
 seed: 2024
 factors:
@@ -12,7 +16,9 @@ factors:
   a5: {low: 0.1, high: 2, path: reward.a5}      # time penalty
 design:
   type: full
-  replicates: 1
+  replicates: 3
+  center_points: 2
+  blocks: true
   randomize: true
 base:
   scenario: {train: train, eval: test}

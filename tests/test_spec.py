@@ -27,8 +27,8 @@ def small(**design) -> dict:
             "design": design}
 
 
-def test_paper_is_the_original_full_factorial():
-    spec = StudySpec.load(STUDIES / "paper.yaml")
+def test_paper_1seed_is_the_original_full_factorial():
+    spec = StudySpec.load(STUDIES / "paper-1seed.yaml")
     assert {n: (f.low, f.high) for n, f in spec.factors.items()} == PAPER_LEVELS
     assert {n: f.path for n, f in spec.factors.items()} == {n: f"reward.{n}" for n in PAPER_LEVELS}
     assert spec.two_level_design.kind == "full" and spec.trainings == 32
@@ -37,6 +37,19 @@ def test_paper_is_the_original_full_factorial():
     assert (cfg.eval.repeats, cfg.eval.episodes) == (3, 1000)
     assert spec.evaluation_episodes == 32 * 3 * 1000
     assert "train" not in spec.base and "dqn" not in spec.base  # budgets stay at the defaults
+
+
+def test_the_default_study_replicates_the_original_in_blocks():
+    paper = StudySpec.load(STUDIES / "paper.yaml")
+    original = StudySpec.load(STUDIES / "paper-1seed.yaml")
+    assert paper.factors == original.factors and paper.base == original.base
+    assert paper.design.replicates == 3 and paper.design.center_points == 2 and paper.design.blocks
+    assert paper.trainings == (32 + 2) * 3
+    table = paper.design_table()
+    assert table.groupby("block").size().tolist() == [34, 34, 34]
+    assert table.center_point.sum() == 6
+    jobs = paper.jobs()
+    assert len({job.seed for job in jobs}) == len(jobs)  # every training its own seed
 
 
 def test_half_fraction_and_robust_studies():
@@ -58,7 +71,7 @@ def test_smoke_study_is_tiny():
 
 
 def test_design_table_columns_and_actual_levels():
-    spec = StudySpec.load(STUDIES / "paper.yaml")
+    spec = StudySpec.load(STUDIES / "paper-1seed.yaml")
     table = spec.design_table()
     names = list(PAPER_LEVELS)
     assert list(table.columns) == ["std_order", "run_order", *names, *(f"{n}_coded" for n in names)]
