@@ -21,11 +21,11 @@ import numpy as np
 
 from agent.config import TrainConfig
 from agent.evaluate import EvalResult, ProgressFn, evaluate
+from agent.shield import ArcCheck, best_admissible
 from nav.planner import free_space_cost
 from navdoe.errors import InputError
 from sim import kinematics
 from sim.config import EnvConfig
-from sim.lidar import beam_angles
 
 
 @dataclass
@@ -42,49 +42,29 @@ class DWA:
     margin: float = 0.02  # m: an arc closer than radius + margin to a scan point is inadmissible
 
     def __post_init__(self) -> None:
-        cfg = self.config
-        table = np.asarray(cfg.action_table(), dtype=np.float64)
-        times = self.horizon * np.arange(1, self.samples + 1) / self.samples
-        inc = [kinematics.increments(table, t) for t in times]
-        # arc points in the robot frame: (A, K)
-        self.arc_x = np.stack([i.chord * np.cos(i.half_turn) for i in inc], 1)
-        self.arc_y = np.stack([i.chord * np.sin(i.half_turn) for i in inc], 1)
-        self.end_theta = inc[-1].turn
-        self.speed = table[:, 0] / cfg.robot.v_max
-        self.beams = beam_angles(cfg.lidar.n_beams)
+        self.arcs = ArcCheck(self.config, self.horizon, self.samples)
+        self.speed = np.array([v for v, _ in self.config.action_table()]) / self.config.robot.v_max
 
     def __call__(self, obs: np.ndarray, env: Any = None) -> np.ndarray:
-        cfg = self.config
+        cfg, arcs = self.config, self.arcs
         n_beams = cfg.lidar.n_beams
-        ranges = obs[:, :n_beams].astype(np.float64) * cfg.lidar.range_max
-        hit = ranges < cfg.lidar.range_max * 0.999
-        px = np.where(hit, ranges * np.cos(self.beams), 1e3)[:, None, None, :]
-        py = np.where(hit, ranges * np.sin(self.beams), 1e3)[:, None, None, :]
-        dist = np.hypot(self.arc_x[None, :, :, None] - px, self.arc_y[None, :, :, None] - py).min(
-            -1
-        )
-        clearance = dist.min(-1) - cfg.robot.radius  # (N, A)
+        clearance = arcs.clearance(obs)  # (N, A)
         goal_d = obs[:, n_beams].astype(np.float64) * cfg.goal_distance_max
         bearing = np.arctan2(obs[:, n_beams + 1], obs[:, n_beams + 2])
         gx, gy = (
             (goal_d * np.cos(bearing))[:, None, None],
             (goal_d * np.sin(bearing))[:, None, None],
         )
-        to_goal = np.hypot(gx - self.arc_x, gy - self.arc_y)  # (N, A, K)
-        ex, ey = self.arc_x[:, -1], self.arc_y[:, -1]
-        err = kinematics.wrap_angle(np.arctan2(gy[..., 0] - ey, gx[..., 0] - ex) - self.end_theta)
+        to_goal = np.hypot(gx - arcs.arc_x, gy - arcs.arc_y)  # (N, A, K)
+        ex, ey = arcs.arc_x[:, -1], arcs.arc_y[:, -1]
+        err = kinematics.wrap_angle(np.arctan2(gy[..., 0] - ey, gx[..., 0] - ex) - arcs.end_theta)
         score = (
             self.heading_weight * (1 - np.abs(err) / np.pi)
             + self.clearance_weight * np.clip(clearance, 0, self.clearance_cap) / self.clearance_cap
             + self.speed_weight * self.speed
         )
-        admissible = clearance > self.margin
         score = np.where(to_goal.min(-1) < cfg.goal_radius, score + 10.0, score)
-        score = np.where(admissible, score, -np.inf)
-        best = score.argmax(-1)
-        stuck = ~admissible.any(-1)
-        best[stuck] = clearance[stuck].argmax(-1)
-        return best
+        return best_admissible(score, clearance, self.margin)
 
 
 class GridMap:

@@ -20,6 +20,7 @@ from agent.config import TrainConfig
 from agent.envs import EnvFactory, batched_env
 from agent.network import QNetwork
 from agent.seeding import Stream, derive_seed
+from agent.shield import Shield
 from nav import navigated, shortest_path_length
 from navdoe.atomic import write_with
 from sim.config import EnvConfig
@@ -48,14 +49,22 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     return (0.0 if successes == 0 else float(low)), (1.0 if successes == n else float(high))
 
 
-def greedy_policy(net: QNetwork) -> Policy:
-    """The policy that takes ``argmax_a Q(obs, a)``."""
+def greedy_policy(net: QNetwork, shield: Shield | None = None) -> Policy:
+    """The policy that takes ``argmax_a Q(obs, a)`` (among the actions ``shield`` admits)."""
 
     @torch.no_grad()
     def act(obs: np.ndarray, env: Any) -> np.ndarray:
-        return net(torch.from_numpy(obs)).argmax(dim=-1).numpy()
+        q = net(torch.from_numpy(obs))
+        return q.argmax(dim=-1).numpy() if shield is None else shield.choose(q.numpy(), obs)
 
     return act
+
+
+def agent_policy(net: QNetwork, config: TrainConfig) -> Policy:
+    """The trained agent as ``config`` runs it: greedy, behind a collision shield if
+    ``nav.shield``."""
+    nav = config.nav
+    return greedy_policy(net, Shield(config.env, nav.shield_horizon) if nav.shield else None)
 
 
 @dataclass

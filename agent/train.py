@@ -27,7 +27,7 @@ from agent import checkpoint as ckpt
 from agent.config import TrainConfig
 from agent.dqn import PackedDQN, epsilon_greedy, linear_epsilon
 from agent.envs import EnvFactory, batched_env
-from agent.evaluate import EvalResult, ProgressFn, evaluate, greedy_policy
+from agent.evaluate import EvalResult, ProgressFn, agent_policy, evaluate
 from agent.network import QNetwork
 from agent.policy import CONFIG_FILE, POLICY_FILE, save_policy
 from agent.replay import ReplayBuffer
@@ -224,7 +224,7 @@ def train_many(
     for a in agents:
         net = QNetwork.from_state_dict(torch.load(a.out_dir / POLICY_FILE, weights_only=True))
         evaluation = evaluate(
-            greedy_policy(net.eval()), a.config, make_env=make_env, progress=progress
+            agent_policy(net.eval(), a.config), a.config, make_env=make_env, progress=progress
         )
         evaluation.write(a.out_dir)
         results.append(TrainResult(a.out_dir, pd.read_csv(a.out_dir / LOG_FILE), evaluation))

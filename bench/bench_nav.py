@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-import sim
 from agent.baselines import DWA
 from agent.config import TrainConfig, parse_set_options, resolve_config
-from agent.evaluate import evaluate, greedy_policy
+from agent.envs import batched_env
+from agent.evaluate import agent_policy, evaluate
 from agent.policy import load_policy
 from agent.train import train_many
 from nav import NavConfig, navigator
@@ -70,9 +70,8 @@ class WaypointEnv:
     """A batched env whose observations carry a navigator's waypoint in place of the goal (the
     episodes' last observations, ``info["final_obs"]``, keep the goal)."""
 
-    def __init__(self, scenario, num_envs, config, reward, seed) -> None:
-        self.env = sim.BatchedNavEnv(scenario, num_envs=num_envs, config=config, reward=reward,
-                                     seed=seed)
+    def __init__(self, scenario, num_envs, config, rewards, seeds) -> None:
+        self.env = batched_env(scenario, num_envs, config, rewards, seeds)
         self.navigator = navigator.Navigator(None, NavConfig(planner="map"), self.env)
 
     def __getattr__(self, name):
@@ -121,7 +120,7 @@ def main() -> None:
     agents = []
     for run in args.runs:
         net, saved = load_policy(run)
-        agents.append((str(run), greedy_policy(net), saved))
+        agents.append((str(run), net, saved))
     if args.dwa:
         base = resolve_config({}, {}, source="bench_nav")
         agents.append(("dwa", DWA(base.env), base))
@@ -133,8 +132,9 @@ def main() -> None:
                 {**overrides, "nav.planner": planner},
                 source="bench_nav",
             )
+            act = policy if name == "dwa" else agent_policy(policy, config)
             for scenario in args.scenarios:
-                m = measure(policy, config, scenario)
+                m = measure(act, config, scenario)
                 kind = "dwa" if name == "dwa" else "dqn"
                 rows.setdefault((kind, planner, scenario), []).append(m)
                 print(

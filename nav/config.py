@@ -10,9 +10,10 @@ from sim.config import StrictModel
 
 
 class NavConfig(StrictModel):
-    """Global planning around the local policy: ``planner: none`` hands the policy the goal
-    (a reactive agent); ``planner: map`` plans over the occupancy map built online and hands it
-    a waypoint ``lookahead`` metres along the path."""
+    """The navigation stack around the learned local policy: ``planner: none`` hands the policy
+    the goal (a reactive agent); ``planner: map`` plans over the occupancy map built online and
+    hands it a waypoint ``lookahead`` metres along the path; ``shield`` vetoes the agent's
+    actions whose arc would come too close to the scan."""
 
     planner: Literal["none", "map"] = Field("none", description="none | map")
     resolution: PositiveFloat = Field(0.1, description="cell size of the occupancy map (m)")
@@ -31,4 +32,12 @@ class NavConfig(StrictModel):
     )
     safety_cost: float = Field(
         4.0, ge=0, description="extra cost per metre next to the radius, 0 at the margin"
+    )
+    shield: bool = Field(
+        False,
+        description="the agent's actions pass a collision shield: its best action among those "
+        "whose arc stays clear of the scan (agent/shield.py)",
+    )
+    shield_horizon: PositiveFloat = Field(
+        1.0, description="seconds each action's arc is held for the shield's check"
     )

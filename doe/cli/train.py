@@ -139,7 +139,7 @@ def evaluate_command(
     out: Path | None = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here."),
 ) -> None:
     """Evaluate a trained policy with the protocol on any scenario."""
-    from agent.evaluate import evaluate, greedy_policy
+    from agent.evaluate import agent_policy, evaluate
     from agent.policy import load_policy
 
     net, saved = load_policy(run)
@@ -147,7 +147,8 @@ def evaluate_command(
                             source="--set")
     console = Console()
     with progress_bar(console) as progress:
-        result = evaluate(greedy_policy(net), config, scenario, progress=rich_progress(progress))
+        act = agent_policy(net, config)
+        result = evaluate(act, config, scenario, progress=rich_progress(progress))
     if out:
         result.write(out)
     console.print(eval_table(f"{scenario or config.scenario.eval}: {run}", result))
@@ -168,7 +169,7 @@ def rollout_command(
 ) -> None:
     """Roll a trained policy (or a planner) out on a scenario and draw its trajectories."""
     from agent.baselines import BASELINES
-    from agent.evaluate import greedy_policy
+    from agent.evaluate import agent_policy
     from agent.policy import load_policy
     from agent.rollout import draw_rollouts, rollout
 
@@ -181,7 +182,7 @@ def rollout_command(
     else:
         net, saved = load_policy(policy)
         config = resolve_config(saved.model_dump(mode="json"), values, source="--set")
-        act = greedy_policy(net)
+        act = agent_policy(net, config)
     scenario = scenario or config.scenario.eval
     recorded = rollout(act, config, scenario, episodes)
     gif_path = out.with_suffix(".gif") if gif else None

@@ -130,12 +130,12 @@ def trajectory_figures(
     ``<scenario>.png|pdf|svg`` (and ``<scenario>.gif`` of the first episode with ``gif``) and
     ``trajectories.csv`` (scenario, episode, outcome, steps, path_length) into ``out``; return
     the paths written (the overview's PNG first)."""
-    from agent.evaluate import greedy_policy
+    from agent.evaluate import agent_policy
     from agent.policy import load_policy
     from agent.rollout import rollout
 
     net, config = load_policy(policy_dir)
-    act = greedy_policy(net)
+    act = agent_policy(net, config)
     out = Path(out)
     scenarios = list(scenarios or trajectory_scenarios(config))
     for scenario in scenarios:  # every one loads before anything is written
