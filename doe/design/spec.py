@@ -49,6 +49,7 @@ from pydantic import (
 
 from agent.config import TrainConfig, is_config_path, resolve_config
 from agent.seeding import derive_seed
+from doe.design.augment import Augment, augment_portion
 from doe.design.factorial import (
     DesignKind,
     TwoLevelDesign,
@@ -60,6 +61,18 @@ from doe.design.factorial import (
     run_plan,
 )
 from doe.design.seeding import StudyStream
+from doe.design.surface import (
+    SURFACE_KINDS,
+    AlphaRule,
+    Portion,
+    SurfaceKind,
+    axial_distance,
+    axial_points,
+    box_behnken,
+    center_runs,
+    surface_plan,
+    tidy_levels,
+)
 from navdoe.config import StrictModel
 from navdoe.errors import InputError
 from sim.scenario import load_scenario
@@ -102,21 +115,33 @@ class Factor(StrictModel):
         total = self.low + self.high
         return total // 2 if isinstance(total, int) and total % 2 == 0 else total / 2
 
-    def actual(self, coded: int) -> float | int:
-        """Actual level of the coded level -1, 0 or +1."""
-        return {-1: self.low, 0: self.mid, 1: self.high}[int(coded)]
+    def actual(self, coded: float) -> float | int:
+        """Actual level of a coded level: low, mid and high at -1, 0 and +1; elsewhere (axial
+        points) the center + coded x half the range."""
+        if coded in (-1, 0, 1):
+            return {-1: self.low, 0: self.mid, 1: self.high}[int(coded)]
+        return (self.low + self.high) / 2 + float(coded) * (self.high - self.low) / 2
 
 
 class DesignSpec(StrictModel):
-    """Which two-level design, how many center points and replicates, and the run order."""
+    """Which design (two-level or response surface), how many center points and replicates,
+    and the run order."""
 
-    type: DesignKind = "full"
-    resolution: int | None = Field(None, description="fractional: smallest one of this resolution")
-    generators: list[str] | None = Field(None, description="fractional: e.g. ['D = AB', 'E = AC']")
-    center_points: NonNegativeInt = Field(0, description="center-point trainings per replicate")
+    type: DesignKind | SurfaceKind = "full"
+    resolution: int | None = Field(None, description="fractional (and a ccd's cube): smallest "
+                                   "one of this resolution")
+    generators: list[str] | None = Field(None, description="fractional (and a ccd's cube): e.g. "
+                                         "['D = AB', 'E = AC']")
+    center_points: NonNegativeInt = Field(0, description="center-point trainings per replicate "
+                                          "(ccd: with the cube)")
     replicates: PositiveInt = Field(1, description="independent training seeds per design point")
     randomize: bool = True
-    blocks: bool = Field(False, description="each replicate is a block, run one after the other")
+    blocks: bool = Field(False, description="each replicate is a block, run one after the other "
+                         "(ccd: the cube and the axial points are two blocks)")
+    alpha: AlphaRule | float | None = Field(None, description="ccd: the axial distance, "
+                                            "rotatable (default), orthogonal, face or a number")
+    axial_center_points: NonNegativeInt = Field(0, description="ccd: center runs with the axial "
+                                                "points")
 
 
 class AnalysisSpec(StrictModel):
@@ -183,6 +208,8 @@ class StudySpec(StrictModel):
     run: RunSpec = Field(default_factory=RunSpec)
     trainer: str | None = Field(None, description="package.module:function training one job "
                                 "(default: the built-in DQN navigator)")
+    augment: list[Augment] = Field(default_factory=list, description="blocks added to the design, "
+                                   "one after the other (`doe augment`)")
     _source: str = PrivateAttr("<study>")
     _text: str | None = PrivateAttr(None)
 
@@ -284,6 +311,21 @@ class StudySpec(StrictModel):
                     raise InputError(source, key, f"a {what} that {f.path} accepts (got {value!r}: "
                                      f"{err.expected})") from None
         self._check_design(source)
+        self._check_other_levels(source)
+
+    def _check_other_levels(self, source: str | Path) -> None:
+        """The levels of axial and added center points, each resolved into the config."""
+        for name, f in self.factors.items():
+            for value in dict.fromkeys(self.runs[name]):
+                if value in (f.low, f.high) or (value == f.mid and self.design.center_points):
+                    continue
+                try:
+                    resolve_config(self.base, {f.path: value}, source)
+                except InputError as err:
+                    raise InputError(source, f"factors.{name}", f"levels that {f.path} accepts "
+                                     f"at every point of the design (the level {value!r} is "
+                                     f"refused: {err.expected}; narrow the range, or use "
+                                     "alpha: face)") from None
 
     def _check_trainer(self, source: str | Path) -> None:
         if not _TRAINER.match(self.trainer or ""):
@@ -311,14 +353,42 @@ class StudySpec(StrictModel):
                 if getattr(d, key) is not None:
                     raise InputError(source, f"design.{key}", f"only with type: fractional "
                                      f"(type is {d.type})")
-        if d.blocks and d.replicates < 2:
+        if d.blocks and d.replicates < 2 and d.type != "ccd":
             raise InputError(source, "design.blocks", "blocks by replicate need replicates of 2 "
                              f"or more (got {d.replicates})")
-        try:
-            _ = self.two_level_design
-        except ValueError as err:
-            key = "design.generators" if d.generators is not None else "design.resolution"
-            raise InputError(source, key, str(err)) from None
+        self._check_surface(source)
+        if d.type != "box-behnken":
+            try:
+                _ = self.two_level_design
+            except ValueError as err:
+                key = "design.generators" if d.generators is not None else "design.resolution"
+                raise InputError(source, key, str(err)) from None
+        plan = self._base_runs()
+        for i, entry in enumerate(self.augment):
+            try:
+                plan = self._add_block(plan, entry, i + 1)
+            except ValueError as err:
+                raise InputError(source, f"augment.{i}", str(err)) from None
+
+    def _check_surface(self, source: str | Path) -> None:
+        d = self.design
+        if d.type != "ccd":
+            for key in ("alpha", "axial_center_points"):
+                if getattr(d, key) not in (None, 0):
+                    raise InputError(source, f"design.{key}", f"only with type: ccd (type is "
+                                     f"{d.type})")
+        if isinstance(d.alpha, float) and not (math.isfinite(d.alpha) and d.alpha > 0):
+            raise InputError(source, "design.alpha", f"rotatable, orthogonal, face or a positive "
+                             f"distance (got {d.alpha!r})")
+        if d.type == "box-behnken" and len(self.factors) < 3:
+            raise InputError(source, "design.type", "box-behnken for three or more factors (use "
+                             f"ccd for {len(self.factors)})")
+        if d.type == "box-behnken" and d.center_points == 0:
+            raise InputError(source, "design.center_points", "at least one center run in a "
+                             "Box-Behnken design (the square terms need it)")
+        if d.type == "ccd" and d.center_points + d.axial_center_points == 0:
+            raise InputError(source, "design.center_points", "at least one center run in a "
+                             "central composite design (center_points or axial_center_points)")
 
     # -- the plan ------------------------------------------------------------------------------
 
@@ -334,16 +404,68 @@ class StudySpec(StrictModel):
 
     @cached_property
     def two_level_design(self) -> TwoLevelDesign:
-        """The design points, one replicate, without center points (ValueError if impossible)."""
+        """The two-level design points (a ccd's cube), one replicate, without center points
+        (ValueError if impossible or for a Box-Behnken design, which has none)."""
         names = self.factor_names
         d = self.design
-        if d.type == "full":
-            return full_factorial(names)
+        if d.type == "box-behnken":
+            raise ValueError("a Box-Behnken design has no two-level part")
         if d.type == "plackett_burman":
             return plackett_burman(names)
         if d.resolution is not None:
             return fraction_by_resolution(names, d.resolution)
-        return fractional_factorial(names, [parse_generator(g, names) for g in d.generators or []])
+        if d.generators is not None:
+            return fractional_factorial(names, [parse_generator(g, names) for g in d.generators])
+        return full_factorial(names)
+
+    @property
+    def is_factorial(self) -> bool:
+        """A two-level design (with its center points) alone: no axial, Box-Behnken or added
+        points."""
+        return self.design.type not in SURFACE_KINDS and not self.augment
+
+    @property
+    def blocked(self) -> bool:
+        """Whether the runs fall in blocks (by replicate, by ccd portion, or added blocks)."""
+        return self.design.blocks or bool(self.augment)
+
+    @property
+    def base_design(self) -> TwoLevelDesign | None:
+        """The two-level design augmentations build on (None for a response-surface design)."""
+        return self.two_level_design if self.design.type not in SURFACE_KINDS else None
+
+    def _portions(self) -> list[tuple[Portion, int]]:
+        """A response-surface design's portions with their block numbers."""
+        d, k = self.design, len(self.factors)
+        if d.type == "box-behnken":
+            return [(box_behnken(k, d.center_points), 1)]
+        cube = self.two_level_design
+        alpha = axial_distance(d.alpha if d.alpha is not None else "rotatable", k, cube.runs,
+                               d.center_points, d.axial_center_points)
+        return [(Portion("cube", np.vstack([cube.matrix, center_runs(k, d.center_points)])), 1),
+                (Portion("axial", np.vstack([axial_points(k, range(k), alpha),
+                                             center_runs(k, d.axial_center_points)])),
+                 2 if d.blocks else 1)]
+
+    def _base_runs(self) -> pd.DataFrame:
+        """The run plan of ``design`` (before the added blocks)."""
+        d = self.design
+        order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER),))
+        rng = np.random.default_rng(order)
+        if d.type in SURFACE_KINDS:
+            return surface_plan(self._portions(), d.replicates, d.randomize, rng,
+                                self.factor_names)
+        return run_plan(self.two_level_design, d.center_points, d.replicates, d.blocks,
+                        d.randomize, rng)
+
+    def _add_block(self, plan: pd.DataFrame, entry: Augment, index: int) -> pd.DataFrame:
+        """``plan`` with the block of ``augment[index - 1]`` after it (its run order from the
+        stream (RUN_ORDER, index))."""
+        portion = augment_portion(entry, self.base_design, plan)
+        order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER), index))
+        return surface_plan([(portion, int(plan.block.max()) + 1)], self.design.replicates,
+                            self.design.randomize, np.random.default_rng(order),
+                            self.factor_names, start=plan)
 
     @property
     def analysis_settings(self) -> AnalysisSpec:
@@ -360,23 +482,30 @@ class StudySpec(StrictModel):
 
     @cached_property
     def runs(self) -> pd.DataFrame:
-        """The run plan (see ``doe.design.factorial.run_plan``) plus each factor's actual level."""
-        d = self.design
-        order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER),))
-        rng = np.random.default_rng(order)
-        table = run_plan(self.two_level_design, d.center_points, d.replicates, d.blocks,
-                         d.randomize, rng)
+        """The run plan (see ``doe.design.factorial.run_plan``, ``doe.design.surface``) and the
+        added blocks, plus each factor's actual level."""
+        table = self._base_runs()
+        for i, entry in enumerate(self.augment):
+            table = self._add_block(table, entry, i + 1)
         for name, f in self.factors.items():
             table[name] = [f.actual(c) for c in table[f"{name}_coded"]]
+            if not self.is_factorial:
+                table[name] = tidy_levels(table[name])
+                table[f"{name}_coded"] = tidy_levels(table[f"{name}_coded"])
         return table
+
+    @property
+    def has_center_points(self) -> bool:
+        """Whether any run is a center point."""
+        return bool(self.runs.center_point.any())
 
     def design_table(self) -> pd.DataFrame:
         """``design.csv``: std_order, run_order, factors, factors_coded, [block], [center_point]."""
         names = self.factor_names
         cols = ["std_order", "run_order", *names, *(f"{n}_coded" for n in names)]
-        if self.design.blocks:
+        if self.blocked:
             cols.append("block")
-        if self.design.center_points:
+        if self.has_center_points:
             cols.append("center_point")
         return self.runs[cols].copy()
 
@@ -501,6 +630,8 @@ def _known_keys(loc: tuple[Any, ...]) -> list[str]:
         return list(StudySpec.model_fields)
     if parent[0] == "factors" and len(parent) == 2:
         return list(Factor.model_fields)
+    if parent[0] == "augment" and len(parent) == 2:
+        return [f.alias or n for n, f in Augment.model_fields.items()]
     model = _SECTIONS.get(parent[0])
     return list(model.model_fields) if model and len(parent) == 1 else []
 

@@ -129,8 +129,8 @@ def collect_results(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer
                     ) -> tuple[pd.DataFrame, dict[str, str]]:
     """results.csv: the trainer's rows of every job (sorted by run order) after the job's columns;
     and the jobs that lack a response column another job has, with the error naming it."""
-    extra = [c for c, used in (("block", spec.design.blocks),
-                               ("center_point", spec.design.center_points)) if used]
+    extra = [c for c, used in (("block", spec.blocked),
+                               ("center_point", spec.has_center_points)) if used]
     ordered = sorted(planned, key=lambda p: p.job.run_order)
     rows = {p.job_id: trainer.rows(p.folder) for p in ordered}
     first: dict[str, str] = {}  # response column -> the first job (in run order) that has it

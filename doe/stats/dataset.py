@@ -74,21 +74,23 @@ def load_dataset(
     factors: list[str] | None = None,
     response: str | None = None,
     replicates: list[str] | None = None,
+    surface: bool = False,
 ) -> Dataset:
     """Read ``csv`` as a Dataset: a results.csv (``from_results``, with the study's ``spec``
-    when there is one) or any other CSV (``from_table``, which needs ``factors``)."""
+    when there is one) or any other CSV (``from_table``, which needs ``factors``). ``surface``
+    accepts the levels of a response-surface design (see ``_code``)."""
     table = read_csv(csv)
     if set(RESULTS_KEYS) <= set(table.columns):
         if replicates:
             raise InputError("--replicates", None, "a plain CSV; a results.csv has one row per "
                              "evaluation repeat already (use --response)")
-        return from_results(table, str(csv), spec, factors, response)
+        return from_results(table, str(csv), spec, factors, response, surface)
     if spec is not None:
         raise InputError(csv, "std_order", f"a results.csv with columns {', '.join(RESULTS_KEYS)} "
                          "as `doe run` writes it")
     if not factors:
         raise InputError("--factors", None, f"the factor columns of {csv}, e.g. --factors A,B,C")
-    return from_table(table, str(csv), factors, response, replicates)
+    return from_table(table, str(csv), factors, response, replicates, surface)
 
 
 def read_csv(path: Path) -> pd.DataFrame:
@@ -117,6 +119,7 @@ def from_results(
     spec: StudySpec | None,
     factors: list[str] | None = None,
     response: str | None = None,
+    surface: bool = False,
 ) -> Dataset:
     """Units = trained agents (std_order, seed) of a results.csv; repeats are averaged."""
     table = table.copy()
@@ -141,12 +144,13 @@ def from_results(
             raise InputError(source, f, "one level per training (std_order, seed): its repeats "
                              "differ")
     levels = [(spec.factors[f].low, spec.factors[f].high) for f in factors] if spec else None
-    coded, levels = _code(first[factors], source, levels)
+    surface = surface or (spec is not None and not spec.is_factorial)
+    coded, levels = _code(first[factors], source, levels, surface)
     y = groups[response].mean().to_numpy(float)
     resid = table[response] - groups[response].transform("mean")
     repeats = groups.size().to_numpy()
     block = None
-    if spec is not None and spec.design.blocks:
+    if spec is not None and spec.blocked:
         plan = spec.runs.set_index("std_order")["block"]
         std = first.index.get_level_values("std_order")
         missing = sorted(set(std) - set(plan.index))
@@ -185,6 +189,7 @@ def from_table(
     factors: list[str],
     response: str | None = None,
     replicates: list[str] | None = None,
+    surface: bool = False,
 ) -> Dataset:
     """Units = rows of any CSV (or row x replicate column with ``replicates``)."""
     table = table.copy()
@@ -199,7 +204,7 @@ def from_table(
     _check_numeric(table, source, numeric)
     if counts:
         _check_counts(table, source, columns[0])
-    coded, levels = _code(table[factors], source, None)
+    coded, levels = _code(table[factors], source, None, surface)
     r = len(columns)
     y = table[columns].to_numpy(float).ravel()  # row-major: row 1's replicates, row 2's, ...
     base_order = table["run_order"].to_numpy() if order else np.arange(1, len(table) + 1)
@@ -269,9 +274,15 @@ def _check_counts(table: pd.DataFrame, source: str, response: str) -> None:
 
 
 def _code(
-    values: pd.DataFrame, source: str, levels: list[tuple[float, float]] | None
+    values: pd.DataFrame, source: str, levels: list[tuple[float, float]] | None,
+    surface: bool = False,
 ) -> tuple[np.ndarray, list[tuple[float, float]]]:
-    """Coded -1/0/+1 levels of each factor column, and the (low, high) actual levels."""
+    """Coded -1/0/+1 levels of each factor column, and the (low, high) actual levels.
+
+    With ``surface`` (a response-surface design), a factor may also take axial levels (coded
+    beyond +/-1, symmetric about the center: 4 or 5 distinct values, low and high the inner
+    two) and be at its midpoint in any row (Box-Behnken); coded levels are then floats.
+    """
     coded = np.zeros(values.shape)
     found = []
     for j, col in enumerate(values.columns):
@@ -282,6 +293,14 @@ def _code(
                 low, high = distinct[0], distinct[2]
             elif len(distinct) == 2:
                 low, high = distinct
+            elif surface and len(distinct) in (4, 5) and np.isclose(
+                    distinct[0] + distinct[-1], distinct[1] + distinct[-2]) and (
+                    len(distinct) == 4 or np.isclose(distinct[2], distinct[[1, 3]].mean())):
+                low, high = distinct[1], distinct[-2]
+            elif surface:
+                raise InputError(source, col, "two levels, optionally their midpoint and axial "
+                                 "levels symmetric about it (2 to 5 distinct values; got "
+                                 f"{len(distinct)}: {', '.join(f'{v:g}' for v in distinct[:6])})")
             else:
                 raise InputError(source, col, "exactly two levels, plus optionally their midpoint "
                                  f"for center points (got {len(distinct)} distinct values: "
@@ -290,6 +309,10 @@ def _code(
             low, high = levels[j]
         c = (x - (low + high) / 2) / ((high - low) / 2)
         snapped = np.round(c)
+        if surface:
+            coded[:, j] = np.where(np.isclose(c, snapped, atol=1e-6), snapped, c)
+            found.append((float(low), float(high)))
+            continue
         bad = ~np.isclose(c, snapped, atol=1e-6) | (np.abs(snapped) > 1)
         if bad.any():
             raise InputError(source, col, f"the levels {low:g} or {high:g} (or their midpoint) "
@@ -297,7 +320,7 @@ def _code(
         coded[:, j] = snapped
         found.append((float(low), float(high)))
     partial = (coded == 0).any(axis=1) & ~(coded == 0).all(axis=1)
-    if partial.any():
+    if partial.any() and not surface:
         raise InputError(source, str(values.columns[np.argmax((coded[partial] == 0).any(axis=0))]),
                          "midpoint levels only in center-point rows, where every factor is at its "
                          "midpoint")
