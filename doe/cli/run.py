@@ -16,7 +16,8 @@ STUDY_HELP = "STUDY.yaml (its folder runs/<name>) or a study folder."
 
 
 def run_command(
-    study: Path = typer.Argument(..., help="Study spec (YAML)."),
+    study: Path = typer.Argument(..., help="Study spec (YAML), or a study folder (its "
+                                 "study.yaml)."),
     out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>)."),
     jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
                                     "with --scheduler: every worker of the cluster)."),
@@ -35,9 +36,12 @@ def run_command(
     from doe.run.runner import run_study
     from doe.run.study import analyze_study
 
-    spec = StudySpec.load(study)
+    if study.is_dir() and out is None:  # a study folder: its study.yaml (augmented or not)
+        spec, folder = StudyFolder.open(study)
+    else:
+        spec = StudySpec.load(study)
+        folder = StudyFolder.of(spec, out)
     pool = pool_spec(backend, jobs, scheduler)
-    folder = StudyFolder.of(spec, out)
     console = Console(emoji=False)
     report = run_study(spec, folder, pool, retry_failed=retry_failed, console=console)
     if report.results is None:

@@ -47,11 +47,12 @@ def plan(
         sigma, source = measured_sigma(StudyFolder(sigma_from))
     sigma = sigma if sigma is not None else spec.analysis.sigma
     target = target_effect if target_effect is not None else spec.analysis.target_effect
-    power = design_power(spec, sigma, target) if sigma is not None else None
+    power = design_power(spec, sigma, target) if sigma is not None and spec.is_factorial else None
     design_csv = StudyFolder.of(spec, out).write_plan(spec)
     console = Console(emoji=False)
     print_plan(console, spec, design_csv)
-    print_power(console, power, source)
+    if spec.is_factorial:  # the power of a two-level design's effects
+        print_power(console, power, source)
 
 
 def names(value: str | None, flag: str) -> list[str] | None:
@@ -81,10 +82,14 @@ def analyze_command(
                                        help="Hierarchical backward elimination of inactive terms."),
     goal: str | None = typer.Option(None, "--goal", help="maximize | minimize the response "
                                     "(default: the spec's analysis.goal, else maximize)."),
+    model: str | None = typer.Option(None, "--model", help="factorial | quadratic | auto "
+                                     "(default: the spec's analysis.model, else auto: quadratic "
+                                     "for a design with axial or three-level points)."),
 ) -> None:
-    """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
+    """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/ (or the
+    second-order model, its stationary point and optimum, with --model quadratic)."""
     from doe.cli.summary import print_analysis
-    from doe.design.spec import GOALS, TRANSFORMS
+    from doe.design.spec import GOALS, MODELS, TRANSFORMS
     from doe.run.folder import ANALYSIS_DIR, RESULTS_FILE, STUDY_FILE, StudyFolder
     from doe.run.study import analysis_options, analyze_study, write_analysis
     from doe.stats.dataset import load_dataset
@@ -97,6 +102,8 @@ def analyze_command(
         raise InputError("--transform", None, f"one of {', '.join(TRANSFORMS)} (got {transform!r})")
     if goal is not None and goal not in GOALS:
         raise InputError("--goal", None, f"one of {', '.join(GOALS)} (got {goal!r})")
+    if model is not None and model not in MODELS:
+        raise InputError("--model", None, f"one of {', '.join(MODELS)} (got {model!r})")
     columns, repeated = names(factors, "--factors"), names(replicates, "--replicates")
     target = out / ANALYSIS_DIR if out else None
     if source.suffix.lower() in (".yaml", ".yml") or (source / STUDY_FILE).is_file():
@@ -104,12 +111,13 @@ def analyze_command(
             raise InputError("--replicates", None, "a plain CSV; a study's results.csv has one "
                              "row per evaluation repeat already (use --response)")
         spec, folder = StudyFolder.open(source)
-        options = analysis_options(spec, alpha, max_order, transform, reduce, goal)
+        options = analysis_options(spec, alpha, max_order, transform, reduce, goal, model=model)
         result, written = analyze_study(spec, folder, options, columns, response, target)
     else:
         csv = source / RESULTS_FILE if source.is_dir() else source
-        data = load_dataset(csv, None, columns, response, repeated)
-        options = analysis_options(None, alpha, max_order, transform, reduce, goal)
+        options = analysis_options(None, alpha, max_order, transform, reduce, goal, model=model)
+        data = load_dataset(csv, None, columns, response, repeated,
+                            surface=options.model == "quadratic")
         result, written = write_analysis(data, options, target or csv.parent / ANALYSIS_DIR)
     print_analysis(Console(emoji=False), result, written)
 

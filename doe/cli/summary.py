@@ -21,6 +21,7 @@ from doe.design.terms import letter
 from doe.run.display import format_seconds
 from doe.stats.analysis import Analysis
 from doe.stats.power import DesignPower, detectable_effect
+from doe.stats.quadratic import SurfaceAnalysis
 
 
 def _num(x: float, digits: int = 4) -> str:
@@ -37,15 +38,20 @@ def _pct(x: float) -> str:
 
 def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
-    d, design = spec.design, spec.two_level_design
-    console.print(f"[bold]Study {spec.name}[/]: {design.describe()}")
+    from doe.cli.surface import describe, print_design
+
+    d = spec.design
+    design = spec.two_level_design if spec.is_factorial else None
+    console.print(f"[bold]Study {spec.name}[/]: {describe(spec)}")
     factors = Table(title="Factors", title_justify="left")
     for col in ("", "factor", "config key", "low", "high"):
         factors.add_column(col)
     for j, (name, f) in enumerate(spec.factors.items()):
         factors.add_row(letter(j), name, f.path, f"{f.low:g}", f"{f.high:g}")
     console.print(factors)
-    if design.kind == "fractional":
+    if design is None:
+        print_design(console, spec)
+    elif design.kind == "fractional":
         console.print(f"Generators: {design.generators_text()}")
         console.print(f"Defining relation: {design.relation_text()}")
         console.print(f"Resolution: {roman(design.resolution)}")
@@ -68,7 +74,8 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     console.print(runs)
     trainings = (f"{design.runs} design points x {d.replicates} replicate(s)"
                  + (f" + {d.center_points} center point(s) per replicate" if d.center_points
-                    else "") + f" = [bold]{spec.trainings} trainings[/]")
+                    else "") + f" = [bold]{spec.trainings} trainings[/]" if design is not None
+                 else f"[bold]{spec.trainings} trainings[/]")
     if spec.trainer is not None:
         console.print(f"{trainings}, each one call of {escape(spec.trainer)}")
     else:
@@ -110,8 +117,15 @@ def print_power(console: Console, power: DesignPower | None, source: str) -> Non
                       f"(planned: {p.replicates})", highlight=False)
 
 
-def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> None:
-    """Ranked active terms, effect sizes, model quality and the recommended settings."""
+def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
+                   written: Sequence[Path]) -> None:
+    """Ranked active terms, effect sizes, model quality and the recommended settings (or the
+    second-order analysis, ``doe.cli.surface``)."""
+    if isinstance(a, SurfaceAnalysis):
+        from doe.cli.surface import print_surface_analysis
+
+        print_surface_analysis(console, a, written)
+        return
     d = a.data
     unit = "trainings" if d.trainings else "observations"
     console.print(f"[bold]Analysis of {escape(a.label)}[/] ({escape(d.source)}): {d.n} {unit}, "

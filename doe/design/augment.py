@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 import pandas as pd
 import pydoe
+import yaml
 from pydantic import Field, NonNegativeInt, field_validator
 
 from doe.design.factorial import SignedTerm, TwoLevelDesign, roman
@@ -39,7 +40,9 @@ from doe.design.terms import word_letters
 from navdoe.config import StrictModel
 
 AugmentKind = Literal["center", "foldover", "axial"]
+AUGMENT_KINDS: tuple[str, ...] = get_args(AugmentKind)
 DEFAULT_CENTER_RUNS = 4
+MARKER = "# blocks added by `doe augment`, one after the other"
 
 
 class Augment(StrictModel):
@@ -181,3 +184,21 @@ def augment_portion(entry: Augment, base: TwoLevelDesign | None, runs: pd.DataFr
                            len(chosen), cube.runs, centers_so_far, entry.centers)
     return Portion("axial", np.vstack([axial_points(k, chosen, alpha),
                                        center_runs(k, entry.centers)]))
+
+
+def with_entry(text: str, entry: Augment) -> str:
+    """The study YAML ``text`` with ``entry`` appended to its ``augment:`` list.
+
+    The first entry appends an ``augment:`` list after a marker comment, and later ones append
+    to it, so the file keeps its comments; a spec whose ``augment:`` list was written by hand
+    elsewhere is written out again (without its comments).
+    """
+    item = "  - " + yaml.safe_dump(entry.entry(), default_flow_style=True, sort_keys=False).strip()
+    data = yaml.safe_load(text) or {}
+    head, marker, tail = text.partition(MARKER)
+    if "augment" not in data:
+        return f"{text.rstrip()}\n\n{MARKER}\naugment:\n{item}\n"
+    if marker and set(yaml.safe_load(tail) or {}) == {"augment"} and text.endswith("\n"):
+        return f"{text}{item}\n"
+    data["augment"] = [*data["augment"], entry.entry()]
+    return yaml.safe_dump(data, sort_keys=False)

@@ -86,6 +86,8 @@ Transform = Literal["none", "logit", "arcsine"]
 TRANSFORMS: tuple[str, ...] = get_args(Transform)
 Goal = Literal["maximize", "minimize"]
 GOALS: tuple[str, ...] = get_args(Goal)
+Model = Literal["auto", "factorial", "quadratic"]
+MODELS: tuple[str, ...] = get_args(Model)
 
 
 class Factor(StrictModel):
@@ -155,6 +157,9 @@ class AnalysisSpec(StrictModel):
     reduce: bool = Field(False, description="hierarchical backward elimination of inactive terms")
     goal: Goal = Field("maximize", description="whether the recommendation maximizes or "
                        "minimizes the response")
+    model: Model = Field("auto", description="factorial (effects of the two-level design), "
+                         "quadratic (the second-order model) or auto: quadratic when the design "
+                         "has axial or three-level points")
     sigma: float | None = Field(None, gt=0, description="seed-to-seed standard deviation of the "
                                 "response, for the power `doe plan` prints")
     target_effect: float | None = Field(None, gt=0, description="an effect `doe plan` sizes the "

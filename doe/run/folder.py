@@ -101,6 +101,15 @@ class StudyFolder:
             return None
         return data.get("name") if isinstance(data, dict) else None
 
+    def augmented_blocks(self) -> int:
+        """How many blocks study.yaml's ``augment:`` list adds (0 without one)."""
+        try:
+            data = yaml.safe_load(self.study_file.read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError):
+            return 0
+        added = data.get("augment") if isinstance(data, dict) else None
+        return len(added) if isinstance(added, list) else 0
+
     def write_plan(self, spec: StudySpec) -> Path:
         """Write design.csv and study.yaml (the spec as written); return design.csv's path."""
         table = spec.design_table()

@@ -192,6 +192,11 @@ def _check_folder(spec: StudySpec, folder: StudyFolder) -> None:
     if name is not None and name != spec.name:
         raise InputError(folder.study_file, "name", f"a folder of study {spec.name!r} (it holds "
                          f"study {name!r}); choose another --out")
+    added = folder.augmented_blocks()
+    if added > len(spec.augment):
+        raise InputError(spec.source, "augment", f"the {added} block(s) `doe augment` added to "
+                         f"{folder.path} (run the folder: `doe run {folder.path}`, which trains "
+                         "them too)")
 
 
 def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list[PlannedJob],

@@ -25,6 +25,7 @@ from navdoe.errors import InputError
 
 if TYPE_CHECKING:
     from doe.stats.analysis import Analysis
+    from doe.stats.quadratic import SurfaceAnalysis
 
 # what `doe report` and `doe confirm` read; an analysis missing one (or older than results.csv)
 # is made again
@@ -35,33 +36,43 @@ ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.
 def analysis_options(spec: StudySpec | None, alpha: float | None = None,
                      max_order: int | None = None, transform: str | None = None,
                      reduce: bool | None = None, goal: str | None = None,
-                     response: str | None = None) -> AnalysisSpec:
+                     response: str | None = None, model: str | None = None) -> AnalysisSpec:
     """The analysis settings: the spec's (defaults without a spec), each overridden by the
     argument that is not None."""
     defaults = spec.analysis_settings if spec else AnalysisSpec()
     flags = {"alpha": alpha, "max_order": max_order, "transform": transform, "reduce": reduce,
-             "goal": goal, "response": response}
+             "goal": goal, "response": response, "model": model}
     return defaults.model_copy(update={k: v for k, v in flags.items() if v is not None})
 
 
 def write_analysis(data: Dataset, options: AnalysisSpec,
-                   target: Path) -> tuple[Analysis, list[Path]]:
-    """Analyse ``data``, write the tables and plots into a new ``target`` folder (whole: a Ctrl-C
-    leaves the previous one, or none, and says which); return the analysis and the files."""
+                   target: Path) -> tuple[Analysis | SurfaceAnalysis, list[Path]]:
+    """Analyse ``data`` (the two-level analysis, or the second-order one per
+    ``options.model``), write the tables and plots into a new ``target`` folder (whole: a
+    Ctrl-C leaves the previous one, or none, and says which); return the analysis and the
+    files."""
     from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
+    from doe.stats.quadratic import analyze_quadratic, supports_quadratic
+    from doe.stats.surface_plots import draw_surface_plots
 
     k = len(data.factors)
     if options.max_order is not None and options.max_order > k:
         raise InputError("--max-order", None, f"at most the number of factors, {k} (got "
                          f"{options.max_order}; analysis.max_order in a spec alike)")
+    surface = supports_quadratic(data.coded)
+    if surface and options.model == "factorial":
+        raise InputError("--model", None, f"quadratic or auto for {data.source}: its design has "
+                         "axial or three-level points, which the two-level analysis cannot take")
+    quadratic = options.model == "quadratic" or surface
     try:
-        result = analyze(data, options)
+        result = (analyze_quadratic if quadratic else analyze)(data, options)
     except ValueError as err:
         raise InputError(data.source, data.response, str(err)) from None
+    draw = draw_surface_plots if quadratic else draw_plots
     try:
         with atomic_folder(target) as staging:
-            written = result.write(staging) + save_plots(draw_plots(result), staging)
+            written = result.write(staging) + save_plots(draw(result), staging)
     except KeyboardInterrupt:
         kept = ("the previous complete analysis is left as it was" if target.is_dir()
                 else "no analysis was written")
@@ -71,13 +82,14 @@ def write_analysis(data: Dataset, options: AnalysisSpec,
 
 def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | None = None,
                   factors: list[str] | None = None, response: str | None = None,
-                  target: Path | None = None) -> tuple[Analysis, list[Path]]:
+                  target: Path | None = None) -> tuple[Analysis | SurfaceAnalysis, list[Path]]:
     """Analyse the study's results.csv into ``target`` (default: its analysis/), with
     ``options`` (default: the spec's); the response is ``response``, else the options', else
     success_rate (with a trainer: the first column its function returned)."""
     options = options or analysis_options(spec)
     response = response or options.response or first_response(spec, folder)
-    data = load_dataset(folder.results_file, spec, factors, response)
+    data = load_dataset(folder.results_file, spec, factors, response,
+                        surface=options.model == "quadratic")
     return write_analysis(data, options, target or folder.analysis_dir)
 
 
