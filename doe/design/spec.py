@@ -129,7 +129,7 @@ class DesignSpec(StrictModel):
     """Which design (two-level or response surface), how many center points and replicates,
     and the run order."""
 
-    type: DesignKind | SurfaceKind = "full"
+    type: Literal[DesignKind, SurfaceKind] = "full"
     resolution: int | None = Field(None, description="fractional (and a ccd's cube): smallest "
                                    "one of this resolution")
     generators: list[str] | None = Field(None, description="fractional (and a ccd's cube): e.g. "
@@ -353,11 +353,14 @@ class StudySpec(StrictModel):
             if (d.resolution is None) == (d.generators is None):
                 raise InputError(source, "design", "a fractional design with exactly one of "
                                  "resolution or generators")
-        else:
+        elif d.type == "ccd" and d.resolution is not None and d.generators is not None:
+            raise InputError(source, "design", "a ccd cube with at most one of resolution or "
+                             "generators")
+        elif d.type != "ccd":
             for key in ("resolution", "generators"):
                 if getattr(d, key) is not None:
                     raise InputError(source, f"design.{key}", f"only with type: fractional "
-                                     f"(type is {d.type})")
+                                     f"or ccd (type is {d.type})")
         if d.blocks and d.replicates < 2 and d.type != "ccd":
             raise InputError(source, "design.blocks", "blocks by replicate need replicates of 2 "
                              f"or more (got {d.replicates})")
@@ -644,7 +647,8 @@ def _known_keys(loc: tuple[Any, ...]) -> list[str]:
 def _explain(err: ValidationError) -> tuple[str, str]:
     """(dotted key, what is expected) for the first pydantic error."""
     e = err.errors()[0]
-    loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p in ("int", "float")))
+    loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and (
+        p in ("int", "float") or p.startswith("literal["))))
     key = ".".join(str(p) for p in loc) or None
     kind = e["type"]
     if kind == "extra_forbidden":

@@ -283,7 +283,9 @@ class SurfaceAnalysis:
                 continue
             p = self.prediction(x, name)
             (ci_low, ci_high), (pi_low, pi_high) = p.ci, p.pi
-            kind = self.kind if name == STATIONARY else f"{self.options.goal} on the region"
+            kind = (self.kind if name == STATIONARY else "the stationary point"
+                    if self.stationary is not None and np.allclose(x, self.stationary)
+                    else f"{self.options.goal[:-1]}um on the region")
             for j, f in enumerate(self.factors):
                 rows.append({"point": name, "factor": f, "coded": float(x[j]) + 0.0,
                              "actual": self.actual(x)[j], "kind": kind,
