@@ -354,7 +354,8 @@ def test_ctrl_c_during_the_analysis_keeps_the_previous_one_whole_and_says_so(tmp
     for goal, kept in (("minimize", "the previous complete analysis is left as it was"),):
         with pytest.raises(KeyboardInterrupt, match=kept):
             from doe.cli.stats import analyze_command
-            analyze_command(csv, None, "A,B,C,D", None, None, None, None, None, None, goal)
+            analyze_command(csv, None, "A,B,C,D", None, None, None, None, None, None, goal,
+                            None)
     assert {p.name: p.read_bytes() for p in (tmp_path / "analysis").iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["analysis", "data.csv"]
     other = tmp_path / "fresh"
@@ -362,7 +363,7 @@ def test_ctrl_c_during_the_analysis_keeps_the_previous_one_whole_and_says_so(tmp
     COUNTS.to_csv(other / "data.csv", index=False)
     with pytest.raises(KeyboardInterrupt, match="no analysis was written"):
         analyze_command(other / "data.csv", None, "A,B,C,D", None, None, None, None, None, None,
-                        None)
+                        None, None)
     assert sorted(p.name for p in other.iterdir()) == ["data.csv"]
 
 

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
@@ -84,6 +85,11 @@ def design_properties(spec: StudySpec) -> list[str]:
         model = np.column_stack([np.ones(len(coded)), second_order_columns(coded)])
         full = np.linalg.matrix_rank(model) == model.shape[1]
         lines.append("Full second-order model estimable: " + ("yes" if full else "no"))
+    center = np.all(coded == 0, axis=1)
+    by_block = pd.Series(center).groupby(runs.block.to_numpy()).all()
+    if center.any() and by_block[runs.block.to_numpy()[center]].all():
+        lines.append("Curvature is confounded with the block(s) of center runs alone: put "
+                     "center runs into a block with other points (--center-points) to test it")
     if runs.block.nunique() > 1:
         orthogonal = blocks_orthogonal(coded, runs.block.to_numpy())
         lines.append(f"Blocks orthogonal to the second-order model: "

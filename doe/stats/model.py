@@ -63,10 +63,16 @@ class Frame:
         """True for center-point units."""
         return np.all(self.coded == 0, axis=1)
 
-    @property
+    @cached_property
     def has_curvature(self) -> bool:
-        """Center points and factorial points both present: curvature is testable."""
-        return bool(self.center.any() and not self.center.all())
+        """Center points and factorial points both present, and not told apart by the blocks
+        alone (a block of center points only confounds curvature with it): curvature is
+        testable."""
+        if not (self.center.any() and not self.center.all()):
+            return False
+        fixed, _ = self.fixed()
+        c = self.center.astype(float)
+        return bool(np.linalg.norm(c - fixed @ np.linalg.lstsq(fixed, c, rcond=None)[0]) > 1e-8)
 
     def fixed(self) -> tuple[np.ndarray, list[str]]:
         """Constant and block columns."""

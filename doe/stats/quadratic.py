@@ -47,7 +47,7 @@ class _SquareFrame(Frame):
     """A Frame whose columns hold x_1..x_k and then x_1^2..x_k^2: no center-point indicator
     (the square terms carry the curvature)."""
 
-    @property
+    @cached_property
     def has_curvature(self) -> bool:
         return False
 
