@@ -48,14 +48,14 @@ def test_montgomery_example_11_2_coefficients_anova_and_stationary_point():
                  "temp^2": -1.001, "time:temp": 0.250}
     for term, value in published.items():
         assert coef[term] == pytest.approx(value, abs=6e-4), term
-    ss = a.anova().set_index("source")
+    ss = a.fit.anova().set_index("source")
     for source, value in {"time": 7.92, "temp": 2.12, "time^2": 13.18, "temp^2": 6.97,
                           "time:temp": 0.25, "Error": 0.50, "Lack-of-Fit": 0.28,
                           "Pure Error": 0.21}.items():
         assert ss.adj_ss[source] == pytest.approx(value, abs=6e-3), source
     assert (ss.df["Error"], ss.df["Lack-of-Fit"], ss.df["Pure Error"]) == (7, 3, 4)
     assert {"Linear", "Square", "2-Way Interaction"} <= set(ss.index)
-    assert a.model_summary()["r_sq"] == pytest.approx(0.9827, abs=5e-5)
+    assert a.fit.summary()["r_sq"] == pytest.approx(0.9827, abs=5e-5)
     assert a.stationary == pytest.approx([0.389, 0.306], abs=6e-4)
     # the book's eigenvalues come from its rounded coefficients: within 5e-4 of the exact ones
     assert sorted(a.eigenvalues) == pytest.approx([-1.4147, -0.9634], abs=5e-4)
@@ -72,7 +72,7 @@ def test_montgomery_example_11_2_coefficients_anova_and_stationary_point():
 
 def test_myers_montgomery_example_7_5_box_behnken_anova():
     a = analysis(RESIN, ["A", "B", "C"])
-    ss = a.anova().set_index("source")
+    ss = a.fit.anova().set_index("source")
     published = {"Model": 882.48, "A": 8.00, "B": 55.12, "C": 45.13, "A^2": 200.83,
                  "B^2": 12.98, "C^2": 48.52, "A:B": 16.00, "A:C": 484.00, "B:C": 12.25,
                  "Error": 51.25, "Lack-of-Fit": 33.25, "Pure Error": 18.00, "Total": 933.73}

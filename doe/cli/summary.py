@@ -117,6 +117,16 @@ def print_power(console: Console, power: DesignPower | None, source: str) -> Non
                       f"(planned: {p.replicates})", highlight=False)
 
 
+def print_heading(console: Console, title: str, a: Analysis | SurfaceAnalysis) -> None:
+    """``title of <response> (<source>): n units, k factors, alpha`` and the warnings."""
+    d = a.data
+    unit = "trainings" if d.trainings else "observations"
+    console.print(f"[bold]{title} of {escape(a.label)}[/] ({escape(d.source)}): {d.n} {unit}, "
+                  f"{len(d.factors)} factors, alpha = {a.options.alpha}")
+    for note in a.notes:
+        console.print(f"[yellow]warning:[/] {escape(note)}", highlight=False)
+
+
 def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
                    written: Sequence[Path]) -> None:
     """Ranked active terms, effect sizes, model quality and the recommended settings (or the
@@ -127,11 +137,7 @@ def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
         print_surface_analysis(console, a, written)
         return
     d = a.data
-    unit = "trainings" if d.trainings else "observations"
-    console.print(f"[bold]Analysis of {escape(a.label)}[/] ({escape(d.source)}): {d.n} {unit}, "
-                  f"{len(d.factors)} factors, alpha = {a.options.alpha}")
-    for note in a.notes:
-        console.print(f"[yellow]warning:[/] {escape(note)}", highlight=False)
+    print_heading(console, "Analysis", a)
     if a.lenth is not None:
         console.print(f"Lenth: PSE = {_num(a.lenth.pse)}, ME = {_num(a.lenth.me)}, "
                       f"SME = {_num(a.lenth.sme)} ({a.lenth.m} effects, {a.lenth.df:.3g} df)")

@@ -117,12 +117,9 @@ def print_design(console: Console, spec: StudySpec) -> None:
 def print_surface_analysis(console: Console, a: SurfaceAnalysis, written: Sequence[Path]) -> None:
     """The second-order model, its ANOVA groups, the stationary point, the canonical analysis
     and the recommendation."""
-    d = a.data
-    unit = "trainings" if d.trainings else "observations"
-    console.print(f"[bold]Second-order analysis of {escape(a.label)}[/] ({escape(d.source)}): "
-                  f"{d.n} {unit}, {len(d.factors)} factors, alpha = {a.options.alpha}")
-    for note in a.notes:
-        console.print(f"[yellow]warning:[/] {escape(note)}", highlight=False)
+    from doe.cli.summary import print_heading
+
+    print_heading(console, "Second-order analysis", a)
     table = Table(title="Coded coefficients", title_justify="left")
     for col in ("term", "coef", "se coef", "t", "p"):
         table.add_column(col, justify="right" if col != "term" else "left")
@@ -135,11 +132,11 @@ def print_surface_analysis(console: Console, a: SurfaceAnalysis, written: Sequen
     anova = Table(title="Analysis of variance", title_justify="left")
     for col in ("source", "df", "adj SS", "adj MS", "F", "p"):
         anova.add_column(col, justify="right" if col != "source" else "left")
-    for row in a.anova().itertuples(index=False):
+    for row in a.fit.anova().itertuples(index=False):
         anova.add_row(escape(row.source), str(row.df), _num(row.adj_ss), _num(row.adj_ms),
                       _num(row.f_value, 3), _num(row.p_value, 3))
     console.print(anova)
-    s = a.model_summary()
+    s = a.fit.summary()
     console.print(f"S = {_num(s['s'])}   R-sq = {_num(100 * s['r_sq'], 4)}%   "
                   f"R-sq(adj) = {_num(100 * s['r_sq_adj'], 4)}%   R-sq(pred) = "
                   f"{_num(100 * s['r_sq_pred'], 4)}%   (error df {a.fit.df_resid})")

@@ -159,18 +159,24 @@ class Analysis:
             tables["glm.csv"] = self.glm
         if self.variance is not None:
             tables["variance.csv"] = self.variance
-        paths = []
-        for name, table in tables.items():
-            path = folder / name
-            write_with(path, lambda p, t=table: t.to_csv(p, index=False))
-            paths.append(path)
-        notes = folder / "notes.txt"
-        if self.notes:
-            write_text(notes, "".join(f"{n}\n" for n in self.notes))
-            paths.append(notes)
-        else:
-            notes.unlink(missing_ok=True)
-        return paths
+        return write_tables(folder, tables, self.notes)
+
+
+def write_tables(folder: Path, tables: dict[str, pd.DataFrame], notes: list[str]) -> list[Path]:
+    """Write each table as ``folder/<name>`` and the notes as notes.txt (removed when there are
+    none); return the paths written."""
+    paths = []
+    for name, table in tables.items():
+        path = folder / name
+        write_with(path, lambda p, t=table: t.to_csv(p, index=False))
+        paths.append(path)
+    text = folder / "notes.txt"
+    if notes:
+        write_text(text, "".join(f"{n}\n" for n in notes))
+        paths.append(text)
+    else:
+        text.unlink(missing_ok=True)
+    return paths
 
 
 def analyze(data: Dataset, options: Options) -> Analysis:

@@ -32,11 +32,10 @@ from scipy import optimize
 
 from doe.design.spec import AnalysisSpec as Options
 from doe.design.terms import Term, term_label
-from doe.stats.analysis import transform_response
+from doe.stats.analysis import transform_response, write_tables
 from doe.stats.dataset import Dataset
 from doe.stats.model import Fit, Frame
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
-from navdoe.atomic import write_text, write_with
 
 LEVEL = 0.95
 STATIONARY, OPTIMUM = "stationary", "optimum"
@@ -312,31 +311,18 @@ class SurfaceAnalysis:
             "best_observed_value": self.actual(observed), "best_observed_coded": observed,
             "best_observed_mean": mean, "best_observed_units": units})
 
-    def anova(self) -> pd.DataFrame:
-        return self.fit.anova()
-
-    def model_summary(self) -> dict[str, float]:
-        return self.fit.summary()
-
     def write(self, folder: str | Path) -> list[Path]:
         """Write the CSV reports into ``folder`` (``analysis/``); return their paths."""
         folder = Path(folder)
-        tables = {"coefficients.csv": self.fit.coefficients(), "anova.csv": self.anova(),
-                  "model_summary.csv": pd.DataFrame([self.model_summary()]),
+        tables = {"coefficients.csv": self.fit.coefficients(), "anova.csv": self.fit.anova(),
+                  "model_summary.csv": pd.DataFrame([self.fit.summary()]),
                   "stationary.csv": self.stationary_table(),
                   "recommended.csv": self.recommended_table(),
                   "prediction.csv": pd.DataFrame([p.row() for p in self.predictions()])}
         canonical = self.canonical_table()
         if canonical is not None:
             tables["canonical.csv"] = canonical
-        paths = []
-        for name, table in tables.items():
-            write_with(folder / name, lambda p, t=table: t.to_csv(p, index=False))
-            paths.append(folder / name)
-        if self.notes:
-            write_text(folder / "notes.txt", "".join(f"{n}\n" for n in self.notes))
-            paths.append(folder / "notes.txt")
-        return paths
+        return write_tables(folder, tables, self.notes)
 
 
 def supports_quadratic(coded: np.ndarray) -> bool:
