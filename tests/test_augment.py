@@ -89,3 +89,15 @@ def test_a_fold_over_trains_only_the_new_block(tmp_path):
     assert sorted(results.block.unique()) == [1, 2] and results.std_order.nunique() == 8
     effects = pd.read_csv(folder / "analysis" / "effects.csv")
     assert "Block 1" in set(effects.term) and "a2:a3" in set(effects.term)  # now estimable
+
+
+def test_plan_prints_a_box_behnken_design_and_its_properties(tmp_path):
+    spec = tmp_path / "bbd.yaml"
+    spec.write_text(yaml.safe_dump({**TINY, "design": {"type": "box-behnken",
+                                                       "center_points": 3}}, sort_keys=False))
+    code, out = run("plan", spec, "--out", tmp_path / "bbd")
+    assert code == 0, out
+    assert "Box-Behnken design, 3 factors, 3 center run(s)" in out and "15 trainings" in out
+    assert "Rotatable: no" in out and "Full second-order model estimable: yes" in out
+    design = pd.read_csv(tmp_path / "bbd" / "design.csv")
+    assert len(design) == 15 and design.center_point.sum() == 3

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 import pydoe
 import yaml
-from pydantic import Field, NonNegativeInt, field_validator
+from pydantic import ConfigDict, Field, NonNegativeInt, field_validator
 
 from doe.design.factorial import SignedTerm, TwoLevelDesign, roman
 from doe.design.surface import (
@@ -47,6 +47,8 @@ MARKER = "# blocks added by `doe augment`, one after the other"
 
 class Augment(StrictModel):
     """One block added to the study (see the module doc)."""
+
+    model_config = StrictModel.model_config | ConfigDict(serialize_by_alias=True)
 
     kind: AugmentKind = Field(alias="with", description="center | foldover | axial")
     center_points: NonNegativeInt | None = Field(None, description="center runs of the block "
