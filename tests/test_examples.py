@@ -1,5 +1,6 @@
 """The example studies of examples/ (README "Your own training"): each loads as shipped, and runs
-and analyses with `doe run` on a tiny budget (a copy of its folder, budget cut to seconds)."""
+and analyses with `doe run`, confirms and reports on a tiny budget (a copy of its folder, budget
+cut to seconds)."""
 
 from __future__ import annotations
 
@@ -49,3 +50,10 @@ def test_example_study_runs_and_analyses_on_a_tiny_budget(example, tmp_path):
     table = pd.read_csv(tmp_path / "out" / "results.csv")
     assert len(table) == 4 and table.mean_return.between(1, 500).all()
     assert (tmp_path / "out" / "analysis" / "effects.csv").is_file()
+    code, out = run("confirm", tmp_path / "out", "--seeds", "2")
+    assert code == 0, out
+    confirmed = pd.read_csv(tmp_path / "out" / "confirm.csv")
+    assert confirmed[confirmed.row == "agent"].mean_return.between(1, 500).all()
+    code, out = run("report", tmp_path / "out")
+    assert code == 0, out
+    assert "## 6. Confirmation" in (tmp_path / "out" / "report" / "report.md").read_text()

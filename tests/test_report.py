@@ -16,6 +16,7 @@ import subprocess
 from pathlib import Path
 from xml.etree import ElementTree
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -162,7 +163,7 @@ def test_every_figure_is_png_pdf_and_svg(study, handmade):
     stems = {p.with_suffix("") for folder in (study, handmade[0].parents[1])
              for p in (folder / "report" / "figures").rglob("*.png")}
     assert {s.name for s in stems} == {*ANALYSIS_PLOTS, "learning_success", "learning_return",
-                                       "trajectories", "test", *MAZES}
+                                       "success", "trajectories", "test", *MAZES}
     for stem in stems:
         check_figure_files(stem)
     with Image.open(study / "report" / "figures" / "trajectories" / "test.png") as png:
@@ -230,20 +231,54 @@ def handmade(tmp_path_factory) -> tuple[Path, pd.DataFrame]:
     return folder / "report" / "tables", agents
 
 
-def test_results_table_has_one_row_per_agent_with_each_repeat(handmade):
+def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson's score interval (%), from its formula."""
+    p = successes / n
+    centre, half = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return 100 * (centre - half) / (1 + z * z / n), 100 * (centre + half) / (1 + z * z / n)
+
+
+def test_results_table_has_one_row_per_agent_with_each_repeat_then_the_baselines(handmade):
     tables, agents = handmade
     table = pd.read_csv(tables / "results.csv")
-    assert list(table.columns) == ["std_order", "run_order", "a2", "a3", "a5", "success_rate_1",
-                                   "success_rate_2", "success_rate_mean"]
-    assert list(table.std_order) == list(range(1, 9))  # one agent per std_order: no seed column
+    assert list(table.columns) == ["policy", "std_order", "run_order", "a2", "a3", "a5",
+                                   "success_rate_1", "success_rate_2", "success_rate_mean",
+                                   "wilson_low", "wilson_high"]
+    assert list(table.policy) == ["agent"] * 8 + ["DWA", "oracle"]
+    rows = table[table.policy == "agent"]
+    assert list(rows.std_order) == list(range(1, 9))  # one agent per std_order: no seed column
     expected = agents.set_index("std_order").y
-    for row in table.itertuples():
+    for row in rows.itertuples():
         y = expected[row.std_order]
         assert (row.success_rate_1, row.success_rate_2, row.success_rate_mean) == (y - 1, y + 1, y)
+        assert (row.wilson_low, row.wilson_high) == pytest.approx(wilson(2 * y, 200))
+    baselines = pd.read_csv(tables.parents[1] / "baselines.csv")
+    for row in table[table.policy != "agent"].itertuples():
+        evaluated = baselines[baselines.baseline == row.policy]
+        assert [row.success_rate_1, row.success_rate_2] == list(evaluated.success_rate)
+        assert row.success_rate_mean == pytest.approx(evaluated.success_rate.mean())
+        assert (row.wilson_low, row.wilson_high) == pytest.approx(
+            wilson(int(evaluated.successes.sum()), int(evaluated.episodes.sum())))
+        assert math.isnan(row.std_order) and math.isnan(row.a2)
     spec, cells = tex_rows(tables / "results.tex")
-    assert spec == "r" * 8
-    assert [[tex_number(c) for c in row] for row in cells] == \
-        [pytest.approx(list(r), rel=6e-4) for r in table.itertuples(index=False)]
+    assert spec == "l" + "r" * 10
+    numbers = table.drop(columns="policy")
+    assert [[tex_number(c) for c in row[1:]] for row in cells] == \
+        [pytest.approx(list(r), rel=6e-4, nan_ok=True) for r in numbers.itertuples(index=False)]
+
+
+def test_results_table_of_a_run_study_shows_the_navigation_metrics(study):
+    table = pd.read_csv(study / "report" / "tables" / "results.csv")
+    results = pd.read_csv(study / "results.csv")
+    metrics = ["spl", "mean_time_to_goal", "mean_min_clearance", "mean_smoothness"]
+    assert list(table.columns[-4:]) == metrics
+    agents = table[table.policy == "agent"].set_index("std_order")
+    means = results.groupby("std_order")[metrics].mean()
+    assert list(agents.index) == list(means.index)
+    np.testing.assert_allclose(agents[metrics].to_numpy(float), means.to_numpy(float),
+                               equal_nan=True)
+    md = (study / "report" / "report.md").read_text()
+    assert "![Figure" in md and "figures/success.png" in md
 
 
 def test_analysis_tables_hold_hand_computed_effects_anova_and_fit(handmade):
@@ -432,7 +467,8 @@ def test_a_constant_response_gets_a_sentence_and_no_plot(tmp_path):
     assert ("No analysis plots: success_rate is 0 for every one of the 8 agents, so every effect "
             "is zero") in md
     assert not list((folder / "analysis").glob("*.png"))
-    assert not (folder / "report" / "figures").exists()
+    # only the agents beside the baselines (all agents at 0 % against DWA's and the oracle's)
+    assert {p.stem for p in (folder / "report" / "figures").iterdir()} == {"success"}
     assert "R-sq is undefined: the response is constant" in md
 
 
@@ -480,3 +516,53 @@ def test_report_pdf_is_printed_by_chromium(handmade, tmp_path):
     assert code == 0, out
     pdf = (folder / "report" / "report.pdf").read_bytes()
     assert pdf.startswith(b"%PDF-") and len(re.findall(rb"/Type\s*/Page\b", pdf)) > 2
+
+
+# -- the baselines beside the agents -----------------------------------------------------------
+
+def test_baselines_are_evaluated_once_per_study_on_its_protocol(tmp_path, monkeypatch):
+    """DWA and the oracle reactive, DWA under the study's map planner: the numbers `doe baseline`
+    gives with the study's protocol and seed; read back from baselines.csv afterwards, and
+    evaluated again only for a changed protocol."""
+    import agent.baselines
+    from agent.seeding import derive_seed
+    from doe.design.seeding import StudyStream
+    from doe.design.spec import StudySpec
+    from doe.report.baselines import NAVIGATOR, study_baselines
+    from doe.run.folder import StudyFolder
+
+    def spec_with(**base) -> StudySpec:
+        path = tmp_path / "s.yaml"
+        path.write_text(yaml.safe_dump({**TINY, "base": {**TINY["base"], **base}}))
+        return StudySpec.load(path)
+
+    spec = spec_with(eval={"episodes": 4, "repeats": 2}, nav={"planner": "map"})
+    folder = StudyFolder(tmp_path / "s")
+    folder.path.mkdir()
+    table = study_baselines(spec, folder)
+    assert list(table.baseline.unique()) == ["DWA", "oracle", NAVIGATOR]
+    seed = derive_seed(spec.seed, StudyStream.BASELINES)
+    assert set(table.seed) == {seed} and set(table.episodes) == {4} and len(table) == 6
+    assert {"wilson_low", "wilson_high", "spl", "mean_time_to_goal", "mean_min_clearance",
+            "mean_smoothness"} <= set(table.columns)
+    config = spec.base_config.model_copy(update={"seed": seed})
+    reactive = config.model_copy(update={"nav": config.nav.model_copy(update={"planner": "none"})})
+    for label, planner, at in (("DWA", "dwa", reactive), ("oracle", "oracle", reactive),
+                               (NAVIGATOR, "dwa", config)):
+        direct = agent.baselines.evaluate_baseline(planner, at).repeats
+        rows = table[table.baseline == label]
+        for column in ("successes", "collisions", "success_rate", "spl", "mean_smoothness"):
+            np.testing.assert_allclose(rows[column], direct[column], err_msg=label)
+
+    calls = []
+    evaluate = agent.baselines.evaluate_baseline
+    monkeypatch.setattr(agent.baselines, "evaluate_baseline",
+                        lambda *a, **k: calls.append(a[0]) or evaluate(*a, **k))
+    before = (folder.path / "baselines.csv").read_bytes()
+    again = study_baselines(spec, folder)
+    assert calls == [] and (folder.path / "baselines.csv").read_bytes() == before
+    pd.testing.assert_frame_equal(again, pd.read_csv(folder.path / "baselines.csv"))
+    changed = spec_with(eval={"episodes": 3, "repeats": 1})
+    table = study_baselines(changed, folder)
+    assert calls == ["dwa", "oracle"] and list(table.baseline) == ["DWA", "oracle"]
+    assert list(pd.read_csv(folder.path / "baselines.csv").episodes) == [3, 3]

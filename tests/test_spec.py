@@ -39,6 +39,16 @@ def test_paper_is_the_original_full_factorial():
     assert "train" not in spec.base and "dqn" not in spec.base  # budgets stay at the defaults
 
 
+def test_first_study_is_a_small_fraction_at_the_paper_levels():
+    spec = StudySpec.load(STUDIES / "first.yaml")
+    assert {n: (f.low, f.high) for n, f in spec.factors.items()} == PAPER_LEVELS
+    design = spec.two_level_design
+    assert design.kind == "fractional" and design.resolution == 3 and spec.trainings == 8
+    cfg = spec.base_config
+    assert cfg.train.total_steps == 150_000 and (cfg.eval.repeats, cfg.eval.episodes) == (2, 200)
+    assert spec.run.pack == 4 and cfg.scenario.eval == "test"
+
+
 def test_half_fraction_and_robust_studies():
     half = StudySpec.load(STUDIES / "paper-half.yaml")
     assert half.two_level_design.resolution == 5 and half.trainings == 16

@@ -124,9 +124,6 @@ def test_analysis_recovers_the_known_effects_of_a_trainer(tmp_path):
     assert 0.15 < s < 0.5
     code, text = run("status", out)
     assert code == 0 and "30 done" in text
-    for command in ("confirm", "report"):
-        code, text = run(command, out)
-        assert code == 2 and "a study of the built-in DQN navigator" in text, text
 
 
 def test_run_analyses_the_response_the_spec_names(tmp_path):
@@ -291,3 +288,93 @@ def test_plan_of_a_trainer_study_names_the_function(tmp_path):
     assert code == 0, text
     assert "8 trainings" in text and "each one call of linear_trainer5:train" in text
     assert (tmp_path / "out" / "design.csv").is_file()
+
+
+# y = 10 + 2 A + N(0, 0.1) in coded units (A = x, B = z inactive); a confirmation run (its folder
+# in confirm/) adds the base config's `offset`, so that its verdict is known in advance
+SHIFTED = """
+import numpy as np
+
+
+def train(config, out_dir, seed):
+    rng = np.random.default_rng(seed)
+    a = 2 * config["x"] - 1
+    shift = config["offset"] if out_dir.parent.name == "confirm" else 0.0
+    return {"y": 10 + 2 * a + shift + rng.normal(0, 0.1), "other": float(config["z"])}
+"""
+SHIFTED_FACTORS = {"A": {"low": 0, "high": 1, "path": "x"}, "B": {"low": 0, "high": 1, "path": "z"}}
+
+
+def confirmed_trainer_study(folder: Path, module: str, goal: str, offset: float) -> Path:
+    """The SHIFTED trainer over a 2^2 design in 2 replicates, run and confirmed with 3 seeds."""
+    spec_file = study(folder / "spec", module, SHIFTED, SHIFTED_FACTORS,
+                      base={"offset": offset}, design={"replicates": 2},
+                      analysis={"response": "y", "goal": goal})
+    out = folder / "out"
+    code, text = run("run", spec_file, "--out", out, "--jobs", "2")
+    assert code == 0, text
+    code, text = run("confirm", out, "--seeds", "3")
+    assert code == 0, text
+    return out
+
+
+@pytest.mark.parametrize(("goal", "corner", "verdict"), [("maximize", 1, "better"),
+                                                          ("minimize", 0, "worse")])
+def test_confirmation_of_a_trainer_follows_the_goal(tmp_path, goal, corner, verdict):
+    """Confirmation runs 5 above what the study measured: at the maximum (A high, predicted 12)
+    they do better than predicted, at the minimum (A low, predicted 8) worse."""
+    out = confirmed_trainer_study(tmp_path, f"shifted_{goal}", goal, 5.0)
+    every = pd.read_csv(out / "confirm.csv")
+    assert set(every.row) == {"agent", "mean"}
+    assert list(every.point.unique()) == ["recommended", "best observed"]  # B: mid-range, corner
+    table = every[every.point == "recommended"]
+    agents, mean = table[table.row == "agent"], table[table.row == "mean"].iloc[0]
+    returned = [json.loads((out / "confirm" / f"agent-{k}" / "responses.json").read_text())["y"]
+                for k in (1, 2, 3)]
+    assert list(agents.y) == pytest.approx(returned)
+    for k in (1, 2, 3):
+        job = JobFolder(out / "confirm" / f"agent-{k}").job()
+        assert job["config"]["config"]["x"] == corner and job["config"]["config"]["z"] == 0.5
+    expected = 10 + 2 * (2 * corner - 1)
+    assert mean.predicted == pytest.approx(expected, abs=0.2)
+    assert mean.y == pytest.approx(np.mean(returned)) == pytest.approx(expected + 5, abs=0.3)
+    assert (mean.t_low, mean.t_high) == pytest.approx(
+        stats.t.interval(0.95, 2, loc=np.mean(returned), scale=stats.sem(returned)))
+    assert mean.high < mean.y and not mean.inside and mean.goal == goal
+    code, text = run("report", out)
+    assert code == 0, text
+    md = (out / "report" / "report.md").read_text()
+    assert "The confirmation does NOT hold: the mean y of the 3 confirmation runs" in md
+    assert "lies above the 95% prediction interval for a mean of 3 runs" in md
+    assert f"the runs do {verdict} than the model predicts at the recommended settings " \
+        f"(goal: {goal})" in md
+    assert f"(95% t interval over the 3 seeds [{mean.t_low:.4g}, {mean.t_high:.4g}])" in md
+
+
+def test_confirm_and_report_of_a_trainer_study_hold_its_tables(tmp_path):
+    out = confirmed_trainer_study(tmp_path, "shifted_none", "maximize", 0.0)
+    table = pd.read_csv(out / "confirm.csv")
+    for _, mean in table[table.row == "mean"].iterrows():  # both points confirm
+        assert mean.low <= mean.y <= mean.high and mean.inside
+    code, text = run("report", out)
+    assert code == 0, text
+    md = (out / "report" / "report.md").read_text()
+    assert md.startswith("# Study shifted_none: shifted_none:train by Design of Experiments")
+    assert "The confirmation holds: the mean y of the 3 confirmation runs" in md
+    assert "not the built-in DQN navigator: the report has no learning curves, baselines" in md
+    assert "## 7. Trajectories" not in md and "## 8. Provenance" in md
+    tables = out / "report" / "tables"
+    results = pd.read_csv(tables / "results.csv")
+    raw = pd.read_csv(out / "results.csv").sort_values(["std_order", "replicate"])
+    assert list(results.columns) == ["std_order", "run_order", "replicate", "seed", "A", "B", "y",
+                                     "other"]
+    assert list(results.y) == pytest.approx(list(raw.y))
+    shown = pd.read_csv(tables / "confirm.csv")
+    assert list(shown.row) == (["agent"] * 3 + ["mean"]) * 2 and "y" in shown.columns
+    compute = pd.read_csv(tables / "compute.csv").set_index("phase")
+    walls = [json.loads((job / "state.json").read_text())["wall_time"]
+             for job in (out / "jobs").iterdir()]
+    assert compute.loc["training", "core_seconds"] == pytest.approx(sum(walls))
+    assert not (out / "baselines.csv").exists()
+    assert {p.stem for p in (out / "report" / "figures").glob("*.png")} >= {"pareto",
+                                                                            "main_effects"}

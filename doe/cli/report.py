@@ -28,10 +28,8 @@ def report_command(
     from doe.report.build import write_report
     from doe.report.pdf import print_pdf
     from doe.run.folder import StudyFolder
-    from doe.run.trainer import require_builtin
 
     spec, folder = StudyFolder.open(source)
-    require_builtin(spec, "doe report")
     console = Console(emoji=False)
     with progress_bar(console) as progress:
         html = write_report(spec, folder, policy, gif, episodes, rich_progress(progress))
@@ -56,10 +54,8 @@ def confirm_command(
     """
     from doe.run.confirm import confirm
     from doe.run.folder import StudyFolder
-    from doe.run.trainer import require_builtin
 
     spec, folder = StudyFolder.open(source)
-    require_builtin(spec, "doe confirm")
     console = Console(emoji=False)
     result = confirm(spec, folder, seeds, console)
     if result.failed:
@@ -71,14 +67,17 @@ def confirm_command(
     for verdict in result.verdicts:
         table = Table(title=f"Confirmation of study {spec.name} at the {verdict.point} settings",
                       title_justify="left")
-        for col in ("agent", "seed", "success % per repeat", "mean %", "in PI"):
+        name = "success %" if verdict.response == "success_rate" else verdict.response
+        repeated = "repeat" in rows.columns
+        for col in ("agent", "seed", *([f"{name} per repeat"] if repeated else []),
+                    f"mean {name}" if repeated else name, "in PI"):
             table.add_column(col, justify="right")
         at = rows[rows.point == verdict.point]
-        for agent in at[at.row == "agent"].itertuples():
-            repeats = at[(at.row == "repeat") & (at.agent == agent.agent)].success_rate
-            table.add_row(str(agent.agent), str(agent.seed),
-                          ", ".join(f"{r:.1f}" for r in repeats), f"{agent.success_rate:.1f}",
-                          "yes" if agent.inside else "no")
+        for agent in at[at.row == "agent"].to_dict("records"):
+            repeats = at[(at.row == "repeat") & (at.agent == agent["agent"])][verdict.response]
+            table.add_row(str(agent["agent"]), str(agent["seed"]),
+                          *([", ".join(f"{r:.4g}" for r in repeats)] if repeated else []),
+                          f"{agent[verdict.response]:.4g}", "yes" if agent["inside"] else "no")
         console.print(table)
         color = {True: "green", False: "red", None: "yellow"}[verdict.holds]
         console.print(f"[{color}]{verdict.message()}[/]", highlight=False)

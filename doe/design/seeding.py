@@ -12,3 +12,4 @@ class StudyStream(IntEnum):
     RUN_ORDER = 0  # the randomized run order (a Generator on SeedSequence(seed, (RUN_ORDER,)))
     TRAINING = 1  # the training seed of design point p in replicate r: (TRAINING, p, r)
     CONFIRMATION = 2  # the training seed of confirmation agent k: (CONFIRMATION, k)
+    BASELINES = 3  # the evaluation seed of the study's baselines (DWA, oracle): (BASELINES,)

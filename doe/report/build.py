@@ -31,6 +31,7 @@ import pandas as pd
 from agent.evaluate import ProgressFn
 from agent.policy import POLICY_FILE
 from doe.design.spec import StudySpec
+from doe.report.baselines import BASELINES_FILE, study_baselines
 from doe.report.document import (
     Block,
     Bullets,
@@ -42,7 +43,14 @@ from doe.report.document import (
     to_html_document,
     to_markdown_document,
 )
-from doe.report.figures import CURVES, TRAJECTORIES, TRAJECTORY_CSV, learning_curves
+from doe.report.figures import (
+    CURVES,
+    SUCCESS,
+    TRAJECTORIES,
+    TRAJECTORY_CSV,
+    learning_curves,
+    success_figure,
+)
 from doe.report.provenance import compute_table, software
 from doe.report.tables import (
     Table,
@@ -51,9 +59,10 @@ from doe.report.tables import (
     design_table,
     factors_table,
     results_table,
+    trainer_results_table,
 )
-from doe.run.folder import ANALYSIS_DIR, REPORT_DIR, StudyFolder
-from doe.run.study import ensure_analysis, training_logs
+from doe.run.folder import ANALYSIS_DIR, CONFIRM_FILE, REPORT_DIR, StudyFolder
+from doe.run.study import ensure_analysis, study_response, training_logs
 from doe.stats.dataset import load_dataset
 from doe.stats.plots import PLOT_NAMES, constant_response
 from doe.stats.style import FORMATS, save_figure
@@ -92,7 +101,7 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
     if policy is not None and not (policy / POLICY_FILE).is_file():
         raise InputError(policy, None, "a trained policy folder (policy.pt and config.yaml, as "
                          "`doe train` or `doe confirm` write them)")
-    policy = policy or default_policy(folder)
+    policy = policy or (default_policy(folder) if spec.trainer is None else None)
     if gif and policy is None:
         raise InputError("--gif", None, "a policy to animate: --policy DIR, or run `doe confirm` "
                          "first")
@@ -102,9 +111,9 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
     staging = folder.path / f"{REPORT_DIR}.partial"
     shutil.rmtree(staging, ignore_errors=True)
     try:
-        blocks = _study(spec, folder) + _results(spec, folder, results, staging)
+        blocks = _study(spec, folder) + _results(spec, folder, results, staging, progress)
         blocks += _analysis(spec, folder, staging, analysed) + _recommendation(folder)
-        blocks += _confirmation(folder)
+        blocks += _confirmation(spec, folder)
         if policy is not None:
             trajectory_figures(policy, staging / "figures" / "trajectories", episodes, gif,
                                progress=progress)
@@ -113,7 +122,9 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
         for block in blocks:
             if isinstance(block, TableBlock):
                 block.table.write(staging / block.folder)
-        title = f"Study {spec.name}: reward weights of a DQN navigator by Design of Experiments"
+        title = (f"Study {spec.name}: reward weights of a DQN navigator by Design of Experiments"
+                 if spec.trainer is None else
+                 f"Study {spec.name}: {spec.trainer} by Design of Experiments")
         write_text(staging / "report.md", to_markdown_document(title, blocks))
         write_text(staging / "report.html", to_html_document(title, blocks, staging))
     except BaseException:
@@ -125,9 +136,25 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
     return target / "report.html"
 
 
+def _training(spec: StudySpec, folder: StudyFolder) -> tuple[str, ...]:
+    """The bullets on how each job trains and what it measures."""
+    if spec.trainer is not None:
+        goal = spec.analysis_settings.goal
+        return (f"Training: each job is one call of `{spec.trainer}` with the study's base "
+                "config, the factors set at their config keys, and the job's seed; response: "
+                f"{study_response(spec, folder)} (goal: {goal}).",
+                "The study trains with its own function, not the built-in DQN navigator: the "
+                "report has no learning curves, baselines (DWA, oracle) or trajectories.")
+    base = spec.base_config
+    ev = base.eval
+    return (f"Training: {base.train.total_steps:,} env steps on scenario `{base.scenario.train}`.",
+            f"Evaluation: {ev.repeats} independent repeats of {ev.episodes} episodes on the "
+            f"unseen scenario `{base.scenario.eval}`; response: success rate (%), the share of "
+            "episodes that reach the goal without collision within the step limit.")
+
+
 def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
-    design, base = spec.two_level_design, spec.base_config
-    d, ev = spec.design, base.eval
+    design, d = spec.two_level_design, spec.design
     runs = (f"{design.runs} design points x {d.replicates} replicate(s)"
             + (f" + {d.center_points} center point(s) per replicate" if d.center_points else "")
             + f" = {spec.trainings} trainings")
@@ -137,10 +164,7 @@ def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
             f"Design: {design.describe()}; {runs}; run order "
             + (f"randomized with the study seed {spec.seed}" if d.randomize else "not randomized")
             + ("; each replicate is a block" if d.blocks else "") + ".",
-            f"Training: {base.train.total_steps:,} env steps on scenario `{base.scenario.train}`.",
-            f"Evaluation: {ev.repeats} independent repeats of {ev.episodes} episodes on the unseen "
-            f"scenario `{base.scenario.eval}`; response: success rate (%), the share of episodes "
-            "that reach the goal without collision within the step limit.",
+            *_training(spec, folder),
             f"Analysis: alpha = {spec.analysis.alpha}, transform {spec.analysis.transform}"
             + (", hierarchical backward elimination" if spec.analysis.reduce else "") + ".",
         )),
@@ -157,12 +181,25 @@ def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     return blocks
 
 
-def _results(spec: StudySpec, folder: StudyFolder, results: pd.DataFrame, staging: Path
-             ) -> list[Block]:
+def _results(spec: StudySpec, folder: StudyFolder, results: pd.DataFrame, staging: Path,
+             progress: ProgressFn | None) -> list[Block]:
     design = folder.read_design(spec)
     blocks: list[Block] = [Heading("2. Design"), TableBlock(design_table(design)),
-                           Heading("3. Results"),
-                           TableBlock(results_table(results, spec.factor_names))]
+                           Heading("3. Results")]
+    if spec.trainer is not None:
+        fixed = {"std_order", "run_order", "replicate", "seed", "block", "center_point",
+                 *spec.factor_names}
+        responses = [str(c) for c in results.columns if c not in fixed]
+        return blocks + [TableBlock(trainer_results_table(results, spec, responses))]
+    table = results_table(results, spec.factor_names, study_baselines(spec, folder, progress))
+    blocks += [TableBlock(table),
+               Text(f"Baselines: {', '.join(table.frame.policy[table.frame.policy != 'agent'])}"
+                    f", evaluated once for the study on the agents' protocol (`{BASELINES_FILE}`"
+                    "; the oracle knows the map and the obstacles' motion, an upper bound).")]
+    save_figure(success_figure(table.frame), staging / "figures" / SUCCESS)
+    blocks.append(Image(f"figures/{SUCCESS}.png", "Success rate of every agent at its design "
+                        "point with its Wilson 95% interval, and of each baseline (dashed, its "
+                        "interval shaded) on the same protocol", VECTOR))
     logs = training_logs(spec, folder)
     for column, (stem, label) in CURVES.items() if logs else ():
         save_figure(learning_curves(logs, column), staging / "figures" / stem)
@@ -241,25 +278,32 @@ def _recommendation(folder: StudyFolder) -> list[Block]:
     ]
 
 
-def _confirmation(folder: StudyFolder) -> list[Block]:
+def _confirmation(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     table = folder.read_confirmation()
     blocks: list[Block] = [Heading("6. Confirmation")]
     if table is None:
         return blocks + [Text("Not run yet: `doe confirm` trains new agents at the recommended "
                               "settings and checks them against the prediction interval.")]
-    level = float(folder.read_analysis("prediction").level.iloc[0])
-    summary = table[table.row != "repeat"].drop(columns=["repeat"])
+    prediction = folder.read_analysis("prediction")
+    level, response = float(prediction.level.iloc[0]), str(prediction.response.iloc[0])
+    if response not in table.columns:
+        return blocks + [Text(f"`{CONFIRM_FILE}` confirms another response than the analysis "
+                              f"predicts ({response}): run `doe confirm` again.")]
+    summary = table[table.row != "repeat"].drop(columns=["repeat"], errors="ignore")
+    what = ("mean success rate (%) over their evaluation repeats" if spec.trainer is None
+            else f"{response}, one call of {spec.trainer} each")
     return blocks + [
-        *(Text(v.message()) for v in verdict_of(table, level)),
-        TableBlock(Table("confirm", "Confirmation agents at the recommended settings: mean "
-                         "success rate (%) over their evaluation repeats against the one-agent "
-                         "prediction interval, and the mean of the agents against the interval "
-                         "for a mean of that many agents", summary.reset_index(drop=True),
+        *(Text(v.message()) for v in verdict_of(table, level, response)),
+        TableBlock(Table("confirm", f"Confirmation agents at the recommended settings: {what}, "
+                         "against the one-agent prediction interval, and the mean of the agents "
+                         "against the interval for a mean of that many agents, with its t "
+                         "interval over their seeds", summary.reset_index(drop=True),
                          {"row": "", "agent": "Agent", "seed": "Seed", "episodes": "Episodes",
                           "successes": "Successes", "collisions": "Collisions",
                           "timeouts": "Timeouts", "success_rate": "Success (%)",
                           "predicted": "Predicted", "low": "Low", "high": "High",
-                          "inside": "Inside"})),
+                          "inside": "Inside", "t_low": "t low", "t_high": "t high",
+                          "goal": "Goal", "constant": "Constant"})),
     ]
 
 

@@ -1,7 +1,7 @@
 """The report's own figures: the learning curves of the runs as small multiples (one panel per
-design point, shared axes), and a policy's trajectories in the test scenario and every maze (an
-overview of all scenarios, one figure per scenario and, on request, an animated GIF per
-scenario).
+design point, shared axes), the agents' success rates beside the baselines', and a policy's
+trajectories in the test scenario and every maze (an overview of all scenarios, one figure per
+scenario and, on request, an animated GIF per scenario).
 
 Figures use matplotlib's object API (no pyplot state) in ``doe.stats.style``'s look and are saved
 as PNG (300 dpi), PDF and SVG; scenes are drawn with ``sim.render.draw``, so they look like every
@@ -68,6 +68,37 @@ def learning_curves(logs: Sequence[tuple[Job, pd.DataFrame]], column: str) -> Fi
         fig.suptitle(f"Rolling {label} of {len(logs)} runs at {len(points)} design points"
                      + (f" (one line per replicate, up to {replicates})" if replicates > 1
                         else ""))
+    return fig
+
+
+SUCCESS = "success"  # stem of the agents-and-baselines figure
+
+
+def success_figure(table: pd.DataFrame) -> Figure:
+    """The results table's rows (``doe.report.tables.results_table`` with baselines): each
+    agent's mean success rate with its Wilson 95% interval at its design point, and each
+    baseline as a horizontal line with its interval as a band across the design points."""
+    agents = table[table.policy == "agent"].reset_index(drop=True)
+    baselines = table[table.policy != "agent"]
+    points = sorted(agents.std_order.unique())
+    x = agents.std_order.map({p: i for i, p in enumerate(points)}).to_numpy(float)
+    if agents.std_order.duplicated().any():  # replicates side by side
+        x += agents.groupby("std_order").cumcount().to_numpy() * 0.15
+    with styled():
+        fig = Figure(figsize=size("two", 2.8), layout="constrained")
+        ax = fig.add_subplot()
+        for (_, row), color in zip(baselines.iterrows(), PALETTE[1:]):
+            ax.axhspan(row.wilson_low, row.wilson_high, color=color, alpha=0.15, lw=0)
+            ax.axhline(row.success_rate_mean, color=color, lw=1.2, ls="--",
+                       label=f"{row.policy}: {row.success_rate_mean:.1f}%")
+        mean = agents.success_rate_mean.to_numpy()
+        ax.errorbar(x, mean, yerr=[mean - agents.wilson_low, agents.wilson_high - mean],
+                    fmt="o", color=PALETTE[0], capsize=2, label="agents (Wilson 95%)")
+        ax.set_xticks(range(len(points)), [f"{int(p)}" for p in points])
+        ax.set_xlabel("design point (std order)")
+        ax.set_ylabel("success rate on the test scenario (%)")
+        ax.set_ylim(-3, 103)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), borderaxespad=0)
     return fig
 
 

@@ -85,18 +85,23 @@ def compute_table(spec: StudySpec, folder: StudyFolder) -> pd.DataFrame:
     core per process: a pack of agents trains in one single-threaded process).
 
     A pack's wall time is read from its jobs' state.json, its training time from the last
-    ``wall_time`` of their train_log.csv; evaluation is the rest. Jobs not done are left out.
+    ``wall_time`` of their train_log.csv (a ``trainer:`` function's job: all of it); evaluation
+    is the rest. Jobs not done are left out.
     """
     packs: dict[tuple[str, ...], tuple[float, float]] = {}
     for p in plan_jobs(spec, folder):
         state = p.folder.state() or {}
         log = p.folder.path / LOG_FILE
-        if state.get("state") != "done" or "wall_time" not in state or not log.is_file():
+        if state.get("state") != "done" or "wall_time" not in state:
             continue
-        trained = pd.read_csv(log, usecols=["wall_time"]).wall_time
+        wall_time = float(state["wall_time"])
+        if spec.trainer is None and not log.is_file():
+            continue
+        trained = (pd.read_csv(log, usecols=["wall_time"]).wall_time if spec.trainer is None
+                   else pd.Series([wall_time]))
         pack = tuple(state.get("pack") or [p.folder.path.name])
         wall, train = packs.get(pack, (0.0, 0.0))
-        packs[pack] = (max(wall, float(state["wall_time"])),
+        packs[pack] = (max(wall, wall_time),
                        max(train, float(trained.iloc[-1]) if len(trained) else 0.0))
     train = sum(t for _, t in packs.values())
     wall = sum(w for w, _ in packs.values())

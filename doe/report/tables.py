@@ -165,27 +165,77 @@ def design_table(design: pd.DataFrame) -> Table:
                  labels)
 
 
-def results_table(results: pd.DataFrame, factors: list[str]) -> Table:
-    """One row per trained agent (std_order, seed): factor levels, the success rate (%) of each
-    evaluation repeat, and their mean, in standard order."""
+METRICS = {"spl": "SPL", "mean_time_to_goal": "Time to goal (s)",
+           "mean_min_clearance": "Min clearance (m)", "mean_smoothness": "Smoothness (rad/s)"}
+"""Navigation metrics of eval.csv (means over its episodes) the results table shows."""
+
+
+def _pooled(rows: pd.DataFrame, metrics: list[str]) -> dict[str, float]:
+    """One policy's evaluation repeats pooled: mean success rate, the Wilson 95% interval of all
+    its episodes (%), and the mean of each navigation metric over the repeats."""
+    from agent.evaluate import wilson_interval
+
+    low, high = wilson_interval(int(rows.successes.sum()), int(rows.episodes.sum()))
+    return {"success_rate_mean": float(rows.success_rate.mean()), "wilson_low": 100 * low,
+            "wilson_high": 100 * high, **{m: float(rows[m].mean()) for m in metrics}}
+
+
+def results_table(results: pd.DataFrame, factors: list[str],
+                  baselines: pd.DataFrame | None = None) -> Table:
+    """One row per trained agent (std_order, seed), in standard order: factor levels, the success
+    rate (%) of each evaluation repeat, their mean, the Wilson interval of all its episodes and
+    the navigation metrics results.csv has; then a row per baseline (``baselines``, rows as
+    baselines.csv holds them) on the same protocol."""
     keys = ["std_order", "seed"]
     groups = results.sort_values([*keys, "repeat"]).groupby(keys, sort=True)
     rates = groups["success_rate"].apply(list)
     width = int(groups.size().max())
     extra = [c for c in ("block",) if c in results.columns]
+    metrics = [m for m in METRICS if m in results.columns]
     frame = groups[["run_order", *extra, *factors]].first().reset_index()
     for r in range(width):
         frame[f"success_rate_{r + 1}"] = [v[r] if r < len(v) else math.nan for v in rates]
-    frame["success_rate_mean"] = groups["success_rate"].mean().to_numpy()
+    pooled = pd.DataFrame([_pooled(rows, metrics) for _, rows in groups])
+    frame = pd.concat([frame, pooled], axis=1)
     one_seed = frame.groupby("std_order").size().max() == 1
-    columns = ["std_order", "run_order", *([] if one_seed else ["seed"]), *extra, *factors,
-               *(f"success_rate_{r + 1}" for r in range(width)), "success_rate_mean"]
-    labels = {"std_order": "Std order", "run_order": "Run order", "seed": "Seed",
-              "block": "Block", "success_rate_mean": "Mean (%)"}
+    policy = [] if baselines is None else ["policy"]
+    if baselines is not None:
+        frame.insert(0, "policy", "agent")
+        others = []
+        for label, rows in baselines.groupby("baseline", sort=False):
+            repeats = list(rows.success_rate)
+            others.append({"policy": label, **{f"success_rate_{r + 1}": v for r, v in
+                                               enumerate(repeats[:width])},
+                           **_pooled(rows, metrics)})
+        frame = pd.concat([frame, pd.DataFrame(others)], ignore_index=True)
+    columns = [*policy, "std_order", "run_order", *([] if one_seed else ["seed"]), *extra,
+               *factors, *(f"success_rate_{r + 1}" for r in range(width)), "success_rate_mean",
+               "wilson_low", "wilson_high", *metrics]
+    labels = {"policy": "Policy", "std_order": "Std order", "run_order": "Run order",
+              "seed": "Seed", "block": "Block", "success_rate_mean": "Mean (%)",
+              "wilson_low": "Wilson low (%)", "wilson_high": "Wilson high (%)", **METRICS}
     labels |= {f"success_rate_{r + 1}": f"Repeat {r + 1} (%)" for r in range(width)}
     episodes = int(results["episodes"].iloc[0])
+    beside = ("; below them the baselines on the same protocol (study seed), which have no "
+              "design point" if baselines is not None else "")
+    named = ", ".join(METRICS[m] for m in metrics)
     return Table("results", f"Success rate (%) of each trained agent in each of its {width} "
-                 f"evaluation repeats of {episodes} episodes, and their mean", frame[columns],
+                 f"evaluation repeats of {episodes} episodes, their mean and the Wilson 95% "
+                 f"interval of all its episodes" + (f", and the means of {named}" if metrics
+                                                    else "") + beside, frame[columns], labels)
+
+
+def trainer_results_table(results: pd.DataFrame, spec: StudySpec, responses: list[str]
+                          ) -> Table:
+    """results.csv of a ``trainer:`` study: one row per job (std_order, replicate) with its
+    factor levels and every response its function returned, in standard order."""
+    extra = [c for c in ("block", "center_point") if c in results.columns]
+    frame = results.sort_values(["std_order", "replicate"])[
+        ["std_order", "run_order", "replicate", "seed", *extra, *spec.factor_names, *responses]]
+    labels = {"std_order": "Std order", "run_order": "Run order", "replicate": "Replicate",
+              "seed": "Seed", "block": "Block", "center_point": "Center point"}
+    return Table("results", f"Responses of each job: one call of {spec.trainer} at the design "
+                 "point's factor levels with the job's seed", frame.reset_index(drop=True),
                  labels)
 
 

@@ -15,9 +15,13 @@ actual levels), set on the study's base config: column ``coded`` for the recomme
 other, and the same for agent k whatever N is. Each agent is a runner job in
 ``DIR/confirm/agent-<k>/`` (``best-<k>/`` for the best observed point;
 ``doe.run.worker.run_pack``): finished agents are reused, interrupted ones resume, and changed
-settings retrain. It is evaluated with the study's protocol (``eval`` of its config).
+settings retrain. Agents are trained by the study's trainer (``doe.run.trainer``): the built-in
+navigator is evaluated with the study's protocol (``eval`` of its config), a ``trainer:``
+function is called at the settings with the agent's seed.
 
-The verdicts (``doe.stats.verdict``) compare the agents with ``analysis/prediction.csv``.
+The verdicts (``doe.stats.verdict``) compare each agent's value of the study's response
+(``doe.run.study.study_response``: its mean over the agent's rows of results, as results.csv
+would hold them) with ``analysis/prediction.csv``, following the analysis goal.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from rich.console import Console
 from rich.live import Live
@@ -39,7 +44,7 @@ from doe.run.display import StudyProgress
 from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder, State, config_hash
 from doe.run.lock import study_lock
-from doe.run.study import ensure_analysis
+from doe.run.study import ensure_analysis, study_response
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Task, run_pack
 from doe.stats.dataset import read_csv
@@ -98,29 +103,44 @@ def confirmation_tasks(spec: StudySpec, folder: StudyFolder, levels: dict[str, f
     return tasks
 
 
-def confirm_table(tasks: list[Task], evals: list[pd.DataFrame], verdict: Verdict) -> pd.DataFrame:
-    """confirm.csv's rows of one point: a row per (agent, repeat), a row per agent (its mean;
-    the one-agent PI) and a row for the mean of the agents (the interval for a mean of N)."""
-    rows: list[dict[str, Any]] = []
+def confirm_table(tasks: list[Task], rows: list[list[dict[str, Any]]], verdict: Verdict,
+                  key_column: str) -> pd.DataFrame:
+    """confirm.csv's rows of one point: a row per (agent, evaluation repeat) when the trainer
+    gives a row per repeat (``key_column`` ``repeat``: the built-in navigator), a row per agent
+    (its mean; the one-agent PI) and a row for the mean of the agents (the interval for a mean of
+    N, and its t interval over the agents). The response's column is named after it."""
+    response, repeated = verdict.response, key_column == "repeat"
+    counts = [c for c in COUNTS if all(c in r for job in rows for r in job)]
+    out: list[dict[str, Any]] = []
     point = {"point": verdict.point, "goal": verdict.goal, "constant": verdict.constant}
-    for task, ev, inside in zip(tasks, evals, verdict.inside):
+    for task, job, value, inside in zip(tasks, rows, verdict.values, verdict.inside):
         agent = {**point, "agent": task.job["agent"], "seed": task.job["seed"]}
-        for r in ev.to_dict("records"):
-            rows.append({"row": "repeat", **agent, "repeat": r["repeat"],
-                         **{c: r[c] for c in COUNTS}, "success_rate": r["success_rate"]})
-        rows.append({"row": "agent", **agent, **{c: int(ev[c].sum()) for c in COUNTS},
-                     "success_rate": float(ev.success_rate.mean()),
-                     "predicted": verdict.predicted, "low": verdict.pi[0],
-                     "high": verdict.pi[1], "inside": inside})
-    totals = {c: int(sum(ev[c].sum() for ev in evals)) for c in COUNTS}
+        for r in job if repeated else ():
+            out.append({"row": "repeat", **agent, "repeat": r["repeat"],
+                        **{c: r[c] for c in counts}, response: r[response]})
+        out.append({"row": "agent", **agent, **{c: int(sum(r[c] for r in job)) for c in counts},
+                    response: value, "predicted": verdict.predicted, "low": verdict.pi[0],
+                    "high": verdict.pi[1], "inside": inside})
+    totals = {c: int(sum(r[c] for job in rows for r in job)) for c in counts}
     holds = verdict.holds
-    rows.append({"row": "mean", **point, **totals, "success_rate": verdict.mean,
-                 "predicted": verdict.predicted, "low": verdict.interval[0],
-                 "high": verdict.interval[1], "inside": math.nan if holds is None else holds})
-    columns = ["point", "row", "agent", "seed", "repeat", *COUNTS, "success_rate", "predicted",
-               "low", "high", "inside", "goal", "constant"]
-    return pd.DataFrame(rows, columns=columns).astype({"agent": "Int64", "seed": "Int64",
-                                                       "repeat": "Int64"})
+    out.append({"row": "mean", **point, **totals, response: verdict.mean,
+                "predicted": verdict.predicted, "low": verdict.interval[0],
+                "high": verdict.interval[1], "inside": math.nan if holds is None else holds,
+                "t_low": verdict.spread[0], "t_high": verdict.spread[1]})
+    columns = ["point", "row", "agent", "seed", *(["repeat"] if repeated else []), *counts,
+               response, "predicted", "low", "high", "inside", "t_low", "t_high", "goal",
+               "constant"]
+    types = {"agent": "Int64", "seed": "Int64", **({"repeat": "Int64"} if repeated else {})}
+    return pd.DataFrame(out, columns=columns).astype(types)
+
+
+def agent_value(rows: list[dict[str, Any]], response: str, job_id: str) -> float:
+    """A confirmation agent's value of ``response``: the mean over its rows of results (its
+    evaluation repeats; one row for a trainer function). InputError when it lacks the column."""
+    if not rows or any(response not in r for r in rows):
+        raise InputError(job_id, response, f"the response {response} among what its training "
+                         f"gave ({', '.join(rows[0]) if rows else 'nothing'})")
+    return float(np.mean([r[response] for r in rows]))
 
 
 @dataclass(frozen=True)
@@ -146,7 +166,8 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
     trainer = study_trainer(spec)
     with study_lock(folder.path) as started:
         ensure_analysis(spec, folder)
-        predictions = read_predictions(folder.analysis_dir / "prediction.csv")
+        response = study_response(spec, folder)
+        predictions = read_predictions(folder.analysis_dir / "prediction.csv", response)
         source = folder.analysis_dir / "recommended.csv"
         recommended = read_csv(source)
         points = {p: recommended_levels(spec, recommended, source, POINTS[p][0])
@@ -173,10 +194,11 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
         goal = spec.analysis_settings.goal
         verdicts, tables = [], []
         for p, ts in tasks.items():
-            evals = [pd.read_csv(folders[t.job_id].path / "eval.csv") for t in ts]
-            verdict = judge([float(ev.success_rate.mean()) for ev in evals], predictions[p], goal)
+            rows = [trainer.rows(folders[t.job_id]) for t in ts]
+            values = [agent_value(r, response, t.job_id) for r, t in zip(rows, ts)]
+            verdict = judge(values, predictions[p], goal)
             verdicts.append(verdict)
-            tables.append(confirm_table(ts, evals, verdict))
+            tables.append(confirm_table(ts, rows, verdict, trainer.key_column))
         table = pd.concat(tables, ignore_index=True)
         write_with(folder.confirm_file, lambda p: table.to_csv(p, index=False))
     return Confirmation(verdicts, table, folder.confirm_file, {})

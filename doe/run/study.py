@@ -19,7 +19,7 @@ from agent.train import LOG_FILE
 from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
-from doe.stats.dataset import Dataset, load_dataset
+from doe.stats.dataset import DEFAULT_RESPONSE, Dataset, load_dataset
 from navdoe.atomic import atomic_folder
 from navdoe.errors import InputError
 
@@ -79,6 +79,13 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | 
     response = response or options.response or first_response(spec, folder)
     data = load_dataset(folder.results_file, spec, factors, response)
     return write_analysis(data, options, target or folder.analysis_dir)
+
+
+def study_response(spec: StudySpec, folder: StudyFolder) -> str:
+    """The response the study analyses with its own settings: the spec's ``analysis.response``,
+    else (with a trainer) the first column its function returned, else success_rate."""
+    return (spec.analysis_settings.response or first_response(spec, folder)
+            or DEFAULT_RESPONSE)
 
 
 def first_response(spec: StudySpec, folder: StudyFolder) -> str | None:

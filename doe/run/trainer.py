@@ -190,11 +190,3 @@ def study_trainer(spec: StudySpec, check: bool = True) -> Trainer:
         raise InputError(spec.source, "trainer", str(err)) from None
     return FunctionTrainer(spec.trainer, folder, frozenset(RESERVED_COLUMNS | set(spec.factors)))
 
-
-def require_builtin(spec: StudySpec, command: str) -> None:
-    """Refuse ``command`` (InputError naming the spec's ``trainer``) for a study of its own
-    training: it measures the built-in navigator's success rate."""
-    if spec.trainer is not None:
-        raise InputError(spec.source, "trainer", f"a study of the built-in DQN navigator for "
-                         f"`{command}`, which measures its success rate (this study trains with "
-                         f"{spec.trainer}; its analysis/recommended.csv holds the settings)")

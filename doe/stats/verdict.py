@@ -1,11 +1,14 @@
-"""The verdict of a confirmation: agents' mean success rates against the model's prediction.
+"""The verdict of a confirmation: the confirmation runs' mean response against the prediction.
 
 The verdict compares with a row of ``analysis/prediction.csv`` (``doe.stats.prediction``): each
-agent (its mean over its evaluation repeats) against the prediction interval for one new agent,
-the mean of the N agents against the interval for a mean of N new agents. The confirmation
-holds when the mean lies inside its interval. There is no verdict without an interval (no error
-degrees of freedom) or when the study's response was constant (every run alike: the model
-predicts nothing a confirmation could test).
+run's value (a built-in agent: its mean success rate over its evaluation repeats; a ``trainer:``
+study: the response its function returned) against the prediction interval for one new run, the
+mean of the N runs against the interval for a mean of N new runs. The confirmation holds when
+the mean lies inside its interval; a mean outside is better or worse than predicted according to
+the analysis goal. The mean comes with its own t interval over the N confirmation seeds
+(``mean +- t(N - 1) s / sqrt(N)``, N >= 2). There is no verdict without a prediction interval
+(no error degrees of freedom) or when the study's response was constant (every run alike: the
+model predicts nothing a confirmation could test).
 """
 
 from __future__ import annotations
@@ -16,45 +19,56 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from doe.stats.dataset import DEFAULT_RESPONSE
 from doe.stats.prediction import RECOMMENDED, Prediction
 from navdoe.errors import InputError
 
 
-def read_predictions(path: Path) -> dict[str, Prediction]:
-    """The predictions of prediction.csv by point (InputError unless they predict success_rate,
-    which `doe confirm` measures)."""
+def read_predictions(path: Path, response: str = DEFAULT_RESPONSE) -> dict[str, Prediction]:
+    """The predictions of prediction.csv by point (InputError unless they predict ``response``,
+    the study's response, which `doe confirm` measures)."""
     predictions = Prediction.read_all(path)
-    response = next(iter(predictions.values())).response
-    if response != DEFAULT_RESPONSE:
-        raise InputError(path, "response", f"a prediction of {DEFAULT_RESPONSE}, which "
-                         f"`doe confirm` measures (got {response!r}; run `doe analyze` "
-                         "on the study folder without --response)")
+    predicted = next(iter(predictions.values())).response
+    if predicted != response:
+        raise InputError(path, "response", f"a prediction of {response}, which `doe confirm` "
+                         f"measures (got {predicted!r}; run `doe analyze` on the study folder "
+                         "without --response)")
     return predictions
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """Observed mean success rates (%) of the agents against the prediction."""
+    """The confirmation runs' values of the response against the prediction."""
 
-    rates: tuple[float, ...]
+    values: tuple[float, ...]
     predicted: float
     pi: tuple[float, float]
-    interval: tuple[float, float]  # for the mean of len(rates) agents
+    interval: tuple[float, float]  # for the mean of len(values) runs
     level: float
     point: str = RECOMMENDED
     constant: bool = False
     goal: str = "maximize"
+    response: str = DEFAULT_RESPONSE
 
     @property
     def mean(self) -> float:
-        return float(np.mean(self.rates))
+        return float(np.mean(self.values))
+
+    @property
+    def spread(self) -> tuple[float, float]:
+        """The t interval of the mean over the runs (NaN for fewer than 2)."""
+        n = len(self.values)
+        if n < 2:
+            return math.nan, math.nan
+        half = stats.t.ppf((1 + self.level) / 2, n - 1) * stats.sem(self.values)
+        return self.mean - half, self.mean + half
 
     @property
     def inside(self) -> list[bool]:
-        """Per agent: inside the one-agent PI."""
-        return [self.pi[0] <= r <= self.pi[1] for r in self.rates]
+        """Per run: inside the one-run PI."""
+        return [self.pi[0] <= v <= self.pi[1] for v in self.values]
 
     @property
     def holds(self) -> bool | None:
@@ -66,50 +80,56 @@ class Verdict:
 
     def message(self) -> str:
         """The verdict in plain words."""
-        n, pct = len(self.rates), f"{100 * self.level:g}%"
+        n, pct = len(self.values), f"{100 * self.level:g}%"
+        rate = self.response == DEFAULT_RESPONSE
+        what, unit, noun = ("success rate", "%", "agent") if rate else (self.response, "", "run")
+        nouns = f"{noun}{'s' * (n > 1)}"
         at = "recommended settings" if self.point == RECOMMENDED else f"{self.point} design point"
-        observed = (f"the mean success rate of the {n} confirmation agent{'s' * (n > 1)} at the "
-                    f"{at}, {self.mean:.4g}%,")
+        spread = "" if n < 2 else (f" ({pct} t interval over the {n} seeds "
+                                   f"[{self.spread[0]:.4g}, {self.spread[1]:.4g}])")
+        observed = (f"the mean {what} of the {n} confirmation {nouns} at the {at}, "
+                    f"{self.mean:.4g}{unit}{spread},")
         if self.constant:
             return (f"The confirmation cannot be judged: {observed} is to be compared with a study "
-                    f"whose response was {self.predicted:.4g}% in every run, so the model predicts "
-                    "nothing a confirmation could test (widen the factor ranges or change the "
-                    "base settings).")
+                    f"whose response was {self.predicted:.4g}{unit} in every run, so the model "
+                    "predicts nothing a confirmation could test (widen the factor ranges or "
+                    "change the base settings).")
         if self.holds is None:
             return (f"The confirmation cannot be judged: {observed} is to be compared with a "
-                    f"prediction of {self.predicted:.4g}%, but the model has no error degrees "
-                    "of freedom, so it gives no prediction interval.")
+                    f"prediction of {self.predicted:.4g}{unit}, but the model has no error "
+                    "degrees of freedom, so it gives no prediction interval.")
         low, high = self.interval
-        what = f"the {pct} prediction interval for a mean of {n} agents" if n > 1 else \
-            f"the {pct} prediction interval for one agent"
-        agents = (f" {sum(self.inside)} of {n} agents lie inside the {pct} prediction interval "
-                  f"for one agent, [{self.pi[0]:.4g}, {self.pi[1]:.4g}]." if n > 1 else "")
+        within = f"the {pct} prediction interval for a mean of {n} {nouns}" if n > 1 else \
+            f"the {pct} prediction interval for one {noun}"
+        each = (f" {sum(self.inside)} of {n} {nouns} lie inside the {pct} prediction interval "
+                f"for one {noun}, [{self.pi[0]:.4g}, {self.pi[1]:.4g}]." if n > 1 else "")
         if self.holds:
-            return (f"The confirmation holds: {observed} lies inside {what}, "
-                    f"[{low:.4g}, {high:.4g}] (predicted {self.predicted:.4g}%).{agents}")
+            return (f"The confirmation holds: {observed} lies inside {within}, "
+                    f"[{low:.4g}, {high:.4g}] (predicted {self.predicted:.4g}{unit}).{each}")
         side = "below" if self.mean < low else "above"
         better = (side == "above") == (self.goal == "maximize")
-        return (f"The confirmation does NOT hold: {observed} lies {side} {what}, "
-                f"[{low:.4g}, {high:.4g}] (predicted {self.predicted:.4g}%): the agents do "
+        return (f"The confirmation does NOT hold: {observed} lies {side} {within}, "
+                f"[{low:.4g}, {high:.4g}] (predicted {self.predicted:.4g}{unit}): the {nouns} do "
                 f"{'better' if better else 'worse'} than the model predicts at the {at} "
-                f"(goal: {self.goal}).{agents}")
+                f"(goal: {self.goal}).{each}")
 
 
-def judge(rates: list[float], prediction: Prediction, goal: str = "maximize") -> Verdict:
-    """The verdict on the agents' mean success rates (%)."""
-    return Verdict(tuple(float(r) for r in rates), prediction.fit, prediction.pi,
-                   prediction.mean_interval(len(rates)), prediction.level, prediction.point,
-                   prediction.constant, goal)
+def judge(values: list[float], prediction: Prediction, goal: str = "maximize") -> Verdict:
+    """The verdict on the confirmation runs' values of the predicted response."""
+    return Verdict(tuple(float(v) for v in values), prediction.fit, prediction.pi,
+                   prediction.mean_interval(len(values)), prediction.level, prediction.point,
+                   prediction.constant, goal, prediction.response)
 
 
-def verdict_of(table: pd.DataFrame, level: float) -> list[Verdict]:
-    """The verdicts a confirm.csv records, one per point it confirmed."""
+def verdict_of(table: pd.DataFrame, level: float, response: str = DEFAULT_RESPONSE
+               ) -> list[Verdict]:
+    """The verdicts a confirm.csv of ``response`` records, one per point it confirmed."""
     verdicts = []
     for point, rows in table.groupby("point", sort=False):
         agents, mean = rows[rows.row == "agent"], rows[rows.row == "mean"].iloc[0]
         first = agents.iloc[0]
-        verdicts.append(Verdict(tuple(agents.success_rate), float(mean.predicted),
+        verdicts.append(Verdict(tuple(agents[response]), float(mean.predicted),
                                 (float(first.low), float(first.high)),
                                 (float(mean.low), float(mean.high)), level, str(point),
-                                bool(mean.constant), str(mean.goal)))
+                                bool(mean.constant), str(mean.goal), response))
     return verdicts
