@@ -6,16 +6,18 @@ policies it wraps).
 """
 
 from nav.config import NavConfig
-from nav.navigator import Navigator, navigated
+from nav.navigator import MapNavigator, Navigator, navigated, square_extent
 from nav.occupancy import OccupancyMap
 from nav.planner import GridGraph, free_space_cost, shortest_path_length
 
 __all__ = [
     "GridGraph",
+    "MapNavigator",
     "NavConfig",
     "Navigator",
     "OccupancyMap",
     "free_space_cost",
     "navigated",
     "shortest_path_length",
+    "square_extent",
 ]

@@ -37,36 +37,42 @@ HYSTERESIS = 0.3  # a periodic replan changes route only for one this much cheap
 Policy = Callable[[np.ndarray, Any], np.ndarray]
 
 
-class Navigator:
-    """Wraps a local ``policy(obs, env) -> actions`` for the worlds of ``env`` (a
-    ``sim.BatchedNavEnv`` or ``sim.NavEnv``): the policy sees a waypoint in place of the goal.
+class MapNavigator:
+    """The navigator's core for N worlds, from arrays alone: the occupancy maps, plans and
+    waypoints over the grid ``extent`` ``(x0, y0, x1, y1)`` (m) toward ``goal`` (x, y), from
+    scans of ``beam_angles`` (any count and field of view) at odometry poses.
 
-    Attributes for pictures and checks (world index first): ``map.occupied`` (N, H * W),
-    ``path`` (N, P, 2) the planned paths (m), ``waypoint`` (N, 2), ``replans`` (N,) counts.
+    ``walls``: the extent is the arena, walled (the simulator); else its edge is unknown (a
+    robot: see :func:`square_extent`). ``first_episode_only``: worlds after their first episode
+    are left unplanned. Attributes for pictures and checks (world index first): ``map.occupied``
+    (N, H * W), ``path`` (N, P, 2) the planned paths (m), ``waypoint`` (N, 2), ``replans`` (N,)
+    counts; ``live`` (N,) the worlds planned at the last :meth:`update`.
     """
 
     def __init__(
-        self, policy: Policy, config: NavConfig, env: Any, first_episode_only: bool = False
+        self,
+        config: NavConfig,
+        num_worlds: int,
+        extent: tuple[float, float, float, float],
+        goal: tuple[float, float] | np.ndarray,
+        beam_angles: np.ndarray,
+        range_max: float,
+        robot_radius: float,
+        walls: bool = True,
+        first_episode_only: bool = False,
     ) -> None:
-        self.policy, self.config = policy, config
+        self.config = config
         self.first_episode_only = first_episode_only  # later episodes get the goal, unplanned
-        cfg, sc = env.config, env.scenario
+        x0, y0, x1, y1 = extent
         res = config.resolution
-        shape = (int(np.ceil(sc.height / res)), int(np.ceil(sc.width / res)))
-        self.graph = GridGraph(shape, res)
-        n = len(env.robot_pose)
-        self.map = OccupancyMap(
-            n,
-            self.graph,
-            beam_angles(cfg.lidar.n_beams),
-            cfg.lidar.range_max,
-            config.clear_range,
-        )
-        self.goal = np.asarray(sc.goal, dtype=np.float64)
+        shape = (int(np.ceil((y1 - y0) / res)), int(np.ceil((x1 - x0) / res)))
+        self.graph = GridGraph(shape, res, origin=(x0, y0))
+        n = num_worlds
+        self.map = OccupancyMap(n, self.graph, beam_angles, range_max, config.clear_range)
+        self.goal = np.asarray(goal, dtype=np.float64)
         self.goal_cell = int(self.graph.cells(self.goal[0], self.goal[1]))
-        self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
-        self.robot_radius = cfg.robot.radius
-        self.blocked_radius = cfg.robot.radius + res / 2  # a hit lies anywhere in its cell
+        self.robot_radius = robot_radius
+        self.blocked_radius = robot_radius + res / 2  # a hit lies anywhere in its cell
         self.max_cells = 2 * (shape[0] + shape[1])
         self.path = np.zeros((n, self.max_cells, 2))
         self._arc = np.zeros((n, self.max_cells))  # arc length along each path (m)
@@ -76,25 +82,38 @@ class Navigator:
         self.waypoint = np.zeros((n, 2))
         self.replans = np.zeros(n, dtype=np.int64)
         self._episodes = np.zeros(n, dtype=np.int64)  # episodes begun in each world
+        self.live = np.ones(n, dtype=bool)
         x, y = self.graph.centres(np.arange(self.graph.size))
-        self._border = np.minimum.reduce([x, y, sc.width - x, sc.height - y])  # arena walls
+        self._border = (  # distance to the arena walls
+            np.minimum.reduce([x - x0, y - y0, x1 - x, y1 - y])
+            if walls
+            else np.full(self.graph.size, np.inf)
+        )
         self._window = int(np.ceil(2 * config.lookahead / res)) + 2  # path points checked
 
-    def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
-        """Actions of the local policy for the observations with the goal replaced."""
-        return self.policy(self.rewrite(obs, env), env)
+    STATE = ("path", "waypoint", "replans", "_arc", "_open", "_progress", "_since", "_episodes")
 
-    def rewrite(self, obs: np.ndarray, env: Any) -> np.ndarray:
-        """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal
-        distance and bearing of each world replaced by those of its waypoint."""
-        pose, steps = env.robot_pose, env.episode_steps
-        fresh = steps == 0
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Copies of every array the navigator's next steps depend on (for a checkpoint)."""
+        return {"score": self.map.score.copy()} | {k: getattr(self, k).copy() for k in self.STATE}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore :meth:`get_state`'s arrays (of a navigator with the same settings)."""
+        self.map.score[...] = state["score"]
+        for k in self.STATE:
+            getattr(self, k)[...] = state[k]
+
+    def update(self, pose: np.ndarray, ranges: np.ndarray, fresh: np.ndarray) -> np.ndarray:
+        """Add the scans ``ranges`` (N, B) taken at ``pose`` (N, 3) to the maps (``fresh`` (N,):
+        the worlds whose episode begins, their maps forgotten first), replan the worlds whose
+        path is stale; the waypoints (N, 2) of the worlds :attr:`live` (the others' are stale)."""
         self._episodes += fresh
         if fresh.any():
             self.map.clear(np.flatnonzero(fresh))
         live = self._episodes <= 1 if self.first_episode_only else np.ones(len(pose), bool)
+        self.live = live
         idx = np.flatnonzero(live)
-        hit_pos, hit_cells = self.map.update(idx, pose[idx], env.ranges[idx])
+        hit_pos, hit_cells = self.map.update(idx, pose[idx], ranges[idx])
         hit_world = idx[hit_pos]
         self._since += 1
         urgent = fresh & live
@@ -106,13 +125,7 @@ class Navigator:
             replan = np.flatnonzero(urgent | periodic)
             self._plan(replan, pose, keep_cheap=periodic[replan])
         self._advance(idx, pose[idx])
-        out = obs.copy()
-        wx, wy = self.waypoint[idx, 0] - pose[idx, 0], self.waypoint[idx, 1] - pose[idx, 1]
-        bearing = np.arctan2(wy, wx) - pose[idx, 2]
-        b = self.n_beams
-        out[idx, b] = np.minimum(np.hypot(wx, wy) / self.goal_distance_max, 1.0)
-        out[idx, b + 1], out[idx, b + 2] = np.sin(bearing), np.cos(bearing)
-        return out
+        return self.waypoint
 
     def _cost(self, idx: np.ndarray) -> np.ndarray:
         """Cell costs (k, H * W) of worlds ``idx``: 1 in the open, rising by ``safety_cost``
@@ -203,6 +216,59 @@ class Navigator:
         target = self._arc[idx, self._progress[idx]] + self.config.lookahead
         k = np.minimum((self._arc[idx] < target[:, None]).sum(axis=1), self.max_cells - 1)
         self.waypoint[idx] = self.path[idx, k]
+
+
+def square_extent(
+    start: tuple[float, float], goal: tuple[float, float], margin: float
+) -> tuple[float, float, float, float]:
+    """The map extent ``(x0, y0, x1, y1)`` of a robot that knows no arena: the square around
+    the bounding box of ``start`` and ``goal``, ``margin`` metres beyond it on every side."""
+    (sx, sy), (gx, gy) = start, goal
+    half = 0.5 * max(abs(gx - sx), abs(gy - sy)) + margin
+    cx, cy = 0.5 * (sx + gx), 0.5 * (sy + gy)
+    return cx - half, cy - half, cx + half, cy + half
+
+
+class Navigator(MapNavigator):
+    """Wraps a local ``policy(obs, env) -> actions`` for the worlds of ``env`` (a
+    ``sim.BatchedNavEnv`` or ``sim.NavEnv``): the policy sees a waypoint in place of the goal.
+    The map spans the arena (its walls known); attributes as :class:`MapNavigator`'s."""
+
+    def __init__(
+        self, policy: Policy, config: NavConfig, env: Any, first_episode_only: bool = False
+    ) -> None:
+        cfg, sc = env.config, env.scenario
+        super().__init__(
+            config,
+            len(env.robot_pose),
+            (0.0, 0.0, sc.width, sc.height),
+            sc.goal,
+            beam_angles(cfg.lidar.n_beams),
+            cfg.lidar.range_max,
+            cfg.robot.radius,
+            walls=True,
+            first_episode_only=first_episode_only,
+        )
+        self.policy = policy
+        self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
+
+    def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """Actions of the local policy for the observations with the goal replaced."""
+        return self.policy(self.rewrite(obs, env), env)
+
+    def rewrite(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal
+        distance and bearing of each world replaced by those of its waypoint."""
+        pose = env.robot_pose
+        self.update(pose, env.ranges, env.episode_steps == 0)
+        idx = np.flatnonzero(self.live)
+        out = obs.copy()
+        wx, wy = self.waypoint[idx, 0] - pose[idx, 0], self.waypoint[idx, 1] - pose[idx, 1]
+        bearing = np.arctan2(wy, wx) - pose[idx, 2]
+        b = self.n_beams
+        out[idx, b] = np.minimum(np.hypot(wx, wy) / self.goal_distance_max, 1.0)
+        out[idx, b + 1], out[idx, b + 2] = np.sin(bearing), np.cos(bearing)
+        return out
 
 
 def navigated(

@@ -46,11 +46,12 @@ class OccupancyMap:
     def update(
         self, idx: np.ndarray, pose: np.ndarray, ranges: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Add one scan ``ranges`` (k, B) taken at ``pose`` (k, 3) to worlds ``idx`` (k,).
+        """Add one scan ``ranges`` (k, B: one per beam angle, any count and field of view;
+        ``inf`` for no return) taken at ``pose`` (k, 3) to worlds ``idx`` (k,).
 
         Returns the cells that became occupied: their worlds' positions in ``idx`` and flat cells.
         """
-        g, (h, w) = self.graph, self.graph.shape
+        g = self.graph
         x, y = pose[:, 0:1], pose[:, 1:2]
         angle = pose[:, 2:3] + self.beams
         c, s = np.cos(angle), np.sin(angle)
@@ -61,11 +62,11 @@ class OccupancyMap:
             reach = np.where(hit, r - g.cell, r)[..., None]
             t = self._ray
             fx, fy = x[..., None] + t * c[..., None], y[..., None] + t * s[..., None]
-            ok = (t < reach) & (fx >= 0) & (fy >= 0) & (fx < w * g.cell) & (fy < h * g.cell)
+            ok = (t < reach) & g.inside(fx, fy)
             at = np.broadcast_to(rows[..., None], ok.shape)[ok], g.cells(fx[ok], fy[ok])
             self.score[at] = np.maximum(self.score[at], MISS) - MISS
         hx, hy = x + r * c, y + r * s
-        hit &= (hx >= 0) & (hy >= 0) & (hx < w * g.cell) & (hy < h * g.cell)
+        hit &= g.inside(hx, hy)
         world, cells = rows[hit], g.cells(hx[hit], hy[hit])
         before = self.score[world, cells]
         self.score[world, cells] = np.minimum(before, MAX_SCORE - HIT) + HIT

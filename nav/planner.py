@@ -2,9 +2,11 @@
 that shape at once (:func:`nav.search.search_grids`).
 
 Cells are indexed row-major, row = y: cell ``(i, j)`` has its centre at
-``((j + 0.5) cell, (i + 0.5) cell)``. A cell's *cost* (k, H * W) multiplies the length of the
-edges at it (an edge costs its length times the mean of its two cells' costs); ``inf`` keeps a
-path out (scipy's Dijkstra never improves a distance through an infinite edge).
+``(x0 + (j + 0.5) cell, y0 + (i + 0.5) cell)``, the grid's ``origin`` ``(x0, y0)`` being
+``(0, 0)`` in the simulator's arenas and anywhere in a robot's odometry frame. A cell's
+*cost* (k, H * W) multiplies the length of the edges at it (an edge costs its length times the
+mean of its two cells' costs); ``inf`` keeps a path out (scipy's
+Dijkstra never improves a distance through an infinite edge).
 """
 
 from __future__ import annotations
@@ -21,12 +23,20 @@ KNIGHT = ((1, 2), (2, 1), (2, -1), (1, -2), (-1, -2), (-2, -1), (-2, 1), (-1, 2)
 
 class GridGraph:
     """The neighbour moves of an (H, W) grid of ``cell``-metre cells: 8 neighbours, or 16 with
-    the knight moves (paths within 2.7 % of the Euclidean length instead of 8.2 %)."""
+    the knight moves (paths within 2.7 % of the Euclidean length instead of 8.2 %); its lower
+    left corner lies at ``origin`` (m)."""
 
-    def __init__(self, shape: tuple[int, int], cell: float, neighbours: int = 8) -> None:
+    def __init__(
+        self,
+        shape: tuple[int, int],
+        cell: float,
+        neighbours: int = 8,
+        origin: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
         if neighbours not in (8, 16):
             raise ValueError(f"neighbours must be 8 or 16 (got {neighbours})")
         self.shape, self.cell = (int(shape[0]), int(shape[1])), float(cell)
+        self.origin = (float(origin[0]), float(origin[1]))
         moves = np.array(KING + (KNIGHT if neighbours == 16 else ()), dtype=np.int64)
         self.di, self.dj = moves[:, 0].copy(), moves[:, 1].copy()
         self.length = cell * np.hypot(self.di, self.dj)
@@ -38,15 +48,20 @@ class GridGraph:
 
     def cells(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Flat index of the cell holding each point (points outside go to the nearest cell)."""
-        h, w = self.shape
-        i = np.clip(np.floor(np.asarray(y) / self.cell).astype(np.intp), 0, h - 1)
-        j = np.clip(np.floor(np.asarray(x) / self.cell).astype(np.intp), 0, w - 1)
+        (h, w), (x0, y0) = self.shape, self.origin
+        i = np.clip(np.floor((np.asarray(y) - y0) / self.cell).astype(np.intp), 0, h - 1)
+        j = np.clip(np.floor((np.asarray(x) - x0) / self.cell).astype(np.intp), 0, w - 1)
         return i * w + j
+
+    def inside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Whether each point lies on the grid."""
+        (h, w), (x0, y0) = self.shape, self.origin
+        return (x >= x0) & (y >= y0) & (x < x0 + w * self.cell) & (y < y0 + h * self.cell)
 
     def centres(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x, y of the centres of flat cell indices."""
         i, j = np.divmod(cells, self.shape[1])
-        return (j + 0.5) * self.cell, (i + 0.5) * self.cell
+        return self.origin[0] + (j + 0.5) * self.cell, self.origin[1] + (i + 0.5) * self.cell
 
     def search(
         self,

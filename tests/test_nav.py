@@ -13,7 +13,15 @@ import sim
 from agent.baselines import DWA
 from agent.config import TrainConfig, resolve_config
 from agent.evaluate import eval_env_config, run_episodes, spl
-from nav import GridGraph, NavConfig, Navigator, OccupancyMap, shortest_path_length
+from nav import (
+    GridGraph,
+    MapNavigator,
+    NavConfig,
+    Navigator,
+    OccupancyMap,
+    shortest_path_length,
+    square_extent,
+)
 from nav.occupancy import MAX_SCORE, MISS
 from navdoe.errors import InputError
 from sim.scenario import parse_scenario
@@ -147,6 +155,68 @@ def test_occupancy_of_a_known_scan_matches_a_brute_force_ray_marcher():
     pos, new = grid.update(np.array([0]), pose, ranges[None])
     assert set(new.tolist()) == hits and set(np.flatnonzero(grid.occupied[0])) == hits
 
+
+
+def test_occupancy_on_a_shifted_grid_from_a_dense_partial_scan_matches_brute_force():
+    # a real scanner's layout: 270 samples over 270 degrees, on a grid whose origin is not (0, 0)
+    cell, shape, range_max, origin = 0.05, (50, 70), 3.5, (-2.3, 1.7)
+    graph = GridGraph(shape, cell, origin=origin)
+    beams = np.radians(np.arange(-135.0, 135.0, 1.0))
+    rng = np.random.default_rng(3)
+    ranges = np.where(rng.random(len(beams)) < 0.2, np.inf, rng.uniform(0.2, 3.0, len(beams)))
+    pose = np.array([[-0.6, 2.9, 0.7]])
+    grid = OccupancyMap(1, graph, beams, range_max, clear_range=0.0)
+    grid.update(np.array([0]), pose, ranges[None])
+    x, y, th = pose[0]
+    hx, hy = x + ranges * np.cos(th + beams), y + ranges * np.sin(th + beams)
+    i, j = np.floor((hy - origin[1]) / cell), np.floor((hx - origin[0]) / cell)
+    on = np.isfinite(ranges) & (i >= 0) & (i < shape[0]) & (j >= 0) & (j < shape[1])
+    expected = set((i[on] * shape[1] + j[on]).astype(int).tolist())
+    assert len(expected) > 100 and set(np.flatnonzero(grid.occupied[0]).tolist()) == expected
+
+
+def test_square_extent_holds_start_and_goal_with_the_margin():
+    x0, y0, x1, y1 = square_extent((1.0, -2.0), (4.0, 0.0), 0.5)
+    assert (x0, y0, x1, y1) == pytest.approx((0.5, -3.0, 4.5, 1.0))
+
+
+def recorded_steps(steps: int):
+    """Poses, scans and episode starts of 3 worlds of E2-2 driven by DWA for ``steps`` steps."""
+    config = TrainConfig()
+    env = sim.BatchedNavEnv("E2-2", num_envs=3, config=config.env, seed=4)
+    obs, _ = env.reset()
+    dwa, record = DWA(config.env), []
+    for _ in range(steps):
+        record.append((env.robot_pose.copy(), env.ranges.copy(), env.episode_steps == 0))
+        obs, *_ = env.step(dwa(obs))
+    return env, record
+
+
+def test_a_restored_navigator_steps_exactly_as_the_one_it_was_saved_from():
+    env, record = recorded_steps(50)
+    cfg, sc = env.config, env.scenario
+
+    def navigator():
+        return MapNavigator(
+            NavConfig(planner="map"), 3, (0.0, 0.0, sc.width, sc.height), sc.goal,
+            sim.lidar.beam_angles(cfg.lidar.n_beams), cfg.lidar.range_max, cfg.robot.radius,
+        )
+
+    def run(nav, steps):
+        return [(nav.update(*step).copy(), nav.map.score.copy()) for step in steps]
+
+    saved = navigator()
+    run(saved, record[:30])
+    state = saved.get_state()
+    ahead = run(saved, record[30:])
+    restored, unrestored = navigator(), navigator()
+    restored.set_state(state)
+    for (w, m), (w2, m2) in zip(ahead, run(restored, record[30:]), strict=True):
+        np.testing.assert_array_equal(w, w2)
+        np.testing.assert_array_equal(m, m2)
+    assert any(  # without the state the same steps give other maps: the state matters
+        not np.array_equal(m, m2) for (_, m), (_, m2) in zip(ahead, run(unrestored, record[30:]))
+    )
 
 def wall_env(gap_low: bool):
     """An open 3 x 2 m arena whose map gets a wall at x = 1.5 with gaps at y < 0.5, y > 1.5."""
