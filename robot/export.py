@@ -71,6 +71,7 @@ def metadata_from_config(
             "scenario": config.scenario.model_dump(mode="json"),
             "env": env.model_dump(mode="json"),
             "reward": config.reward.model_dump(mode="json"),
+            "nav": config.nav.model_dump(mode="json"),
         },
     )
 

@@ -9,7 +9,8 @@ Example (the default TurtleBot3 setup, abridged)::
      "limits": {"v_max": 0.22, "w_max": 2.84},                # TurtleBot3 Burger
      "control_period": 0.5, "goal_tolerance": 0.2, "robot_radius": 0.105,
      "network": {"layers": [27, 64, 64, 5], "activation": "relu"},
-     "training": {"seed": 0, "scenario": {...}, "env": {...}, "reward": {...}}}
+     "training": {"seed": 0, "scenario": {...}, "env": {...}, "reward": {...},
+                  "nav": {"planner": "none", ...}}}
 
 ``observation.layout`` describes ``sim.observation``'s layout in words; ``format`` and
 ``version`` name it, so that a robot running older code refuses a policy with another layout.

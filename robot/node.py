@@ -14,7 +14,11 @@ Parameters (``PARAMETERS``): ``policy`` (export folder; default: the folder abov
 ``goal_x``/``goal_y`` (m in the odometry frame; NaN: wait for ``/goal_pose``), the topics
 ``scan_topic``, ``odom_topic``, ``cmd_vel_topic``, ``goal_topic``, ``odom_frame``,
 ``sector_deg`` (angle pooled around each beam, 0: one scan sample), ``max_linear``/``max_angular``
-(lower the policy's limits; 0: the policy's) and ``stale_periods`` (default 2).
+(lower the policy's limits; 0: the policy's), ``stale_periods`` (default 2), ``planner``
+(``none`` | ``map``; empty: the policy's ``nav.planner``; ``map`` builds a map from /scan at the
+/odom poses and sends the policy waypoints: it needs the navdoe package on the robot, not just
+``runtime/``) and ``map_margin`` (m beyond the square around the start and the goal the map
+spans, default 2).
 
 rclpy is imported only in :func:`main`, so this module and its tests need no ROS.
 """
@@ -30,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from navdoe.errors import InputError
-from robot.decision import Decider
+from robot.decision import MAP_MARGIN, PLANNERS, Decider
 from robot.frames import point_from_pose_stamped, pose_from_odometry
 from robot.metadata import METADATA_FILE, PolicyMetadata
 from robot.numpy_policy import NumpyPolicy, load_export
@@ -50,6 +54,8 @@ PARAMETERS: dict[str, Any] = {
     "max_linear": 0.0,
     "max_angular": 0.0,
     "stale_periods": 2.0,
+    "planner": "",
+    "map_margin": MAP_MARGIN,
 }
 SOURCE = "node parameters"
 
@@ -70,6 +76,8 @@ class NodeSettings:
     v_max: float | None
     w_max: float | None
     stale_periods: float
+    planner: str | None = None
+    map_margin: float = MAP_MARGIN
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> NodeSettings:
@@ -93,6 +101,12 @@ class NodeSettings:
             raise InputError(
                 SOURCE, "stale_periods", f"a positive number (got {p['stale_periods']!r})"
             )
+        if p["planner"] not in ("", *PLANNERS):
+            raise InputError(
+                SOURCE, "planner", f"one of {', '.join(PLANNERS)}, or empty (got {p['planner']!r})"
+            )
+        if not _number(p, "map_margin") > 0:
+            raise InputError(SOURCE, "map_margin", f"a positive number (got {p['map_margin']!r})")
         return cls(
             policy=Path(p["policy"]) if p["policy"] else default_policy_folder(),
             goal=None if math.isnan(gx) else (gx, gy),
@@ -105,12 +119,22 @@ class NodeSettings:
             v_max=float(p["max_linear"]) or None,
             w_max=float(p["max_angular"]) or None,
             stale_periods=float(p["stale_periods"]),
+            planner=p["planner"] or None,
+            map_margin=float(p["map_margin"]),
         )
 
     def decider(self, policy: NumpyPolicy, meta: PolicyMetadata) -> Decider:
         """The Decider these settings configure."""
         return Decider(
-            policy, meta, self.goal, self.sector, self.v_max, self.w_max, self.stale_periods
+            policy,
+            meta,
+            self.goal,
+            self.sector,
+            self.v_max,
+            self.w_max,
+            self.stale_periods,
+            self.planner,
+            self.map_margin,
         )
 
 

@@ -13,6 +13,11 @@ used. Where the bag has a ``/cmd_vel`` (Twist or TwistStamped), each scan is com
 command nearest to it in time: both twists are mapped to the nearest action of the policy's
 table (speeds scaled by the velocity limits; a zero twist is a stop unless the table has one),
 and the agreement is the share of scans whose two actions are the same.
+
+With the map planner (``planner="map"``, or a policy trained with ``nav.planner: map``) the
+Decider builds its map from the scans at the odometry poses and the policy follows waypoints
+(the rows get ``waypoint_x``, ``waypoint_y``); ``map_png`` draws the map it built, the odometry
+trajectory, the last plan and the goal.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from rosbags.interfaces import Connection
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 from robot import bags
-from robot.decision import STOP, Decider, Decision
+from robot.decision import MAP_MARGIN, PLANNERS, STOP, Decider, Decision
 from robot.export import load_policy_folder
 from robot.frames import point_from_pose_stamped, pose_from_odometry
 from robot.metadata import PolicyMetadata
@@ -63,7 +68,8 @@ class Agreement:
 @dataclass(frozen=True)
 class ReplayResult:
     """One row per scan (``time`` s, ``action``, ``v``, ``w``, ``reason`` and, with recorded
-    commands, ``recorded_v``, ``recorded_w``, ``agree``), the topics used and the agreement."""
+    commands, ``recorded_v``, ``recorded_w``, ``agree``; with the map planner ``waypoint_x``,
+    ``waypoint_y``), the topics used, the agreement and the map planner's navigator."""
 
     rows: pd.DataFrame
     scan_topic: str
@@ -71,6 +77,7 @@ class ReplayResult:
     cmd_topic: str | None
     agreement: Agreement | None
     skipped_topics: tuple[str, ...] = ()  # topics left out of the bag copy (unknown types)
+    navigator: Any = None  # the map planner's nav.navigator.MapNavigator, at the end
 
 
 def nearest_action(twists: np.ndarray, meta: PolicyMetadata) -> np.ndarray:
@@ -97,14 +104,27 @@ def replay(
     write_bag: str | Path | None = None,
     storage: str = "mcap",
     progress: ProgressFn | None = None,
+    planner: str | None = None,
+    map_margin: float = MAP_MARGIN,
+    map_png: str | Path | None = None,
 ) -> ReplayResult:
     """Replay ``bag`` through the policy; write ``out_csv`` and, with ``write_bag``, a ROS 2 copy
-    of the bag whose ``/cmd_vel`` is the policy's (the recorded one as ``/cmd_vel_recorded``)."""
+    of the bag whose ``/cmd_vel`` is the policy's (the recorded one as ``/cmd_vel_recorded``).
+    ``planner`` (``none`` | ``map``; default the policy's ``nav.planner``), ``map_margin`` (m)
+    and ``map_png``: see the module docstring."""
+    if planner is not None and planner not in PLANNERS:
+        raise InputError("--planner", None, f"one of {', '.join(PLANNERS)} (got {planner!r})")
+    if not map_margin > 0:
+        raise InputError("--map-margin", None, f"a positive distance in m (got {map_margin})")
     if write_bag is not None:
         bags.check_new_bag(write_bag, "--write-bag")
         bags.check_storage(storage)
     policy, meta = load_policy_folder(policy_path)
-    decider = Decider(policy, meta, goal, sector)
+    decider = Decider(policy, meta, goal, sector, planner=planner, map_margin=map_margin)
+    if map_png is not None and decider.planner != "map":
+        raise InputError(
+            "--map-png", None, "the map planner: --planner map, or a policy trained with it"
+        )
     with bags.open_bag(bag) as reader:
         scan_conns, odom_conns, cmd_conns, goal_conns = _pick_topics(
             reader, bag, goal is None, scan_topic, odom_topic, cmd_topic
@@ -130,12 +150,38 @@ def replay(
             conns[0].topic if conns else None for conns in (scan_conns, odom_conns, cmd_conns)
         ]
         result = _result(np.array(stamps, dtype=np.int64), decisions, cmds, meta, *topics)
+        if decider.planner == "map":
+            waypoints = np.array([d.waypoint or (np.nan, np.nan) for d in decisions]).reshape(-1, 2)
+            result.rows["waypoint_x"], result.rows["waypoint_y"] = waypoints.T
         write_with(out_csv, lambda p: result.rows.to_csv(p, index=False))
+        if map_png is not None:
+            _map_png(map_png, decider, odom, bag)
+        result = dataclasses.replace(result, navigator=decider.navigator)
         if write_bag is not None:
             policy_cmds = [(s, d.v, d.w) for s, d in zip(stamps, decisions)]
             skipped = _write_policy_bag(reader, write_bag, storage, policy_cmds, topics[2])
             result = dataclasses.replace(result, skipped_topics=tuple(skipped))
     return result
+
+
+def _map_png(path: str | Path, decider: Decider, odom: Series | None, bag: str | Path) -> None:
+    """Draw the map the Decider built (see :func:`sim.render.odometry_map_png`)."""
+    from sim.render import odometry_map_png
+
+    nav = decider.navigator
+    if nav is None:
+        raise InputError(bag, "scan", "at least one scan the policy acted on, to build a map")
+    poses = np.array(odom[1]) if odom is not None else np.array([ORIGIN])
+    odometry_map_png(
+        path,
+        nav.map.occupied[0].reshape(nav.graph.shape),
+        nav.graph.cell,
+        nav.graph.origin,
+        poses[:, :2],
+        nav.path[0],
+        decider.goal,
+        f"{Path(bag).name}: map built from the scans at the odometry poses, last plan",
+    )
 
 
 def _pick_topics(

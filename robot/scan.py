@@ -83,14 +83,25 @@ def beam_ranges(scan: Scan, beam_angles: np.ndarray, sector: float | None = None
 
     ``sector``: the angular width (rad) pooled around each beam; default ``|angle_increment|``.
     """
+    width = abs(scan.angle_increment) if sector is None else sector
+    beams = tuple(float(a) for a in beam_angles)
+    inside = sector_mask(scan.angle_min, scan.angle_increment, len(scan.ranges), width, beams)
+    return np.where(inside, sample_ranges(scan)[None, :], np.inf).min(axis=1)
+
+
+def sample_ranges(scan: Scan) -> np.ndarray:
+    """Range (m) of every sample of the scan, ``inf`` where it is not valid (the rule of the
+    module docstring): the full-resolution scan, as the occupancy map takes it."""
     r = scan.ranges
     valid = np.isfinite(r) & (r > 0) & (r >= scan.range_min) & (r <= scan.range_max)
     values = np.where(valid, r, np.inf)
     values[r == -np.inf] = scan.range_min
-    width = abs(scan.angle_increment) if sector is None else sector
-    beams = tuple(float(a) for a in beam_angles)
-    inside = sector_mask(scan.angle_min, scan.angle_increment, len(r), width, beams)
-    return np.where(inside, values[None, :], np.inf).min(axis=1)
+    return values
+
+
+def sample_angles(angle_min: float, angle_increment: float, n: int) -> np.ndarray:
+    """Direction (rad, from straight ahead) of each of the ``n`` samples of a scan."""
+    return angle_min + angle_increment * np.arange(n)
 
 
 @functools.lru_cache(maxsize=16)
@@ -99,7 +110,7 @@ def sector_mask(
 ) -> np.ndarray:
     """(n_beams, n) whether sample i lies in the sector of beam k (cached: a sensor's layout
     rarely changes from one scan to the next)."""
-    angles = angle_min + angle_increment * np.arange(n)
+    angles = sample_angles(angle_min, angle_increment, n)
     offset = np.abs(wrap_angle(angles[None, :] - np.asarray(beam_angles)[:, None]))
     mask = offset <= 0.5 * width + ANGLE_TOLERANCE
     mask.flags.writeable = False

@@ -219,12 +219,7 @@ def navigation_png(
     (T, 2) it followed, its ``trajectory`` (T, 2) and, if it ``collided``, where."""
     fig, ax = _figure(scenario)
     draw(ax, scenario, None, [trajectory])
-    h, w = occupied.shape
-    cmap = np.zeros((h, w, 4))
-    cmap[occupied] = (0.8, 0.1, 0.1, 0.45)
-    ax.imshow(cmap, origin="lower", extent=(0, w * cell, 0, h * cell), zorder=3,
-              interpolation="nearest")
-    ax.plot(plan[:, 0], plan[:, 1], color=GOAL, lw=1.5, ls="--", zorder=6, label="last plan")
+    _draw_plan(ax, occupied, cell, (0.0, 0.0), plan)
     ax.scatter(waypoints[:, 0], waypoints[:, 1], s=6, color="#7048e8", zorder=6,
                label="waypoints")
     if collided:
@@ -236,3 +231,49 @@ def navigation_png(
     ax.set_title(title or f"{scenario.name}: map built online, plan and waypoints", fontsize=10)
     fig.tight_layout()
     write_with(path, lambda tmp: fig.savefig(tmp, format="png"))
+
+
+def odometry_map_png(
+    path: str | Path,
+    occupied: np.ndarray,
+    cell: float,
+    origin: tuple[float, float],
+    trajectory: np.ndarray,
+    plan: np.ndarray,
+    goal: tuple[float, float],
+    title: str,
+) -> None:
+    """Write a PNG of a map a robot built where no arena is known (a replayed bag): the occupied
+    cells (``occupied`` (H, W) of ``cell`` metres, lower left corner at ``origin``), the
+    odometry ``trajectory`` (T, 2), the last ``plan`` (P, 2) and the ``goal``."""
+    h, w = occupied.shape
+    fig = Figure(figsize=(7.0, 7.0 * h / w + 0.4), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    _draw_plan(ax, occupied, cell, origin, plan)
+    ax.plot(trajectory[:, 0], trajectory[:, 1], color=ROBOT, lw=1.2, zorder=4, label="odometry")
+    ax.plot(*trajectory[0], marker="o", ms=6, color=ROBOT, zorder=6)
+    ax.plot(*goal, marker="*", ms=14, color=GOAL, zorder=6, ls="", label="goal")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    ax.set_xlim(origin[0], origin[0] + w * cell)
+    ax.set_ylim(origin[1], origin[1] + h * cell)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, odometry frame)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    write_with(path, lambda tmp: fig.savefig(tmp, format="png"))
+
+
+def _draw_plan(
+    ax: Axes, occupied: np.ndarray, cell: float, origin: tuple[float, float], plan: np.ndarray
+) -> None:
+    """The occupied cells of a map (``occupied`` (H, W), lower left corner at ``origin``) and
+    the last planned path ``plan`` (P, 2)."""
+    h, w = occupied.shape
+    cmap = np.zeros((h, w, 4))
+    cmap[occupied] = (0.8, 0.1, 0.1, 0.45)
+    x0, y0 = origin
+    ax.imshow(cmap, origin="lower", extent=(x0, x0 + w * cell, y0, y0 + h * cell), zorder=3,
+              interpolation="nearest")
+    ax.plot(plan[:, 0], plan[:, 1], color=GOAL, lw=1.5, ls="--", zorder=6, label="last plan")

@@ -374,3 +374,73 @@ def test_record_refuses_bad_input_and_writes_nothing(root, recorded, tmp_path):
     with pytest.raises(InputError, match="mcap, sqlite3"):
         record(root / "seeker", tmp_path / "y", storage="zip")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(root, tmp_path):
+    from PIL import Image
+
+    bag, goal = BAGS / "neato_drive_square", (1.0, 0.0)
+    out = replay(
+        bag, root / "seeker", tmp_path / "map.csv", goal=goal, planner="map",
+        map_png=tmp_path / "map.png",
+    )
+    rows = out.rows
+    acted = rows.reason == "policy"
+    assert acted.sum() > 100
+    raw = read_bag(bag, ("/scan", "/odom"))
+    odom_t = np.array([t for t, _ in raw["/odom"]])
+    poses = np.array([
+        (m.pose.pose.position.x, m.pose.pose.position.y,
+         2 * math.atan2(m.pose.pose.orientation.z, m.pose.pose.orientation.w))
+        for _, m in raw["/odom"]
+    ])
+    # brute force: every valid return within the policy's 3.5 m, at the latest odometry pose,
+    # of the scans the policy acted on, in the cells of the map's grid
+    nav = out.navigator
+    (x0, y0), cell, (h, w) = nav.graph.origin, nav.graph.cell, nav.graph.shape
+    endpoint_cells, latest = set(), []
+    for (t, m), used in zip(raw["/scan"], acted, strict=True):
+        pose = poses[np.flatnonzero(odom_t <= t).max()]
+        latest.append(pose)
+        if not used:
+            continue
+        r = np.asarray(m.ranges, dtype=np.float64)
+        a = m.angle_min + m.angle_increment * np.arange(len(r)) + pose[2]
+        ok = np.isfinite(r) & (r >= 0.02) & (r < 3.5)
+        i = np.floor((pose[1] + r[ok] * np.sin(a[ok]) - y0) / cell).astype(int)
+        j = np.floor((pose[0] + r[ok] * np.cos(a[ok]) - x0) / cell).astype(int)
+        inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
+        endpoint_cells |= set((i[inside] * w + j[inside]).tolist())
+    occupied = set(np.flatnonzero(nav.map.occupied[0]).tolist())
+    assert len(occupied) > 200 and occupied <= endpoint_cells  # only returns mark a cell
+    assert len(occupied) > 0.5 * len(endpoint_cells)  # most stay: the room is static
+    # the policy (it turns toward the goal it sees) followed waypoints, not the goal
+    pose = np.array(latest)[acted]
+    wx, wy = rows.waypoint_x[acted].to_numpy(), rows.waypoint_y[acted].to_numpy()
+    # a waypoint lies lookahead (0.4 m) along the path from the path point nearest the robot,
+    # and the robot within lookahead of its path (else it replans from where it stands)
+    assert np.hypot(wx - pose[:, 0], wy - pose[:, 1]).max() <= 2 * 0.4 + cell
+    assert (np.hypot(wx - goal[0], wy - goal[1]) > 0.2).mean() > 0.5
+
+    def seeker(tx, ty):
+        bearing = np.arctan2(ty - pose[:, 1], tx - pose[:, 0]) - pose[:, 2]
+        return np.argmax(np.cos(bearing[:, None] - np.array(TURNS) * 0.5), axis=1)
+
+    np.testing.assert_array_equal(rows.action[acted], seeker(wx, wy))
+    assert (seeker(*goal) != rows.action[acted].to_numpy()).any()
+    with Image.open(tmp_path / "map.png") as image:
+        pixels = np.asarray(image.convert("RGB")).astype(int)
+    assert image.format == "PNG"
+    red = (pixels[..., 0] > 200) & (pixels[..., 1] < 180) & (pixels[..., 2] < 180)
+    assert red.sum() > 1000  # the occupied cells are drawn
+
+
+def test_replay_refuses_a_bad_planner_with_one_message(root, tmp_path):
+    bag, out = BAGS / "neato_drive_square", tmp_path / "out.csv"
+    res = doe("replay", bag, "--policy", root / "seeker", "--out", out, "--goal", "1,0",
+              "--planner", "astar")
+    assert res.returncode == 2 and "--planner" in res.stderr and "none, map" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    with pytest.raises(InputError, match="--map-png"):
+        replay(bag, root / "seeker", out, goal=(1.0, 0.0), map_png=tmp_path / "map.png")
+    assert list(tmp_path.iterdir()) == []

@@ -152,6 +152,9 @@ def test_node_parameters(tmp_path):
     decider = s.decider(goal_seeker(meta), meta)
     assert decider.goal == (1.5, -0.5) and decider.v_max == 0.1 and decider.stale_after == 1.0
     assert set(PARAMETERS) >= {"policy", "goal_x", "goal_y", "scan_topic", "odom_topic"}
+    assert decider.planner == "none"
+    mapped = NodeSettings.from_parameters({"policy": str(tmp_path), "planner": "map"})
+    assert mapped.decider(goal_seeker(meta), meta).planner == "map"
 
 
 @pytest.mark.parametrize(
@@ -163,6 +166,8 @@ def test_node_parameters(tmp_path):
         ({"stale_periods": 0.0}, "stale_periods"),
         ({"max_linear": "fast"}, "max_linear"),
         ({"goal": 1.0}, "goal"),
+        ({"planner": "astar"}, "planner"),
+        ({"map_margin": 0.0}, "map_margin"),
     ],
 )
 def test_bad_node_parameters_name_the_parameter(values, key, tmp_path):
@@ -181,3 +186,40 @@ def test_the_node_needs_ros():
             main([])
     else:
         pytest.skip("rclpy is installed: the node would start")
+
+
+def test_the_planner_comes_from_the_training_config_unless_given():
+    meta = metadata(training={"nav": {"planner": "map", "lookahead": 0.3}})
+    assert Decider(goal_seeker(meta), meta).planner == "map"
+    assert Decider(goal_seeker(meta), meta, planner="none").planner == "none"
+    assert Decider(goal_seeker(metadata()), metadata()).planner == "none"
+    with pytest.raises(ValueError, match="none, map"):
+        Decider(goal_seeker(meta), meta, planner="astar")
+
+
+def test_the_map_planner_sends_the_policy_around_a_wall_it_sees():
+    # a wall across the way at x = 1 from y = -0.6 to 0.6 in a 720-sample scan; goal behind it
+    angles = np.arange(720) * (2 * math.pi / 720) - math.pi
+    hit = np.abs(np.tan(angles)) <= 0.6
+    ranges = np.where(hit & (np.cos(angles) > 0), 1.0 / np.cos(angles), np.inf)
+    scan = Scan(ranges, -math.pi, 2 * math.pi / 720, 0.12, 3.5)
+    meta = metadata(training={"nav": {"planner": "map"}})
+    d = Decider(goal_seeker(meta), meta, (2.0, 0.0))
+    d.on_scan(scan, 0.0)
+    d.on_odometry((0.0, 0.0, 0.0), 0.0)
+    decision = d.decide(0.0)
+    wx, wy = decision.waypoint
+    # the waypoint lies about lookahead (0.4 m) along a path that turns off the straight line
+    assert 0.3 <= math.hypot(wx, wy) <= 0.55 and abs(wy) > 0.1
+    distance, bearing = math.hypot(wx, wy), math.atan2(wy, wx)
+    np.testing.assert_allclose(
+        decision.observation[24:], [distance / 6.0, math.sin(bearing), math.cos(bearing)]
+    )
+    assert decision.action != 2  # not straight ahead at the goal
+    nav = d.navigator
+    a, r = angles[np.isfinite(ranges)], ranges[np.isfinite(ranges)]
+    cells = nav.graph.cells(np.cos(a) * r, np.sin(a) * r)
+    assert set(np.flatnonzero(nav.map.occupied[0])) == set(cells.tolist())
+    # the map spans the square around start and goal, 2 m beyond
+    assert nav.graph.origin == pytest.approx((-2.0, -3.0))
+    assert nav.graph.shape == (60, 60)

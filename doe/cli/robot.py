@@ -108,6 +108,21 @@ def replay_command(
         None, "--write-bag", help="Also write a ROS 2 copy of the bag with the policy's /cmd_vel."
     ),
     storage: str = typer.Option("mcap", "--storage", help=STORAGE_HELP + " (--write-bag)"),
+    planner: str = typer.Option(
+        None,
+        "--planner",
+        help="none | map: build a map from the scans at the odometry poses and send the policy "
+        "waypoints along the path planned over it (default: the policy's nav.planner).",
+    ),
+    map_margin: float = typer.Option(
+        None,
+        "--map-margin",
+        help="The map spans the square around the start and the goal, this far (m) beyond "
+        "(default 2).",
+    ),
+    map_png: Path = typer.Option(
+        None, "--map-png", help="Draw the map built, the odometry, the last plan (map planner)."
+    ),
 ) -> None:
     """Run a policy on every LaserScan of a bag; compare with the recorded /cmd_vel."""
     from robot.replay import replay
@@ -126,6 +141,9 @@ def replay_command(
             write_bag,
             storage,
             rich_progress(progress),
+            planner,
+            map_png=map_png,
+            **({} if map_margin is None else {"map_margin": map_margin}),
         )
     stops = int((res.rows.action < 0).sum())
     console.print(
@@ -141,6 +159,8 @@ def replay_command(
             else ""
         )
         console.print(f"wrote {write_bag}{left}")
+    if map_png is not None:
+        console.print(f"wrote {map_png}")
 
 
 @robot_app.command("node")
