@@ -15,6 +15,10 @@ shorter way, obstacles seen farther ahead may block this one).
 The periodic replan keeps the current path unless the new one is cheaper by ``HYSTERESIS`` on
 the new map (two routes of about the same cost would otherwise take turns as the robot moves
 between them).
+
+:class:`MapNavigator` does all this from arrays (poses, scans of any beam layout, a grid over any
+extent): the robot (:mod:`robot.decision`) drives it from /scan and /odom; :class:`Navigator` is
+it on a simulator env's arena, around a local policy.
 """
 
 from __future__ import annotations

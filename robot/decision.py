@@ -78,10 +78,18 @@ class Decider:
             raise ValueError(
                 f"policy layers {policy.sizes} differ from the metadata's {meta.layers}"
             )
-        self.nav_settings = dict(meta.training.get("nav") or {})
-        self.planner = planner or self.nav_settings.get("planner", "none")
+        settings = dict(meta.training.get("nav") or {})
+        self.planner = planner or settings.get("planner", "none")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {', '.join(PLANNERS)} (got {planner!r})")
+        if self.planner == "map":
+            try:
+                from nav.config import NavConfig
+            except ImportError as err:
+                raise ImportError(
+                    f"the map planner needs the navdoe package (nav/) installed ({err})"
+                ) from err
+            self.nav_config = NavConfig.model_validate({**settings, "planner": "map"})
         self.map_margin = map_margin
         self.navigator: Any = None  # the MapNavigator of the current goal, once there is one
         self._navigator_key: tuple[Any, ...] | None = None
@@ -143,12 +151,10 @@ class Decider:
         key = (goal, scan.angle_min, scan.angle_increment, len(scan.ranges))
         fresh = key != self._navigator_key
         if fresh:
-            from nav.config import NavConfig
             from nav.navigator import MapNavigator, square_extent
 
-            config = NavConfig.model_validate({**self.nav_settings, "planner": "map"})
             self.navigator = MapNavigator(
-                config,
+                self.nav_config,
                 1,
                 square_extent(pose[:2], goal, self.map_margin),
                 goal,

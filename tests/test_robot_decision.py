@@ -190,7 +190,8 @@ def test_the_node_needs_ros():
 
 def test_the_planner_comes_from_the_training_config_unless_given():
     meta = metadata(training={"nav": {"planner": "map", "lookahead": 0.3}})
-    assert Decider(goal_seeker(meta), meta).planner == "map"
+    mapped = Decider(goal_seeker(meta), meta)
+    assert mapped.planner == "map" and mapped.nav_config.lookahead == 0.3
     assert Decider(goal_seeker(meta), meta, planner="none").planner == "none"
     assert Decider(goal_seeker(metadata()), metadata()).planner == "none"
     with pytest.raises(ValueError, match="none, map"):
