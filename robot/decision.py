@@ -59,7 +59,9 @@ class Decider:
     where these are lower. ``sector`` (rad) is the angular width pooled around each beam
     (:func:`robot.scan.beam_ranges`). Times are in seconds on any one clock. ``planner``:
     ``"none"`` or ``"map"`` (default: the policy's training config's ``nav.planner``, ``"none"``
-    if it has none); its other ``nav`` settings configure the map.
+    if it has none); its other ``nav`` settings configure the map. ``scan_yaw`` (rad): the
+    scanner's x axis, counterclockwise from the robot's straight ahead (a scanner mounted
+    backwards: pi), for the policy's beams and the map alike.
     """
 
     def __init__(
@@ -73,6 +75,7 @@ class Decider:
         stale_periods: float = 2.0,
         planner: str | None = None,
         map_margin: float = MAP_MARGIN,
+        scan_yaw: float = 0.0,
     ) -> None:
         if policy.sizes != meta.layers:
             raise ValueError(
@@ -98,7 +101,8 @@ class Decider:
         self.w_max = meta.w_max if w_max is None else min(meta.w_max, w_max)
         self.stale_after = stale_periods * meta.control_period
         self.goal = goal
-        self._beam_angles = np.asarray(meta.beam_angles, dtype=np.float64)
+        self.scan_yaw = scan_yaw
+        self._beam_angles = np.asarray(meta.beam_angles, dtype=np.float64) - scan_yaw
         self._scan: tuple[Scan, float] | None = None
         self._pose: tuple[Pose, float] | None = None
 
@@ -158,7 +162,7 @@ class Decider:
                 1,
                 square_extent(pose[:2], goal, self.map_margin),
                 goal,
-                sample_angles(*key[1:]),
+                sample_angles(*key[1:]) + self.scan_yaw,
                 self.meta.range_max,
                 self.meta.robot_radius,
                 walls=False,

@@ -17,8 +17,9 @@ Parameters (``PARAMETERS``): ``policy`` (export folder; default: the folder abov
 (lower the policy's limits; 0: the policy's), ``stale_periods`` (default 2), ``planner``
 (``none`` | ``map``; empty: the policy's ``nav.planner``; ``map`` builds a map from /scan at the
 /odom poses and sends the policy waypoints: it needs the navdoe package on the robot, not just
-``runtime/``) and ``map_margin`` (m beyond the square around the start and the goal the map
-spans, default 2).
+``runtime/``), ``map_margin`` (m beyond the square around the start and the goal the map
+spans, default 2) and ``scan_yaw_deg`` (the scanner's x axis from the robot's straight ahead,
+180 for one mounted backwards; default 0).
 
 rclpy is imported only in :func:`main`, so this module and its tests need no ROS.
 """
@@ -56,6 +57,7 @@ PARAMETERS: dict[str, Any] = {
     "stale_periods": 2.0,
     "planner": "",
     "map_margin": MAP_MARGIN,
+    "scan_yaw_deg": 0.0,
 }
 SOURCE = "node parameters"
 
@@ -78,6 +80,7 @@ class NodeSettings:
     stale_periods: float
     planner: str | None = None
     map_margin: float = MAP_MARGIN
+    scan_yaw: float = 0.0
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> NodeSettings:
@@ -105,6 +108,8 @@ class NodeSettings:
             raise InputError(
                 SOURCE, "planner", f"one of {', '.join(PLANNERS)}, or empty (got {p['planner']!r})"
             )
+        if not math.isfinite(_number(p, "scan_yaw_deg")):
+            raise InputError(SOURCE, "scan_yaw_deg", f"a finite angle (got {p['scan_yaw_deg']!r})")
         if not _number(p, "map_margin") > 0:
             raise InputError(SOURCE, "map_margin", f"a positive number (got {p['map_margin']!r})")
         return cls(
@@ -121,6 +126,7 @@ class NodeSettings:
             stale_periods=float(p["stale_periods"]),
             planner=p["planner"] or None,
             map_margin=float(p["map_margin"]),
+            scan_yaw=math.radians(_number(p, "scan_yaw_deg")),
         )
 
     def decider(self, policy: NumpyPolicy, meta: PolicyMetadata) -> Decider:
@@ -135,6 +141,7 @@ class NodeSettings:
             self.stale_periods,
             self.planner,
             self.map_margin,
+            self.scan_yaw,
         )
 
 

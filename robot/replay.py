@@ -107,11 +107,13 @@ def replay(
     planner: str | None = None,
     map_margin: float = MAP_MARGIN,
     map_png: str | Path | None = None,
+    scan_yaw: float = 0.0,
 ) -> ReplayResult:
     """Replay ``bag`` through the policy; write ``out_csv`` and, with ``write_bag``, a ROS 2 copy
     of the bag whose ``/cmd_vel`` is the policy's (the recorded one as ``/cmd_vel_recorded``).
     ``planner`` (``none`` | ``map``; default the policy's ``nav.planner``), ``map_margin`` (m)
-    and ``map_png``: see the module docstring."""
+    and ``map_png``: see the module docstring; ``scan_yaw`` (rad): the scanner's mounting (see
+    :class:`~robot.decision.Decider`)."""
     if planner is not None and planner not in PLANNERS:
         raise InputError("--planner", None, f"one of {', '.join(PLANNERS)} (got {planner!r})")
     if not map_margin > 0:
@@ -120,7 +122,9 @@ def replay(
         bags.check_new_bag(write_bag, "--write-bag")
         bags.check_storage(storage)
     policy, meta = load_policy_folder(policy_path)
-    decider = Decider(policy, meta, goal, sector, planner=planner, map_margin=map_margin)
+    decider = Decider(
+        policy, meta, goal, sector, planner=planner, map_margin=map_margin, scan_yaw=scan_yaw
+    )
     if map_png is not None and decider.planner != "map":
         raise InputError(
             "--map-png", None, "the map planner: --planner map, or a policy trained with it"

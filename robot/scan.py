@@ -18,7 +18,8 @@ sample in its sector reads ``inf``, no return (so does a beam outside a limited 
   closer than range_min) reads ``range_min``. Everything else (``+inf``: no return, NaN, 0: the
   "invalid" many drivers report, readings outside the limits) is no return.
 
-The sensor is assumed at the robot's centre with its x axis straight ahead, as in the simulator.
+The sensor is assumed at the robot's centre with its x axis straight ahead, as in the simulator;
+one turned by ``yaw`` (``Decider(scan_yaw=...)``) gets ``beam_angles - yaw``.
 """
 
 from __future__ import annotations

@@ -379,10 +379,11 @@ def test_record_refuses_bad_input_and_writes_nothing(root, recorded, tmp_path):
 def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(root, tmp_path):
     from PIL import Image
 
+    # the bag's /tf_static mounts its base_laser_link turned by 180 degrees on base_link
     bag, goal = BAGS / "neato_drive_square", (1.0, 0.0)
     out = replay(
         bag, root / "seeker", tmp_path / "map.csv", goal=goal, planner="map",
-        map_png=tmp_path / "map.png",
+        map_png=tmp_path / "map.png", scan_yaw=math.pi,
     )
     rows = out.rows
     acted = rows.reason == "policy"
@@ -405,14 +406,14 @@ def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(
         if not used:
             continue
         r = np.asarray(m.ranges, dtype=np.float64)
-        a = m.angle_min + m.angle_increment * np.arange(len(r)) + pose[2]
+        a = m.angle_min + m.angle_increment * np.arange(len(r)) + pose[2] + math.pi
         ok = np.isfinite(r) & (r >= 0.02) & (r < 3.5)
         i = np.floor((pose[1] + r[ok] * np.sin(a[ok]) - y0) / cell).astype(int)
         j = np.floor((pose[0] + r[ok] * np.cos(a[ok]) - x0) / cell).astype(int)
         inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
         endpoint_cells |= set((i[inside] * w + j[inside]).tolist())
     occupied = set(np.flatnonzero(nav.map.occupied[0]).tolist())
-    assert len(occupied) > 200 and occupied <= endpoint_cells  # only returns mark a cell
+    assert len(occupied) > 80 and occupied <= endpoint_cells  # only returns mark a cell
     assert len(occupied) > 0.5 * len(endpoint_cells)  # most stay: the room is static
     # the policy (it turns toward the goal it sees) followed waypoints, not the goal
     pose = np.array(latest)[acted]

@@ -153,8 +153,10 @@ def test_node_parameters(tmp_path):
     assert decider.goal == (1.5, -0.5) and decider.v_max == 0.1 and decider.stale_after == 1.0
     assert set(PARAMETERS) >= {"policy", "goal_x", "goal_y", "scan_topic", "odom_topic"}
     assert decider.planner == "none"
-    mapped = NodeSettings.from_parameters({"policy": str(tmp_path), "planner": "map"})
-    assert mapped.decider(goal_seeker(meta), meta).planner == "map"
+    mapped = NodeSettings.from_parameters(
+        {"policy": str(tmp_path), "planner": "map", "scan_yaw_deg": 180.0}
+    ).decider(goal_seeker(meta), meta)
+    assert mapped.planner == "map" and mapped.scan_yaw == pytest.approx(math.pi)
 
 
 @pytest.mark.parametrize(
@@ -168,6 +170,7 @@ def test_node_parameters(tmp_path):
         ({"goal": 1.0}, "goal"),
         ({"planner": "astar"}, "planner"),
         ({"map_margin": 0.0}, "map_margin"),
+        ({"scan_yaw_deg": math.inf}, "scan_yaw_deg"),
     ],
 )
 def test_bad_node_parameters_name_the_parameter(values, key, tmp_path):
@@ -198,16 +201,36 @@ def test_the_planner_comes_from_the_training_config_unless_given():
         Decider(goal_seeker(meta), meta, planner="astar")
 
 
-def test_the_map_planner_sends_the_policy_around_a_wall_it_sees():
-    # a wall across the way at x = 1 from y = -0.6 to 0.6 in a 720-sample scan; goal behind it
+def wall_decider(scan_yaw: float = 0.0) -> tuple[Decider, np.ndarray, np.ndarray]:
+    """A Decider at the origin facing a wall across the way at x = 1 from y = -0.6 to 0.6 (a
+    720-sample scan from a scanner turned by ``scan_yaw``), the goal (2, 0) behind it; the
+    scan's angles in the robot's frame and its ranges."""
     angles = np.arange(720) * (2 * math.pi / 720) - math.pi
     hit = np.abs(np.tan(angles)) <= 0.6
     ranges = np.where(hit & (np.cos(angles) > 0), 1.0 / np.cos(angles), np.inf)
-    scan = Scan(ranges, -math.pi, 2 * math.pi / 720, 0.12, 3.5)
+    scan = Scan(ranges, -math.pi - scan_yaw, 2 * math.pi / 720, 0.12, 3.5)
     meta = metadata(training={"nav": {"planner": "map"}})
-    d = Decider(goal_seeker(meta), meta, (2.0, 0.0))
+    d = Decider(goal_seeker(meta), meta, (2.0, 0.0), scan_yaw=scan_yaw)
     d.on_scan(scan, 0.0)
     d.on_odometry((0.0, 0.0, 0.0), 0.0)
+    return d, angles, ranges
+
+
+def test_a_scanner_mounted_backwards_gives_the_same_decision_and_map():
+    ahead, behind = wall_decider()[0], wall_decider(math.pi)[0]
+    a, b = ahead.decide(0.0), behind.decide(0.0)
+    assert a.action == b.action and a.waypoint == pytest.approx(b.waypoint, abs=1e-9)
+    np.testing.assert_allclose(a.observation, b.observation, atol=1e-9)
+    np.testing.assert_array_equal(ahead.navigator.map.score, behind.navigator.map.score)
+    # unturned, the backwards scanner sees the wall behind: no detour
+    wrong = Decider(behind.policy, behind.meta, (2.0, 0.0))
+    wrong.on_scan(behind._scan[0], 0.0)
+    wrong.on_odometry((0.0, 0.0, 0.0), 0.0)
+    assert wrong.decide(0.0).action != a.action
+
+
+def test_the_map_planner_sends_the_policy_around_a_wall_it_sees():
+    d, angles, ranges = wall_decider()
     decision = d.decide(0.0)
     wx, wy = decision.waypoint
     # the waypoint lies about lookahead (0.4 m) along a path that turns off the straight line

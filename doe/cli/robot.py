@@ -123,6 +123,12 @@ def replay_command(
     map_png: Path = typer.Option(
         None, "--map-png", help="Draw the map built, the odometry, the last plan (map planner)."
     ),
+    scan_yaw: float = typer.Option(
+        0.0,
+        "--scan-yaw",
+        help="Degrees from the robot's straight ahead to the scanner's x axis (180: mounted "
+        "backwards, as the base_laser_link of the Neato bag's /tf_static).",
+    ),
 ) -> None:
     """Run a policy on every LaserScan of a bag; compare with the recorded /cmd_vel."""
     from robot.replay import replay
@@ -143,6 +149,7 @@ def replay_command(
             rich_progress(progress),
             planner,
             map_png=map_png,
+            scan_yaw=math.radians(scan_yaw),
             **({} if map_margin is None else {"map_margin": map_margin}),
         )
     stops = int((res.rows.action < 0).sum())
