@@ -152,6 +152,11 @@ def test_node_parameters(tmp_path):
     decider = s.decider(goal_seeker(meta), meta)
     assert decider.goal == (1.5, -0.5) and decider.v_max == 0.1 and decider.stale_after == 1.0
     assert set(PARAMETERS) >= {"policy", "goal_x", "goal_y", "scan_topic", "odom_topic"}
+    assert decider.planner == "none"
+    mapped = NodeSettings.from_parameters(
+        {"policy": str(tmp_path), "planner": "map", "scan_yaw_deg": 180.0}
+    ).decider(goal_seeker(meta), meta)
+    assert mapped.planner == "map" and mapped.scan_yaw == pytest.approx(math.pi)
 
 
 @pytest.mark.parametrize(
@@ -163,6 +168,9 @@ def test_node_parameters(tmp_path):
         ({"stale_periods": 0.0}, "stale_periods"),
         ({"max_linear": "fast"}, "max_linear"),
         ({"goal": 1.0}, "goal"),
+        ({"planner": "astar"}, "planner"),
+        ({"map_margin": 0.0}, "map_margin"),
+        ({"scan_yaw_deg": math.inf}, "scan_yaw_deg"),
     ],
 )
 def test_bad_node_parameters_name_the_parameter(values, key, tmp_path):
@@ -181,3 +189,61 @@ def test_the_node_needs_ros():
             main([])
     else:
         pytest.skip("rclpy is installed: the node would start")
+
+
+def test_the_planner_comes_from_the_training_config_unless_given():
+    meta = metadata(training={"nav": {"planner": "map", "lookahead": 0.3}})
+    mapped = Decider(goal_seeker(meta), meta)
+    assert mapped.planner == "map" and mapped.nav_config.lookahead == 0.3
+    assert Decider(goal_seeker(meta), meta, planner="none").planner == "none"
+    assert Decider(goal_seeker(metadata()), metadata()).planner == "none"
+    with pytest.raises(ValueError, match="none, map"):
+        Decider(goal_seeker(meta), meta, planner="astar")
+
+
+def wall_decider(scan_yaw: float = 0.0) -> tuple[Decider, np.ndarray, np.ndarray]:
+    """A Decider at the origin facing a wall across the way at x = 1 from y = -0.6 to 0.6 (a
+    720-sample scan from a scanner turned by ``scan_yaw``), the goal (2, 0) behind it; the
+    scan's angles in the robot's frame and its ranges."""
+    angles = np.arange(720) * (2 * math.pi / 720) - math.pi
+    hit = np.abs(np.tan(angles)) <= 0.6
+    ranges = np.where(hit & (np.cos(angles) > 0), 1.0 / np.cos(angles), np.inf)
+    scan = Scan(ranges, -math.pi - scan_yaw, 2 * math.pi / 720, 0.12, 3.5)
+    meta = metadata(training={"nav": {"planner": "map"}})
+    d = Decider(goal_seeker(meta), meta, (2.0, 0.0), scan_yaw=scan_yaw)
+    d.on_scan(scan, 0.0)
+    d.on_odometry((0.0, 0.0, 0.0), 0.0)
+    return d, angles, ranges
+
+
+def test_a_scanner_mounted_backwards_gives_the_same_decision_and_map():
+    ahead, behind = wall_decider()[0], wall_decider(math.pi)[0]
+    a, b = ahead.decide(0.0), behind.decide(0.0)
+    assert a.action == b.action and a.waypoint == pytest.approx(b.waypoint, abs=1e-9)
+    np.testing.assert_allclose(a.observation, b.observation, atol=1e-9)
+    np.testing.assert_array_equal(ahead.navigator.map.score, behind.navigator.map.score)
+    # unturned, the backwards scanner sees the wall behind: no detour
+    wrong = Decider(behind.policy, behind.meta, (2.0, 0.0))
+    wrong.on_scan(behind._scan[0], 0.0)
+    wrong.on_odometry((0.0, 0.0, 0.0), 0.0)
+    assert wrong.decide(0.0).action != a.action
+
+
+def test_the_map_planner_sends_the_policy_around_a_wall_it_sees():
+    d, angles, ranges = wall_decider()
+    decision = d.decide(0.0)
+    wx, wy = decision.waypoint
+    # the waypoint lies about lookahead (0.4 m) along a path that turns off the straight line
+    assert 0.3 <= math.hypot(wx, wy) <= 0.55 and abs(wy) > 0.1
+    distance, bearing = math.hypot(wx, wy), math.atan2(wy, wx)
+    np.testing.assert_allclose(
+        decision.observation[24:], [distance / 6.0, math.sin(bearing), math.cos(bearing)]
+    )
+    assert decision.action != 2  # not straight ahead at the goal
+    nav = d.navigator
+    a, r = angles[np.isfinite(ranges)], ranges[np.isfinite(ranges)]
+    cells = nav.graph.cells(np.cos(a) * r, np.sin(a) * r)
+    assert set(np.flatnonzero(nav.map.occupied[0])) == set(cells.tolist())
+    # the map spans the square around start and goal, 2 m beyond
+    assert nav.graph.origin == pytest.approx((-2.0, -3.0))
+    assert nav.graph.shape == (60, 60)
