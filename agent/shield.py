@@ -29,16 +29,20 @@ class ArcCheck:
         self.end_theta = inc[-1].turn
         self.beams = beam_angles(config.lidar.n_beams)
 
-    def clearance(self, obs: np.ndarray) -> np.ndarray:
+    def clearance(self, obs: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray:
         """(N, A): the least distance (m) from each action's arc to a scan point, less the
-        robot's radius (beams that return nothing are no points)."""
+        robot's radius (beams that return nothing are no points); with ``actions`` (N,), (N,)
+        for those actions alone."""
         cfg = self.config
         ranges = obs[:, : cfg.lidar.n_beams].astype(np.float64) * cfg.lidar.range_max
         hit = ranges < cfg.lidar.range_max * 0.999
         px = np.where(hit, ranges * np.cos(self.beams), 1e3)[:, None, None, :]
         py = np.where(hit, ranges * np.sin(self.beams), 1e3)[:, None, None, :]
-        dist = np.hypot(self.arc_x[None, :, :, None] - px, self.arc_y[None, :, :, None] - py)
-        return dist.min(-1).min(-1) - cfg.robot.radius
+        ax, ay = self.arc_x[None], self.arc_y[None]  # (1, A, K)
+        if actions is not None:
+            ax, ay = self.arc_x[actions, None], self.arc_y[actions, None]  # (N, 1, K)
+        dist = np.hypot(ax[..., None] - px, ay[..., None] - py).min(-1).min(-1)
+        return dist - cfg.robot.radius if actions is None else dist[:, 0] - cfg.robot.radius
 
 
 def best_admissible(scores: np.ndarray, clearance: np.ndarray, margin: float) -> np.ndarray:
@@ -58,5 +62,11 @@ class Shield:
         self.arcs = ArcCheck(config, horizon, samples)
 
     def choose(self, scores: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """Actions (N,): the policy's best admissible action for each row of ``scores``."""
-        return best_admissible(scores, self.arcs.clearance(obs), SHIELD_MARGIN)
+        """Actions (N,): the policy's best admissible action for each row of ``scores`` (the
+        other actions are checked only where the best one is not admissible)."""
+        best = scores.argmax(-1)
+        vetoed = np.flatnonzero(self.arcs.clearance(obs, best) <= SHIELD_MARGIN)
+        if len(vetoed):
+            clearance = self.arcs.clearance(obs[vetoed])
+            best[vetoed] = best_admissible(scores[vetoed], clearance, SHIELD_MARGIN)
+        return best

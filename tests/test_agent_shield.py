@@ -27,6 +27,9 @@ def test_straight_arcs_clear_a_point_ahead_by_hand():
     radius = CONFIG.robot.radius
     np.testing.assert_allclose(clearance[0, STRAIGHT_SLOW], 0.4 - 0.11 - radius, atol=1e-6)
     np.testing.assert_allclose(clearance[0, STRAIGHT_FAST], 0.4 - 0.22 - radius, atol=1e-6)
+    actions = np.array([STRAIGHT_SLOW])  # the arcs of given actions alone: the same figures
+    one = ArcCheck(CONFIG, 1.0, 4).clearance(obs_with_point_ahead(0.4), actions)
+    assert one.shape == (1,) and one[0] == clearance[0, STRAIGHT_SLOW]
     # a point that returns nothing (beam at range_max) is no obstacle
     far = ArcCheck(CONFIG, 1.0, 4).clearance(np.ones((1, CONFIG.lidar.n_beams + 3), np.float32))
     assert (far > 100).all()
