@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import torch
@@ -168,6 +169,14 @@ def test_rollout_draws_trajectories(trained, doe_here, tmp_path):
     assert code == 0 and "success in" in stdout, err
     code, _, err = doe_here("rollout", out, "--out", tmp_path / "roll.jpg")
     assert code == 2 and "--out" in err and not (tmp_path / "roll.jpg").exists()
+    # under the map planner, the map the first episode built is drawn beside the trajectories
+    code, stdout, err = doe_here("rollout", "dwa", "--scenario", "E1-2", "--out",
+                                 tmp_path / "maze.png", "--set", "nav.planner=map")
+    assert code == 0 and "maze_map.png" in stdout, err
+    with Image.open(tmp_path / "maze_map.png") as im:
+        pixels = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
+    map_red = (np.abs(pixels - [234, 154, 154]).sum(axis=1) < 40).mean()  # occupied cells
+    assert map_red > 0.01
 
 
 def test_evaluate_a_trained_policy_on_another_scenario(trained, doe_here, tmp_path):

@@ -167,11 +167,13 @@ def rollout_command(
     seed: int | None = typer.Option(None, "--seed", help="Seed of the drawn episodes "
                                     "(default: the config's seed)."),
 ) -> None:
-    """Roll a trained policy (or a planner) out on a scenario and draw its trajectories."""
+    """Roll a trained policy (or a planner) out on a scenario and draw its trajectories; under
+    the map planner (`--set nav.planner=map`) also the map its first episode built, beside
+    --out as NAME_map.png."""
     from agent.baselines import BASELINES
     from agent.evaluate import agent_policy
     from agent.policy import load_policy
-    from agent.rollout import draw_rollouts, rollout
+    from agent.rollout import draw_rollouts, navigation_rollout, rollout
 
     if out.suffix.lower() != ".png":
         raise InputError("--out", None, f"a file name ending in .png (got {str(out)!r})")
@@ -187,8 +189,13 @@ def rollout_command(
     recorded = rollout(act, config, scenario, episodes)
     gif_path = out.with_suffix(".gif") if gif else None
     draw_rollouts(recorded, scenario, out, gif_path, title=f"{scenario}: {policy}")
+    written = [str(p) for p in (out, gif_path) if p is not None]
+    if config.nav.planner != "none":
+        map_png = out.with_name(f"{out.stem}_map.png")
+        navigation_rollout(act, config, scenario, map_png, title=f"{scenario}: {policy}, map")
+        written.append(str(map_png))
     outcomes = ", ".join(f"{e.outcome} in {len(e.rewards)} steps" for e in recorded)
-    Console().print(f"wrote {out}{f' and {gif_path}' if gif_path else ''}: {outcomes}")
+    Console().print(f"wrote {' and '.join(written)}: {outcomes}")
 
 
 def register(app: typer.Typer) -> None:
