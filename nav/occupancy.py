@@ -5,11 +5,15 @@ beam passing through a cell (up to ``clear_range``) takes ``MISS`` off, within [
 a cell is occupied while its score is positive. A wall hit again and again stays, a grazing beam
 does not erase it, and a moving obstacle's trail clears once the robot has seen through it a
 few times. Unknown space is free. Cells are those of :class:`nav.planner.GridGraph`.
+A scan changes each cell once at most: the cells its beams pass are cleared, then the cells its
+returns fall in are marked (the scan update is compiled with numba: the navigator makes one per
+world and step).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from nav.planner import GridGraph
 
@@ -51,25 +55,92 @@ class OccupancyMap:
 
         Returns the cells that became occupied: their worlds' positions in ``idx`` and flat cells.
         """
-        g = self.graph
-        x, y = pose[:, 0:1], pose[:, 1:2]
+        g, (h, w) = self.graph, self.graph.shape
+        idx = np.asarray(idx, dtype=np.int64)
         angle = pose[:, 2:3] + self.beams
-        c, s = np.cos(angle), np.sin(angle)
-        r = np.asarray(ranges, dtype=np.float64)
-        hit = r < self.range_max
-        rows = np.broadcast_to(np.asarray(idx)[:, None], r.shape)
-        if len(self._ray):  # free along each beam, up to one cell short of its return
-            reach = np.where(hit, r - g.cell, r)[..., None]
-            t = self._ray
-            fx, fy = x[..., None] + t * c[..., None], y[..., None] + t * s[..., None]
-            ok = (t < reach) & g.inside(fx, fy)
-            at = np.broadcast_to(rows[..., None], ok.shape)[ok], g.cells(fx[ok], fy[ok])
-            self.score[at] = np.maximum(self.score[at], MISS) - MISS
-        hx, hy = x + r * c, y + r * s
-        hit &= g.inside(hx, hy)
-        world, cells = rows[hit], g.cells(hx[hit], hy[hit])
-        before = self.score[world, cells]
-        self.score[world, cells] = np.minimum(before, MAX_SCORE - HIT) + HIT
-        new = before == 0
-        pos = np.broadcast_to(np.arange(len(idx))[:, None], r.shape)[hit]
-        return pos[new], cells[new]
+        r = np.ascontiguousarray(ranges, dtype=np.float64)
+        pos = np.empty(r.size, dtype=np.int64)
+        cells = np.empty(r.size, dtype=np.int64)
+        count = _scan_update(
+            self.score, idx, np.ascontiguousarray(pose[:, 0]), np.ascontiguousarray(pose[:, 1]),
+            np.cos(angle), np.sin(angle), r, self._ray, self.range_max, g.cell, g.origin[0],
+            g.origin[1], h, w, pos, cells,
+        )  # fmt: skip
+        return pos[:count], cells[:count]
+
+
+@njit(cache=True, nogil=True)
+def _cell(dx: float, dy: float, cell: float, height: int, width: int) -> int:
+    """The flat cell at (``dx``, ``dy``) from the grid's corner, as GridGraph.cells clips it."""
+    i = min(max(int(np.floor(dy / cell)), 0), height - 1)
+    return i * width + min(max(int(np.floor(dx / cell)), 0), width - 1)
+
+
+@njit(cache=True, nogil=True)
+def _scan_update(
+    score: np.ndarray,
+    idx: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    cos: np.ndarray,
+    sin: np.ndarray,
+    ranges: np.ndarray,
+    ray: np.ndarray,
+    range_max: float,
+    cell: float,
+    x0: float,
+    y0: float,
+    height: int,
+    width: int,
+    new_pos: np.ndarray,
+    new_cells: np.ndarray,
+) -> int:
+    """One scan per world ``idx[g]`` from (``x[g]``, ``y[g]``) along beams (``cos``, ``sin``)
+    (k, B) with ``ranges``: clear the cells at the ``ray`` distances short of each return (one
+    cell short) or of its range, then mark the cells of the returns. Writes the cells that became
+    occupied into ``new_pos`` (position in ``idx``) and ``new_cells``; returns their count."""
+    k, beams = ranges.shape
+    seen = np.zeros(height * width, dtype=np.bool_)
+    touched = np.empty(beams * max(len(ray), 1), dtype=np.int64)
+    count = 0
+    for g in range(k):
+        row = score[idx[g]]
+        n = 0
+        for b in range(beams):
+            r = ranges[g, b]
+            reach = r - cell if r < range_max else r
+            for t in ray:
+                if not t < reach:
+                    break
+                fx, fy = x[g] + t * cos[g, b], y[g] + t * sin[g, b]
+                if fx >= x0 and fy >= y0 and fx < x0 + width * cell and fy < y0 + height * cell:
+                    v = _cell(fx - x0, fy - y0, cell, height, width)
+                    if not seen[v]:
+                        seen[v] = True
+                        touched[n] = v
+                        n += 1
+        for q in range(n):
+            v = touched[q]
+            seen[v] = False
+            row[v] = max(row[v], MISS) - MISS
+        n = 0
+        for b in range(beams):
+            r = ranges[g, b]
+            if not r < range_max:
+                continue
+            hx, hy = x[g] + r * cos[g, b], y[g] + r * sin[g, b]
+            if hx >= x0 and hy >= y0 and hx < x0 + width * cell and hy < y0 + height * cell:
+                v = _cell(hx - x0, hy - y0, cell, height, width)
+                if not seen[v]:
+                    seen[v] = True
+                    touched[n] = v
+                    n += 1
+        for q in range(n):
+            v = touched[q]
+            seen[v] = False
+            if row[v] == 0:
+                new_pos[count] = g
+                new_cells[count] = v
+                count += 1
+            row[v] = min(row[v], MAX_SCORE - HIT) + HIT
+    return count
