@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+OCTILE = np.sqrt(2.0) - 1.0  # a diagonal step is this much longer than a straight one
+
 
 @njit(cache=True, nogil=True)
 def _push(key: np.ndarray, node: np.ndarray, size: int, k: float, v: int) -> int:
@@ -68,13 +70,15 @@ def search_grids(
     Moves are the offsets (``di``, ``dj``) of lengths ``length``; a move costs its length times
     the mean of its cells' costs (an ``inf`` cell is never entered). Cells farther than
     ``limits[g]`` stay ``inf``. Where ``targets[g] >= 0`` the search is an A* toward that cell
-    (Euclidean heuristic times the grid's least cost) and stops once it is settled: the target's
-    cost and the cells of the path from it are exact, other cells an upper bound or ``inf``.
+    (octile distance, or Euclidean with more than 8 moves, times the grid's least cost) and
+    stops once the target is settled: the target's cost and the cells of the path from it are
+    exact, other cells an upper bound or ``inf``.
     """
     k, n = cost.shape
     height = n // width
-    key = np.empty(8 * n + 1)
-    node = np.empty(8 * n + 1, dtype=np.int64)
+    king = len(di) == 8  # the 8 neighbours only: the octile distance is a lower bound
+    key = np.empty(len(di) * n + 1)  # a cell is pushed at most once per neighbour
+    node = np.empty(len(di) * n + 1, dtype=np.int64)
     closed = np.zeros(n, dtype=np.bool_)
     for g in range(k):
         c, d, p = cost[g], dist[g], nxt[g]
@@ -112,7 +116,11 @@ def search_grids(
                 if nd < d[v] and nd <= limit:
                     d[v] = nd
                     p[v] = u
-                    h = scale * np.hypot(vi - ti, vj - tj) if target >= 0 else 0.0
+                    h = 0.0
+                    if target >= 0:
+                        a, b = abs(vi - ti), abs(vj - tj)
+                        # octile distance on 8-neighbour grids; Euclidean with knight moves
+                        h = scale * (max(a, b) + OCTILE * min(a, b) if king else np.hypot(a, b))
                     size = _push(key, node, size, nd + h, v)
 
 

@@ -36,8 +36,13 @@ OPEN = {
 }
 
 
-def dijkstra_reference(cost: np.ndarray, goal: int, shape: tuple[int, int], cell: float):
-    """Textbook Dijkstra with a heap over the 8-neighbour grid: edge = length x mean cost."""
+KING_MOVES = [(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+KNIGHT_MOVES = [(a * p, b * q) for a, b in ((1, 2), (2, 1)) for p in (-1, 1) for q in (-1, 1)]
+
+
+def dijkstra_reference(cost: np.ndarray, goal: int, shape: tuple[int, int], cell: float,
+                       moves=KING_MOVES):
+    """Textbook Dijkstra with a heap over the grid's moves: edge = length x mean cost."""
     h, w = shape
     dist = np.full(h * w, np.inf)
     dist[goal] = 0.0
@@ -47,14 +52,13 @@ def dijkstra_reference(cost: np.ndarray, goal: int, shape: tuple[int, int], cell
         if d > dist[u]:
             continue
         i, j = divmod(u, w)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                if (di or dj) and 0 <= i + di < h and 0 <= j + dj < w:
-                    v = (i + di) * w + j + dj
-                    nd = d + cell * np.hypot(di, dj) * 0.5 * (cost[u] + cost[v])
-                    if nd < dist[v]:
-                        dist[v] = nd
-                        heapq.heappush(heap, (nd, v))
+        for di, dj in moves:
+            if 0 <= i + di < h and 0 <= j + dj < w:
+                v = (i + di) * w + j + dj
+                nd = d + cell * np.hypot(di, dj) * 0.5 * (cost[u] + cost[v])
+                if nd < dist[v]:
+                    dist[v] = nd
+                    heapq.heappush(heap, (nd, v))
     return dist
 
 
@@ -75,17 +79,19 @@ def test_grid_paths_match_a_plain_dijkstra_on_random_grids():
         assert (path[:, -1] == goals[k]).all()
 
 
-def test_a_star_toward_a_target_finds_the_plain_dijkstra_cost_and_path():
+@pytest.mark.parametrize("neighbours", [8, 16])
+def test_a_star_toward_a_target_finds_the_plain_dijkstra_cost_and_path(neighbours):
     rng = np.random.default_rng(1)
     shape, cell = (12, 17), 0.1
-    graph = GridGraph(shape, cell)
+    graph = GridGraph(shape, cell, neighbours)
+    moves = KING_MOVES + (KNIGHT_MOVES if neighbours == 16 else [])
     cost = rng.uniform(1.0, 3.0, (4, graph.size))
     cost[rng.random(cost.shape) < 0.2] = np.inf
     goals, targets = rng.integers(0, graph.size, 4), rng.integers(0, graph.size, 4)
     cost[np.arange(4), goals] = cost[np.arange(4), targets] = 1.0
     dist, nxt = graph.search(cost, goals, targets=targets)
     for k in range(4):
-        reference = dijkstra_reference(cost[k], goals[k], shape, cell)
+        reference = dijkstra_reference(cost[k], goals[k], shape, cell, moves)
         assert dist[k, targets[k]] == pytest.approx(reference[targets[k]])
         if np.isfinite(reference[targets[k]]):  # the traced path costs what the search says
             path = graph.trace(nxt[k : k + 1], targets[k : k + 1], graph.size)[0]
