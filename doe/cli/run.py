@@ -28,6 +28,7 @@ def run_command(
                                  "the end (as `doe analyze DIR`)."),
 ) -> None:
     """Plan the study, train and evaluate every job (resumable), write results.csv, analyse it."""
+    from doe.cli.optimize import print_desirability
     from doe.cli.summary import print_analysis
     from doe.design.spec import StudySpec
     from doe.run.backends import pool_spec
@@ -49,7 +50,9 @@ def run_command(
                       "cause and rerun with --retry-failed", highlight=False)
         raise typer.Exit(1)
     if analyze:
-        print_analysis(console, *analyze_study(spec, folder))
+        result, written = analyze_study(spec, folder)
+        print_analysis(console, result, written)
+        print_desirability(console, written)
 
 
 def status_command(

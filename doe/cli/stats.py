@@ -83,6 +83,7 @@ def analyze_command(
                                     "(default: the spec's analysis.goal, else maximize)."),
 ) -> None:
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/."""
+    from doe.cli.optimize import print_desirability
     from doe.cli.summary import print_analysis
     from doe.design.spec import GOALS, TRANSFORMS
     from doe.run.folder import ANALYSIS_DIR, RESULTS_FILE, STUDY_FILE, StudyFolder
@@ -111,7 +112,9 @@ def analyze_command(
         data = load_dataset(csv, None, columns, response, repeated)
         options = analysis_options(None, alpha, max_order, transform, reduce, goal)
         result, written = write_analysis(data, options, target or csv.parent / ANALYSIS_DIR)
-    print_analysis(Console(emoji=False), result, written)
+    console = Console(emoji=False)
+    print_analysis(console, result, written)
+    print_desirability(console, written)
 
 
 def register(app: typer.Typer) -> None:

@@ -59,6 +59,7 @@ from doe.design.factorial import (
     plackett_burman,
     run_plan,
 )
+from doe.design.responses import Response
 from doe.design.seeding import StudyStream
 from navdoe.config import StrictModel
 from navdoe.errors import InputError
@@ -134,6 +135,9 @@ class AnalysisSpec(StrictModel):
                                 "response, for the power `doe plan` prints")
     target_effect: float | None = Field(None, gt=0, description="an effect `doe plan` sizes the "
                                         "replicates for (80% power at alpha)")
+    responses: list[Response] | None = Field(None, min_length=1, description="several "
+                                             "responses, each analysed, and their composite "
+                                             "desirability (doe.design.responses)")
 
 
 class RunSpec(StrictModel):
@@ -250,6 +254,11 @@ class StudySpec(StrictModel):
                 raise InputError(source, f"{key}.path", f"a config key no other factor sets "
                                  f"({f.path!r} is also factors.{paths[f.path]}.path)")
             paths[f.path] = name
+        names = [r.name for r in self.analysis.responses or []]
+        twice = next((i for i, n in enumerate(names) if n in names[:i]), None)
+        if twice is not None:
+            raise InputError(source, f"analysis.responses.{twice}.name", "a response listed "
+                             f"once ({names[twice]!r} is listed before)")
         if "seed" in self.base:
             raise InputError(source, "base.seed", "no seed in base: set the study's top-level seed "
                              "(every training seed derives from it)")
@@ -501,6 +510,8 @@ def _known_keys(loc: tuple[Any, ...]) -> list[str]:
         return list(StudySpec.model_fields)
     if parent[0] == "factors" and len(parent) == 2:
         return list(Factor.model_fields)
+    if parent[:2] == ("analysis", "responses") and len(parent) == 3:
+        return list(Response.model_fields)
     model = _SECTIONS.get(parent[0])
     return list(model.model_fields) if model and len(parent) == 1 else []
 

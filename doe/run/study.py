@@ -16,11 +16,12 @@ from typing import TYPE_CHECKING
 import pandas as pd
 
 from agent.train import LOG_FILE
+from doe.design.responses import Response
 from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import Dataset, load_dataset
-from navdoe.atomic import atomic_folder
+from navdoe.atomic import atomic_folder, write_with
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:
@@ -30,6 +31,10 @@ if TYPE_CHECKING:
 # is made again
 ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.csv",
                   "prediction.csv")
+RESPONSES_DIR = "responses"  # analysis/responses/<name>/: each of analysis.responses
+DESIRABILITY_FILE = "desirability.csv"
+# results.csv columns that are no response
+NOT_RESPONSES = {"std_order", "run_order", "seed", "repeat", "replicate", "block", "center_point"}
 
 
 def analysis_options(spec: StudySpec | None, alpha: float | None = None,
@@ -78,7 +83,53 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | 
     options = options or analysis_options(spec)
     response = response or options.response or first_response(spec, folder)
     data = load_dataset(folder.results_file, spec, factors, response)
-    return write_analysis(data, options, target or folder.analysis_dir)
+    target = target or folder.analysis_dir
+    responses = [load_dataset(folder.results_file, spec, factors, r.name)
+                 for r in listed_responses(spec, folder, options)]
+    result, written = write_analysis(data, options, target)
+    if responses:
+        written += write_desirability(responses, options, target)
+    return result, written
+
+
+def listed_responses(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec
+                    ) -> list[Response]:
+    """The ``analysis.responses`` of ``options``; InputError naming the spec's key when one is
+    not a response column of results.csv."""
+    responses = options.responses or []
+    columns = list(pd.read_csv(folder.results_file, nrows=0).columns) if responses else []
+    available = [c for c in columns if c not in NOT_RESPONSES | set(spec.factors)]
+    for i, r in enumerate(responses):
+        if r.name not in available:
+            raise InputError(spec.source, f"analysis.responses.{i}.name", f"a response column "
+                             f"of {folder.results_file} (got {r.name!r}; columns: "
+                             f"{', '.join(available)})")
+    return responses
+
+
+def write_desirability(datasets: list[Dataset], options: AnalysisSpec,
+                       target: Path) -> list[Path]:
+    """Analyse each of ``options.responses`` (its data in ``datasets``) into
+    ``target/responses/<name>/`` and write ``target/desirability.csv``: the settings that
+    maximize the composite desirability, each response's prediction and d there, and D."""
+    from doe.stats.desirability import optimize, optimum_table
+
+    responses = options.responses or []
+    written, analyses = [], []
+    for r, data in zip(responses, datasets):
+        goal = r.goal if r.goal != "target" else options.goal
+        own = options.model_copy(update={"response": r.name, "goal": goal, "transform": "none",
+                                         "responses": None})
+        analysis, files = write_analysis(data, own, target / RESPONSES_DIR / r.name)
+        analyses.append(analysis)
+        written += files
+    first = analyses[0]
+    active = sorted({i for a in analyses for i in a.active_factors()})
+    best = optimize([a.predictor for a in analyses], responses, len(first.factors), active)
+    table = optimum_table(best, responses, first.factors, first.data.actual)
+    path = target / DESIRABILITY_FILE
+    write_with(path, lambda p: table.to_csv(p, index=False))
+    return [*written, path]
 
 
 def first_response(spec: StudySpec, folder: StudyFolder) -> str | None:

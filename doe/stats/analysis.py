@@ -30,6 +30,7 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -128,6 +129,16 @@ class Analysis:
         e = self.term_effects()
         e = e[e.p_value < self.options.alpha]
         return list(e.reindex(e.effect.abs().sort_values(ascending=False).index).term)
+
+    @cached_property
+    def predictor(self) -> Callable[[np.ndarray], Prediction]:
+        """The final model's prediction, with its intervals, at a coded point."""
+        predict = _predictor(self.data, self.final, self.options)
+        return lambda point: predict(np.asarray(point, float), RECOMMENDED)
+
+    def active_factors(self) -> list[int]:
+        """Indices of the factors the final model depends on."""
+        return sorted({i for t in self.final.terms for i in t})
 
     @property
     def prediction(self) -> pd.DataFrame:
