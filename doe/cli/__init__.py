@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from doe.cli import optimize as cli_optimize
 from doe.cli import report as cli_report
 from doe.cli import robot as cli_robot
 from doe.cli import run as cli_run
@@ -34,7 +35,8 @@ app = typer.Typer(
     pretty_exceptions_show_locals=False,
     add_completion=False,
 )
-for module in (cli_run, cli_scenario, cli_stats, cli_train, cli_robot, cli_report):
+for module in (cli_run, cli_scenario, cli_stats, cli_train, cli_robot, cli_report,
+               cli_optimize):
     module.register(app)
 
 

@@ -5,9 +5,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pandas as pd
+import typer
 from rich.console import Console
+
+if TYPE_CHECKING:
+    from doe.run.tune import Tuning
 
 
 def print_desirability(console: Console, written: Sequence[Path]) -> None:
@@ -28,3 +33,53 @@ def print_desirability(console: Console, written: Sequence[Path]) -> None:
         console.print(f"  {n}: {row[f'{n}_fit']:.4g} (95% CI {row[f'{n}_ci_low']:.4g} to "
                       f"{row[f'{n}_ci_high']:.4g}, PI {row[f'{n}_pi_low']:.4g} to "
                       f"{row[f'{n}_pi_high']:.4g}), d = {row[f'{n}_d']:.3g}", highlight=False)
+
+
+def tune_command(
+    study: Path = typer.Argument(..., help="STUDY.yaml (its folder runs/<name>) or a study "
+                                 "folder."),
+    out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>, "
+                                    "or STUDY when it is a folder)."),
+    sampler: str = typer.Option("tpe", "--sampler", help="tpe | random | gp (Optuna's)."),
+    trials: int = typer.Option(..., "--trials", help="Number of trials (trainings)."),
+    batch: int = typer.Option(4, "--batch", help="Trials asked together, then trained in "
+                              "parallel (part of the method: it changes which are asked)."),
+    jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
+                                    "with --scheduler: every worker of the cluster)."),
+    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask."),
+    scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address."),
+) -> None:
+    """Optuna over the study's factors (continuous ranges), each trial one resumable job;
+    trials in DIR/tune/optuna.db and DIR/tune/<sampler>/trials.csv."""
+    from doe.run.backends import pool_spec
+    from doe.run.folder import StudyFolder
+    from doe.run.tune import tune
+
+    spec, folder = StudyFolder.open(study)
+    folder = StudyFolder(out) if out is not None else folder
+    pool = pool_spec(backend, jobs, scheduler)
+    console = Console(emoji=False)
+    result = tune(spec, folder, sampler, trials, batch, pool, console)
+    print_tuning(console, result)
+    if result.failed:
+        raise typer.Exit(1)
+
+
+def print_tuning(console: Console, result: Tuning) -> None:
+    """The best trial's settings and value, and the failed trials."""
+    for job_id, error in result.failed.items():
+        console.print(f"[red]failed[/] {job_id}: {error}", highlight=False)
+    table = result.trials
+    done = table[table.state == "complete"]
+    console.print(f"Wrote {result.path} ({len(table)} trials, {len(done)} complete)",
+                  highlight=False)
+    if result.best is not None:
+        settings = ", ".join(f"{k}={v:.4g}" for k, v in result.best.items())
+        best = done.loc[done.number == result.best_number].iloc[0]
+        console.print(f"Best trial {result.best_number}: {result.response} = "
+                      f"{best[result.response]:.4g} at {settings}", highlight=False)
+
+
+def register(app: typer.Typer) -> None:
+    """Add `tune` and `compare` to the `doe` app."""
+    app.command("tune")(tune_command)

@@ -12,3 +12,4 @@ class StudyStream(IntEnum):
     RUN_ORDER = 0  # the randomized run order (a Generator on SeedSequence(seed, (RUN_ORDER,)))
     TRAINING = 1  # the training seed of design point p in replicate r: (TRAINING, p, r)
     CONFIRMATION = 2  # the training seed of confirmation agent k: (CONFIRMATION, k)
+    TUNING = 3  # `doe tune`: trial n's training seed (TUNING, n), its sampler's (TUNING, n, 1)

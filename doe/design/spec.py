@@ -279,9 +279,10 @@ class StudySpec(StrictModel):
                 raise InputError(source, f"base.scenario.{role}", f"a scenario that loads "
                                  f"({err})") from None
         for name, f in self.factors.items():
-            if not _is_number(_get(base, f.path)):
+            value = get_path(base, f.path)
+            if not _is_number(value):
                 raise InputError(source, f"factors.{name}.path", "a numeric config key (got "
-                                 f"{f.path!r}, which holds {type(_get(base, f.path)).__name__})")
+                                 f"{f.path!r}, which holds {type(value).__name__})")
             levels = [(f"factors.{name}.low", f.low, "level"),
                       (f"factors.{name}.high", f.high, "level")]
             if self.design.center_points:
@@ -478,7 +479,8 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _get(config: TrainConfig, path: str) -> Any:
+def get_path(config: TrainConfig, path: str) -> Any:
+    """The value of the dotted key ``path`` of a resolved config."""
     node: Any = config
     for part in path.split("."):
         node = getattr(node, part)

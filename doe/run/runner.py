@@ -170,7 +170,7 @@ def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed
         todo = _announce(console, spec, trainer, planned, before, pool, n_jobs, retry_failed)
         if todo:
             folder.results_file.unlink(missing_ok=True)  # stale until every job is done again
-            _run_packs(console, spec, trainer, planned, todo, n_jobs, started)
+            run_packs(console, spec, trainer, planned, todo, n_jobs, started)
         statuses = job_statuses(planned, None)
         if not all(s.state is State.DONE for s in statuses.values()):
             return RunReport(folder, statuses, None)
@@ -236,8 +236,9 @@ def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list
     return todo
 
 
-def _run_packs(console: Console, spec: StudySpec, trainer: Trainer, planned: list[PlannedJob],
-               todo: set[str], n_jobs: int, started: float) -> None:
+def run_packs(console: Console, spec: StudySpec, trainer: Trainer, planned: list[PlannedJob],
+              todo: set[str], n_jobs: int, started: float) -> None:
+    """Train the ``todo`` jobs of ``planned`` in packs on the open pool, showing progress."""
     packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned, trainer)]
     packs = [pack for pack in packs if pack]
     display = StudyProgress({p.job_id: p.folder for p in planned if p.job_id in todo},
