@@ -83,3 +83,36 @@ def print_tuning(console: Console, result: Tuning) -> None:
 def register(app: typer.Typer) -> None:
     """Add `tune` and `compare` to the `doe` app."""
     app.command("tune")(tune_command)
+    app.command("compare")(compare_command)
+
+
+def compare_command(
+    study: Path = typer.Argument(..., help="STUDY.yaml (its folder runs/<name>) or a study "
+                                 "folder."),
+    out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>, "
+                                    "or STUDY when it is a folder)."),
+    trials: int | None = typer.Option(None, "--trials", help="Trainings of each optimizer "
+                                      "(default: as many as the study's design)."),
+    seeds: int = typer.Option(3, "--seeds", help="Confirmation agents per method."),
+    batch: int = typer.Option(4, "--batch", help="Trials the optimizers ask together."),
+    jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
+                                    "with --scheduler: every worker of the cluster)."),
+    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask."),
+    scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address."),
+) -> None:
+    """The DoE route (design, analysis, recommendation) against Optuna's TPE and random search
+    at equal trainings, each recommendation confirmed on fresh seeds: DIR/compare/."""
+    from doe.run.backends import pool_spec
+    from doe.run.compare import compare
+    from doe.run.folder import StudyFolder
+
+    spec, folder = StudyFolder.open(study)
+    folder = StudyFolder(out) if out is not None else folder
+    pool = pool_spec(backend, jobs, scheduler)
+    console = Console(emoji=False)
+    result = compare(spec, folder, trials, seeds, batch, pool, console)
+    for row in result.table.itertuples(index=False):
+        console.print(f"{row.method:>6}: {row.trainings} trainings, expected {row.expected:.4g}, "
+                      f"confirmed {row.confirmed_mean:.4g} (95% CI {row.ci_low:.4g} to "
+                      f"{row.ci_high:.4g}, {row.agents} agents)", highlight=False)
+    console.print(f"Wrote {', '.join(str(p) for p in result.paths[:2])}", highlight=False)

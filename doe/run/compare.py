@@ -1,0 +1,180 @@
+"""`doe compare`: at equal numbers of trainings, the DoE route against Optuna's TPE and random
+search, each method's final recommendation confirmed on fresh seeds.
+
+    spec, folder = StudyFolder.open(Path("runs/paper"))
+    result = compare(spec, folder, trials=None, agents=3, batch=4, pool=pool_spec("loky", 2, None))
+
+The methods, each spending ``trials`` trainings (default: as many as the study's design):
+
+    doe      the study's design (`doe run`, resumed), its analysis and the recommended settings
+             (analysis/recommended.csv, whatever model wrote it)
+    tpe      `doe tune --sampler tpe --trials N`, its best trial's settings
+    random   `doe tune --sampler random --trials N`, its best trial's settings
+
+Each method's settings are confirmed by ``agents`` new trainings, in
+``<folder>/compare/<method>/confirm/agent-<k>/`` (``doe.run.confirm``'s tasks and seeds: agent k
+has the same seed for every method, so the methods are compared on common seeds); each agent's
+value is its mean response over its rows, as a trial's. ``compare/compare.csv`` has a row per
+method (trainings spent, settings, what the method expected there, the confirmed mean with its
+t confidence interval) and ``compare/compare.png`` (and .pdf, .svg) plots the confirmed
+response against trainings spent, beside the optimizers' best observed value so far.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from joblib import Parallel, delayed
+from matplotlib.figure import Figure
+from rich.console import Console
+from scipy import stats
+
+from doe.design.spec import StudySpec
+from doe.run.backends import PoolSpec, open_pool
+from doe.run.confirm import confirmation_tasks
+from doe.run.folder import StudyFolder
+from doe.run.jobs import JobFolder, State
+from doe.run.lock import study_lock
+from doe.run.runner import run_study
+from doe.run.study import analyze_study
+from doe.run.trainer import Trainer, study_trainer
+from doe.run.tune import tune
+from doe.run.worker import Task, run_pack
+from doe.stats.dataset import read_csv
+from doe.stats.style import save_figure, size, styled
+from navdoe.atomic import write_with
+from navdoe.errors import InputError
+
+COMPARE_DIR = "compare"
+COMPARE_FILE = "compare.csv"
+OPTIMIZERS = ("tpe", "random")
+LEVEL = 0.95
+
+
+@dataclass(frozen=True)
+class Method:
+    """One method's outcome: trainings spent, its settings, what it expected there, the
+    confirmation agents' values and (optimizers) the best value observed after each trial."""
+
+    name: str
+    trainings: int
+    settings: dict[str, float]
+    expected: float
+    confirmed: list[float]
+    best_so_far: list[float] | None = None
+
+    def row(self, response: str) -> dict[str, object]:
+        """compare.csv's row of this method."""
+        y = np.asarray(self.confirmed, float)
+        n, mean = len(y), float(y.mean())
+        sd = float(y.std(ddof=1)) if n > 1 else float("nan")
+        half = stats.t.ppf((1 + LEVEL) / 2, n - 1) * sd / np.sqrt(n) if n > 1 else float("nan")
+        return {"method": self.name, "trainings": self.trainings, **self.settings,
+                "response": response, "expected": self.expected, "agents": n,
+                "confirmed_mean": mean, "confirmed_sd": sd, "ci_low": mean - half,
+                "ci_high": mean + half}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """compare.csv's table and the files written."""
+
+    table: pd.DataFrame
+    paths: list[Path]
+
+
+def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: int, batch: int,
+            pool: PoolSpec, console: Console | None = None) -> Comparison:
+    """Run the three methods (resuming what is done), confirm their recommendations and write
+    compare/compare.csv and the plot. InputError for bad counts; jobs that fail end it with an
+    InputError naming them."""
+    trials = spec.trainings if trials is None else trials
+    if agents < 2:
+        raise InputError("--seeds", None, f"at least 2 confirmation agents, for an interval "
+                         f"(got {agents})")
+    if trials < 1:
+        raise InputError("--trials", None, f"a positive number (got {trials})")
+    console = console or Console()
+    trainer = study_trainer(spec)
+    report = run_study(spec, folder, pool, console=console)
+    if report.results is None:
+        raise InputError(folder.path, "jobs", f"a study whose jobs all finish ({len(report.failed)}"
+                         " failed: fix them and run `doe run --retry-failed`)")
+    analysis, _ = analyze_study(spec, folder)
+    prediction = analysis.predictions[0]
+    response = prediction.response
+    recommended = read_csv(folder.analysis_dir / "recommended.csv")
+    methods = [Method("doe", spec.trainings, dict(zip(recommended.factor, recommended.value)),
+                      prediction.fit, [])]
+    sign = 1.0 if spec.analysis.goal == "maximize" else -1.0
+    for sampler in OPTIMIZERS:
+        tuning = tune(spec, folder, sampler, trials, batch, pool, console)
+        done = tuning.trials[tuning.trials.number < trials]
+        values = sign * done[tuning.response].to_numpy(float)
+        if np.isnan(values).all():
+            raise InputError(tuning.path, "state", f"at least one complete {sampler} trial")
+        best = done.iloc[int(np.nanargmax(values))]
+        methods.append(Method(sampler, trials, {k: float(best[k]) for k in spec.factor_names},
+                              float(best[tuning.response]), [],
+                              list(sign * np.fmax.accumulate(values))))
+    here = folder.path / COMPARE_DIR
+    with open_pool(pool) as n_jobs, study_lock(here):
+        tasks = [confirmation_tasks(spec, StudyFolder(here / m.name), m.settings, agents, trainer)
+                 for m in methods]
+        console.print(f"[bold]Confirming[/] each method's settings with {agents} agents: "
+                      + "; ".join(f"{m.name} " + ", ".join(f"{k}={v:.4g}"
+                                                          for k, v in m.settings.items())
+                                  for m in methods), highlight=False)
+        _train(tasks, trainer, n_jobs)
+    methods = [Method(m.name, m.trainings, m.settings, m.expected,
+                      [_value(JobFolder(Path(t.folder)), trainer, response) for t in ts],
+                      m.best_so_far) for m, ts in zip(methods, tasks)]
+    table = pd.DataFrame([m.row(response) for m in methods])
+    path = here / COMPARE_FILE
+    write_with(path, lambda p: table.to_csv(p, index=False))
+    return Comparison(table, [path, *save_figure(compare_plot(methods, response),
+                                                 here / "compare")])
+
+
+def _train(tasks: list[list[Task]], trainer: Trainer, n_jobs: int) -> None:
+    """Train every method's confirmation agents (a pack per method) on the pool; InputError
+    naming the agents that failed."""
+    calls = (delayed(run_pack)(ts, os.getpid(), trainer) for ts in tasks)
+    outcomes = [o for batch in Parallel(n_jobs=n_jobs, batch_size=1)(calls) for o in batch]
+    failed = [o for o in outcomes if o.state is State.FAILED]
+    if failed:
+        raise InputError(tasks[0][0].folder, "state", "confirmation agents that train (failed: "
+                         + "; ".join(f"{o.job_id}: {o.error}" for o in failed) + ")")
+
+
+def _value(folder: JobFolder, trainer: Trainer, response: str) -> float:
+    """A finished job's mean response over its rows (as a trial's value)."""
+    return float(np.mean([r[response] for r in trainer.rows(folder)]))
+
+
+def compare_plot(methods: list[Method], response: str) -> Figure:
+    """The confirmed response (mean and its 95% t interval) against trainings spent, and the
+    optimizers' best observed value so far."""
+    with styled():
+        fig = Figure(figsize=size("one", 2.6), layout="constrained")
+        ax = fig.add_subplot()
+        span = max(m.trainings for m in methods)
+        for i, m in enumerate(methods):
+            color = f"C{i}"
+            if m.best_so_far is not None:
+                ax.step(np.arange(1, len(m.best_so_far) + 1), m.best_so_far, where="post",
+                        color=color, lw=0.8, alpha=0.6, label=f"{m.name}: best observed")
+            row = m.row(response)
+            mean = float(row["confirmed_mean"])
+            low, high = float(row["ci_low"]), float(row["ci_high"])
+            x = m.trainings + (i - 1) * 0.015 * span  # side by side at equal trainings
+            ax.errorbar([x], [mean], yerr=[[mean - low], [high - mean]], fmt="o", color=color,
+                        capsize=2, label=f"{m.name}: confirmed")
+        ax.set_xlabel("trainings spent")
+        ax.set_ylabel(response)
+        ax.legend(fontsize=6)
+    return fig
