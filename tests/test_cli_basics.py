@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 COMMANDS = ("plan", "run", "status", "analyze", "report", "confirm", "trajectories", "train",
-            "evaluate", "baseline", "rollout", "scenario", "robot")
+            "evaluate", "baseline", "rollout", "scenario", "robot", "tune", "compare")
 
 
 SMOKE = str(Path(__file__).resolve().parents[1] / "studies" / "smoke.yaml")
