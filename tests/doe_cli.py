@@ -3,6 +3,12 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -68,3 +74,25 @@ def handmade_study(root: Path) -> tuple[Path, pd.DataFrame]:
                           for n, f in spec.factors.items()}})
     folder.write_results(pd.DataFrame(rows))
     return folder.path, pd.DataFrame(agents)
+
+
+def kill_9_when(args: list[str], log: Path, ready: Callable[[], bool]) -> None:
+    """Start `python -m doe.cli ARGS` (this tree's code) in its own session, output to ``log``,
+    and kill -9 it and its workers once ``ready()`` holds; fail if it ends before that."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    with open(log, "a") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "doe.cli", *map(str, args)], stdout=out,
+                                stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    try:
+        for _ in range(60_000):  # at most about 10 minutes
+            if ready() or proc.poll() is not None:
+                break
+            time.sleep(0.01)
+        assert proc.poll() is None, log.read_text()
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass

@@ -9,19 +9,14 @@ its own (a module is imported once per process).
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from doe_cli import run
+from doe_cli import kill_9_when, run
 from scipy import stats
 
 from doe.design.spec import StudySpec
@@ -148,25 +143,8 @@ def test_kill_9_during_a_trainer_run_then_rerun_gives_identical_results(tmp_path
     assert code == 0, text
 
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "doe.cli", "run", str(spec_file), "--out", str(out),
-            "--jobs", "2", "--no-analyze"]
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    with open(tmp_path / "log.txt", "a") as log:
-        proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                start_new_session=True)
-    try:
-        for _ in range(60_000):  # until a job checkpointed, at most about 10 minutes
-            if list(out.glob("jobs/*/checkpoint.json")) or proc.poll() is not None:
-                break
-            time.sleep(0.01)
-        assert proc.poll() is None, (tmp_path / "log.txt").read_text()
-        os.killpg(proc.pid, signal.SIGKILL)  # `doe run` and its workers
-        proc.wait(timeout=60)
-    finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+    kill_9_when(["run", spec_file, "--out", out, "--jobs", "2", "--no-analyze"],
+                tmp_path / "log.txt", lambda: bool(list(out.glob("jobs/*/checkpoint.json"))))
     assert not (out / "results.csv").exists()
     code, text = run("run", spec_file, "--out", out, "--jobs", "2", "--no-analyze")
     assert code == 0, text

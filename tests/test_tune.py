@@ -4,16 +4,9 @@ duplicated, no job trained twice), whatever the pool; bad requests exit 2 with o
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import optuna
 import pandas as pd
-from doe_cli import run
+from doe_cli import kill_9_when, run
 from test_trainer import RESUMABLE, study
 
 FACTORS = {"x": {"low": 1, "high": 2, "path": "x"}, "y": {"low": 0, "high": 5, "path": "y"}}
@@ -25,26 +18,9 @@ def test_kill_9_during_tune_then_rerun_gives_the_trials_of_an_uninterrupted_run(
     reference, out = tmp_path / "reference", tmp_path / "out"
     code, text = run(*args, "--out", reference, "--jobs", "2")
     assert code == 0, text
-    command = [sys.executable, "-m", "doe.cli", *map(str, args), "--out", str(out),
-               "--jobs", "2"]
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    with open(tmp_path / "log.txt", "a") as log:
-        proc = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                start_new_session=True)
-    try:  # kill it once the second batch checkpointed: trial 0 or 1 told, 2 or 3 half trained
-        for _ in range(60_000):
-            if list(out.glob("tune/tpe/jobs/t000[23]/checkpoint.json")) or \
-                    proc.poll() is not None:
-                break
-            time.sleep(0.01)
-        assert proc.poll() is None, (tmp_path / "log.txt").read_text()
-        os.killpg(proc.pid, signal.SIGKILL)  # `doe tune` and its workers
-        proc.wait(timeout=60)
-    finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+    # killed once the second batch checkpointed: trial 0 or 1 told, 2 or 3 half trained
+    kill_9_when([*args, "--out", out, "--jobs", "2"], tmp_path / "log.txt",
+                lambda: bool(list(out.glob("tune/tpe/jobs/t000[23]/checkpoint.json"))))
     storage = f"sqlite:///{out / 'tune' / 'optuna.db'}"
     states = [t.state for t in optuna.load_study(study_name="tpe", storage=storage).trials]
     assert optuna.trial.TrialState.RUNNING in states and len(states) < 6
