@@ -49,8 +49,14 @@ def test_compare_confirms_each_method_near_the_known_optimum(tmp_path):
     assert len(trials) == 16 and trials.x.between(1, 2).all()
     assert table.loc["tpe", "expected"] == trials.score.max()
     assert (out / "compare" / "compare.png").stat().st_size > 0
-    for method in table.index:
+    # a method with an earlier method's settings shares its agents (and so its values)
+    settings = table[["x", "y"]].apply(tuple, axis=1)
+    trained = {m for m in table.index if (out / "compare" / m / "confirm").is_dir()}
+    assert trained == set(settings.drop_duplicates().index)
+    for method in trained:
         assert len(list((out / "compare" / method / "confirm").glob("agent-*"))) == 3
+    if settings.tpe == settings.random:
+        assert table.loc["tpe", "confirmed_mean"] == table.loc["random", "confirmed_mean"]
     # rerun: everything is reused, the same table comes out
     before = (out / "compare" / "compare.csv").read_bytes()
     code, text = run("compare", spec_file, "--out", out, "--seeds", "3", "--jobs", "2")

@@ -13,8 +13,9 @@ The methods, each spending ``trials`` trainings (default: as many as the study's
 
 Each method's settings are confirmed by ``agents`` new trainings, in
 ``<folder>/compare/<method>/confirm/agent-<k>/`` (``doe.run.confirm``'s tasks and seeds: agent k
-has the same seed for every method, so the methods are compared on common seeds); each agent's
-value is its mean response over its rows, as a trial's. ``compare/compare.csv`` has a row per
+has the same seed for every method, so the methods are compared on common seeds, and a method
+whose settings equal an earlier one's shares its agents); each agent's value is its mean
+response over its rows, as a trial's. ``compare/compare.csv`` has a row per
 method (trainings spent, settings, what the method expected there, the confirmed mean with its
 t confidence interval) and ``compare/compare.png`` (and .pdf, .svg) plots the confirmed
 response against trainings spent, beside the optimizers' best observed value so far.
@@ -122,17 +123,21 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
                               float(best[tuning.response]), [],
                               list(sign * np.fmax.accumulate(values))))
     here = folder.path / COMPARE_DIR
+    first = {}  # settings -> the first method with them: later ones share its agents
+    for m in methods:
+        first.setdefault(tuple(m.settings.items()), m.name)
     with open_pool(pool) as n_jobs, study_lock(here):
-        tasks = [confirmation_tasks(spec, StudyFolder(here / m.name), m.settings, agents, trainer)
-                 for m in methods]
+        tasks = {name: confirmation_tasks(spec, StudyFolder(here / name), dict(settings), agents,
+                                          trainer) for settings, name in first.items()}
         console.print(f"[bold]Confirming[/] each method's settings with {agents} agents: "
                       + "; ".join(f"{m.name} " + ", ".join(f"{k}={v:.4g}"
                                                           for k, v in m.settings.items())
                                   for m in methods), highlight=False)
-        _train(tasks, trainer, n_jobs)
+        _train(list(tasks.values()), trainer, n_jobs)
     methods = [Method(m.name, m.trainings, m.settings, m.expected,
-                      [_value(JobFolder(Path(t.folder)), trainer, response) for t in ts],
-                      m.best_so_far) for m, ts in zip(methods, tasks)]
+                      [_value(JobFolder(Path(t.folder)), trainer, response)
+                       for t in tasks[first[tuple(m.settings.items())]]], m.best_so_far)
+               for m in methods]
     table = pd.DataFrame([m.row(response) for m in methods])
     path = here / COMPARE_FILE
     write_with(path, lambda p: table.to_csv(p, index=False))
