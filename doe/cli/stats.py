@@ -88,6 +88,7 @@ def analyze_command(
 ) -> None:
     """Effects, ANOVA, Lenth, GLM, plots and recommended settings into DIR/analysis/ (or the
     second-order model, its stationary point and optimum, with --model quadratic)."""
+    from doe.cli.optimize import print_desirability
     from doe.cli.summary import print_analysis
     from doe.design.spec import GOALS, MODELS, TRANSFORMS
     from doe.run.folder import ANALYSIS_DIR, RESULTS_FILE, STUDY_FILE, StudyFolder
@@ -119,7 +120,9 @@ def analyze_command(
         data = load_dataset(csv, None, columns, response, repeated,
                             surface=options.model == "quadratic")
         result, written = write_analysis(data, options, target or csv.parent / ANALYSIS_DIR)
-    print_analysis(Console(emoji=False), result, written)
+    console = Console(emoji=False)
+    print_analysis(console, result, written)
+    print_desirability(console, written)
 
 
 def register(app: typer.Typer) -> None:

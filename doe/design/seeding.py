@@ -12,4 +12,5 @@ class StudyStream(IntEnum):
     RUN_ORDER = 0  # the randomized run order (a Generator on SeedSequence(seed, (RUN_ORDER,)))
     TRAINING = 1  # the training seed of design point p in replicate r: (TRAINING, p, r)
     CONFIRMATION = 2  # the training seed of confirmation agent k: (CONFIRMATION, k)
-    BASELINES = 3  # the evaluation seed of the study's baselines (DWA, oracle): (BASELINES,)
+    TUNING = 3  # `doe tune`: trial n's training seed (TUNING, n), its sampler's (TUNING, n, 1)
+    BASELINES = 4  # the evaluation seed of the study's baselines (DWA, oracle): (BASELINES,)

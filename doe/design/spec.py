@@ -60,6 +60,7 @@ from doe.design.factorial import (
     plackett_burman,
     run_plan,
 )
+from doe.design.responses import Response
 from doe.design.seeding import StudyStream
 from doe.design.surface import (
     SURFACE_KINDS,
@@ -164,6 +165,9 @@ class AnalysisSpec(StrictModel):
                                 "response, for the power `doe plan` prints")
     target_effect: float | None = Field(None, gt=0, description="an effect `doe plan` sizes the "
                                         "replicates for (80% power at alpha)")
+    responses: list[Response] | None = Field(None, min_length=1, description="several "
+                                             "responses, each analysed, and their composite "
+                                             "desirability (doe.design.responses)")
 
 
 class RunSpec(StrictModel):
@@ -282,6 +286,11 @@ class StudySpec(StrictModel):
                 raise InputError(source, f"{key}.path", f"a config key no other factor sets "
                                  f"({f.path!r} is also factors.{paths[f.path]}.path)")
             paths[f.path] = name
+        names = [r.name for r in self.analysis.responses or []]
+        twice = next((i for i, n in enumerate(names) if n in names[:i]), None)
+        if twice is not None:
+            raise InputError(source, f"analysis.responses.{twice}.name", "a response listed "
+                             f"once ({names[twice]!r} is listed before)")
         if "seed" in self.base:
             raise InputError(source, "base.seed", "no seed in base: set the study's top-level seed "
                              "(every training seed derives from it)")
@@ -302,9 +311,10 @@ class StudySpec(StrictModel):
                 raise InputError(source, f"base.scenario.{role}", f"a scenario that loads "
                                  f"({err})") from None
         for name, f in self.factors.items():
-            if not _is_number(_get(base, f.path)):
+            value = get_path(base, f.path)
+            if not _is_number(value):
                 raise InputError(source, f"factors.{name}.path", "a numeric config key (got "
-                                 f"{f.path!r}, which holds {type(_get(base, f.path)).__name__})")
+                                 f"{f.path!r}, which holds {type(value).__name__})")
             levels = [(f"factors.{name}.low", f.low, "level"),
                       (f"factors.{name}.high", f.high, "level")]
             if self.design.center_points:
@@ -606,7 +616,8 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def _get(config: TrainConfig, path: str) -> Any:
+def get_path(config: TrainConfig, path: str) -> Any:
+    """The value of the dotted key ``path`` of a resolved config."""
     node: Any = config
     for part in path.split("."):
         node = getattr(node, part)
@@ -640,6 +651,8 @@ def _known_keys(loc: tuple[Any, ...]) -> list[str]:
         return list(Factor.model_fields)
     if parent[0] == "augment" and len(parent) == 2:
         return [f.alias or n for n, f in Augment.model_fields.items()]
+    if parent[:2] == ("analysis", "responses") and len(parent) == 3:
+        return list(Response.model_fields)
     model = _SECTIONS.get(parent[0])
     return list(model.model_fields) if model and len(parent) == 1 else []
 

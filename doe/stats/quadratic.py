@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -244,6 +245,11 @@ class SurfaceAnalysis:
         return Prediction(name, self.data.response, scale, f"OLS of the second-order model, t on "
                           f"{self.fit.df_resid} df", self.link, self.data.percent, mean, se,
                           self.fit.mse, self.fit.df_resid, LEVEL, bool(np.ptp(self.y) == 0), terms)
+
+    @property
+    def predictor(self) -> Callable[[np.ndarray], Prediction]:
+        """The prediction, with its intervals, at a coded point (as ``Analysis.predictor``)."""
+        return lambda point: self.prediction(np.asarray(point, float), RECOMMENDED)
 
     def predict(self, coded: np.ndarray) -> tuple[float, tuple[float, float]]:
         """The fitted response at a coded point and its 95% confidence interval."""
