@@ -18,7 +18,6 @@ from doe.design.factorial import (
     parse_generator,
     plackett_burman,
     roman,
-    run_plan,
     word_letters,
 )
 
@@ -144,8 +143,8 @@ def test_plackett_burman_is_orthogonal_and_balanced(k, runs):
 
 def test_run_plan_layout_with_replicates_center_points_and_blocks():
     d = fraction_by_resolution(list("ABC"), 3)
-    table = run_plan(d, center_points=2, replicates=3, blocks=True, randomize=True,
-                     rng=np.random.default_rng(1))
+    plan = d.plan(replicates=3, center_points=2, blocks=True, randomize=True, seed=1)
+    table = plan.table
     assert list(table.std_order) == list(range(1, 19))
     assert list(table.point) == [1, 2, 3, 4, 5, 6] * 3
     assert list(table.replicate) == [1] * 6 + [2] * 6 + [3] * 6
@@ -157,17 +156,24 @@ def test_run_plan_layout_with_replicates_center_points_and_blocks():
     for rep in (1, 2, 3):  # blocks run one after the other, randomized inside
         orders = table.run_order[table.replicate == rep]
         assert sorted(orders) == list(range(6 * rep - 5, 6 * rep + 1))
+    assert plan.trainings == len(table) == 18
+    assert plan.describe() == ("4 design points x 3 replicate(s) + 2 center point(s) per "
+                               "replicate = 18 trainings")
+    assert plan.order_text() == ("run order randomized with the study seed 1; each replicate "
+                                 "is a block")
 
 
 def test_run_order_is_a_seeded_permutation_over_all_runs():
     d = full_factorial("ABC")
-    plan = lambda seed: run_plan(d, 0, 2, False, True, np.random.default_rng(seed))  # noqa: E731
+    plan = lambda seed: d.plan(replicates=2, randomize=True, seed=seed).table  # noqa: E731
     a, b, c = plan(5), plan(5), plan(6)
     assert list(a.run_order) == list(b.run_order) != list(c.run_order)
     assert sorted(a.run_order) == list(range(1, 17))
     assert set(a.run_order[a.replicate == 1]) != set(range(1, 9))  # replicates interleave
-    fixed = run_plan(d, 0, 2, False, False, np.random.default_rng(5))
-    assert list(fixed.run_order) == list(fixed.std_order)
+    fixed = d.plan(replicates=2, seed=5)
+    assert list(fixed.table.run_order) == list(fixed.table.std_order)
+    assert fixed.describe() == "8 design points x 2 replicate(s) = 16 trainings"
+    assert fixed.order_text() == "run order not randomized"
 
 
 def test_every_interaction_column_is_a_product_of_main_columns():

@@ -37,7 +37,7 @@ def _pct(x: float) -> str:
 
 def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
-    d, design = spec.design, spec.two_level_design
+    design, plan = spec.two_level_design, spec.run_plan
     console.print(f"[bold]Study {spec.name}[/]: {design.describe()}")
     factors = Table(title="Factors", title_justify="left")
     for col in ("", "factor", "config key", "low", "high"):
@@ -58,7 +58,7 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     elif design.kind == "plackett_burman":
         console.print("Resolution III: main effects are partially aliased with two-factor "
                       "interactions; analyse main effects only.")
-    runs = Table(title="Runs (standard order)", title_justify="left")
+    runs = Table(title=f"Runs (standard order; {plan.order_text()})", title_justify="left")
     table = spec.design_table()
     for col in table.columns:
         if not col.endswith("_coded"):
@@ -66,9 +66,7 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     for row in table.itertuples(index=False):
         runs.add_row(*(f"{getattr(row, c):g}" for c in table.columns if not c.endswith("_coded")))
     console.print(runs)
-    trainings = (f"{design.runs} design points x {d.replicates} replicate(s)"
-                 + (f" + {d.center_points} center point(s) per replicate" if d.center_points
-                    else "") + f" = [bold]{spec.trainings} trainings[/]")
+    trainings = plan.describe()
     if spec.trainer is not None:
         console.print(f"{trainings}, each one call of {escape(spec.trainer)}")
     else:

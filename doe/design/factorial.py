@@ -1,4 +1,4 @@
-"""Two-level designs: full factorials, regular fractions, Plackett-Burman, and the run plan.
+"""Two-level designs: full factorials, regular fractions and Plackett-Burman.
 
 Every design matrix is coded -1/+1 with one row per design point in Yates standard order
 (first factor fastest; for a fraction, Yates order of its basic factors), as Minitab and R FrF2
@@ -9,7 +9,8 @@ A regular fraction carries its generators (``E = ABCD``), from which follow the 
 relation (``I = ABCDE``), the resolution (length of its shortest word) and the alias chains.
 Factors are written as letters A, B, C, ... in spec order where a compact label is wanted. Like
 R's FrF2, a design states its own defining relation and alias table (``relation_text``,
-``alias_table``), so that the CLI and the report print them the same way.
+``alias_table``) and builds its own run plan (``plan``: replicates, center points, blocks and
+run order; ``doe.design.plan.RunPlan``), so that the CLI and the report print them the same way.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 import pandas as pd
 import pydoe
 
+from doe.design.plan import RunPlan
 from doe.design.terms import Term, candidate_terms, letter, term_label, word_letters
 
 DesignKind = Literal["full", "fractional", "plackett_burman"]
@@ -177,6 +179,11 @@ class TwoLevelDesign:
             return f"2^({k}-{len(self.generators)}) fraction, resolution {roman(self.resolution)}"
         return f"Plackett-Burman, {self.runs} runs"
 
+    def plan(self, replicates: int = 1, center_points: int = 0, blocks: bool = False,
+             randomize: bool = False, seed: int = 0) -> RunPlan:
+        """Every training run: see ``RunPlan`` (the run order drawn from the study ``seed``)."""
+        return RunPlan(self, replicates, center_points, blocks, randomize, seed)
+
 
 def defining_words(generators: Sequence[Generator]) -> list[SignedTerm]:
     """Every word of the defining relation as (sign, word), shortest first.
@@ -282,46 +289,3 @@ def fraction_by_resolution(factors: Sequence[str], resolution: int) -> TwoLevelD
 def plackett_burman(factors: Sequence[str]) -> TwoLevelDesign:
     """pyDOE's Plackett-Burman design: the next multiple of 4 above k runs, in pyDOE's row order."""
     return TwoLevelDesign("plackett_burman", tuple(factors), pydoe.pbdesign(len(factors)))
-
-
-def run_plan(
-    design: TwoLevelDesign,
-    center_points: int,
-    replicates: int,
-    blocks: bool,
-    randomize: bool,
-    rng: np.random.Generator,
-) -> pd.DataFrame:
-    """Every training run: ``replicates`` copies of the design, each with ``center_points`` added.
-
-    Columns: ``std_order`` (replicate by replicate: its design points in Yates order, then its
-    center points), ``run_order`` (a random permutation from ``rng``; within each replicate when
-    ``blocks``, so that each replicate is one block run after the other), ``point`` (1-based index
-    within a replicate), ``replicate`` (1-based), ``block``, ``center_point`` (1 for a center
-    point, 0 for a factorial point) and ``<factor>_coded``. Rows are in standard order.
-    """
-    k = len(design.factors)
-    one = np.vstack([design.matrix, np.zeros((center_points, k))])
-    per_rep = one.shape[0]
-    coded = np.tile(one, (replicates, 1))
-    replicate = np.repeat(np.arange(1, replicates + 1), per_rep)
-    table = pd.DataFrame({
-        "std_order": np.arange(1, replicates * per_rep + 1),
-        "point": np.tile(np.arange(1, per_rep + 1), replicates),
-        "replicate": replicate,
-        "block": replicate if blocks else 1,
-        "center_point": np.tile(np.r_[np.zeros(design.runs, int), np.ones(center_points, int)],
-                                replicates),
-    })
-    if not randomize:
-        order = np.arange(len(table))
-    elif blocks:
-        order = np.concatenate([r * per_rep + rng.permutation(per_rep) for r in range(replicates)])
-    else:
-        order = rng.permutation(len(table))
-    run_order = np.empty(len(table), dtype=int)
-    run_order[order] = np.arange(1, len(table) + 1)
-    table.insert(1, "run_order", run_order)
-    for j, name in enumerate(design.factors):
-        table[f"{name}_coded"] = coded[:, j].astype(int)
-    return table

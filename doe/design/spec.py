@@ -34,7 +34,6 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-import numpy as np
 import pandas as pd
 import yaml
 from pydantic import (
@@ -57,8 +56,8 @@ from doe.design.factorial import (
     full_factorial,
     parse_generator,
     plackett_burman,
-    run_plan,
 )
+from doe.design.plan import RunPlan
 from doe.design.seeding import StudyStream
 from navdoe.config import StrictModel
 from navdoe.errors import InputError
@@ -359,13 +358,17 @@ class StudySpec(StrictModel):
         return resolve_config(self.base, {}, self.source)
 
     @cached_property
-    def runs(self) -> pd.DataFrame:
-        """The run plan (see ``doe.design.factorial.run_plan``) plus each factor's actual level."""
+    def run_plan(self) -> RunPlan:
+        """The design's run plan: replicates, center points, blocks, run order from the seed."""
         d = self.design
-        order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER),))
-        rng = np.random.default_rng(order)
-        table = run_plan(self.two_level_design, d.center_points, d.replicates, d.blocks,
-                         d.randomize, rng)
+        return self.two_level_design.plan(d.replicates, d.center_points, d.blocks, d.randomize,
+                                          self.seed)
+
+    @cached_property
+    def runs(self) -> pd.DataFrame:
+        """The run plan's table (``doe.design.plan.RunPlan.table``) plus each factor's actual
+        level."""
+        table = self.run_plan.table.copy()
         for name, f in self.factors.items():
             table[name] = [f.actual(c) for c in table[f"{name}_coded"]]
         return table
@@ -411,7 +414,7 @@ class StudySpec(StrictModel):
     @property
     def trainings(self) -> int:
         """Number of agents the study trains."""
-        return len(self.runs)
+        return self.run_plan.trainings
 
     @property
     def evaluation_episodes(self) -> int:

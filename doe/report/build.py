@@ -127,16 +127,11 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
 
 def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     design, base = spec.two_level_design, spec.base_config
-    d, ev = spec.design, base.eval
-    runs = (f"{design.runs} design points x {d.replicates} replicate(s)"
-            + (f" + {d.center_points} center point(s) per replicate" if d.center_points else "")
-            + f" = {spec.trainings} trainings")
+    plan, ev = spec.run_plan, base.eval
     blocks: list[Block] = [
         Heading("1. Study"),
         Bullets((
-            f"Design: {design.describe()}; {runs}; run order "
-            + (f"randomized with the study seed {spec.seed}" if d.randomize else "not randomized")
-            + ("; each replicate is a block" if d.blocks else "") + ".",
+            f"Design: {design.describe()}; {plan.describe()}; {plan.order_text()}.",
             f"Training: {base.train.total_steps:,} env steps on scenario `{base.scenario.train}`.",
             f"Evaluation: {ev.repeats} independent repeats of {ev.episodes} episodes on the unseen "
             f"scenario `{base.scenario.eval}`; response: success rate (%), the share of episodes "

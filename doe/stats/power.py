@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, stats
 
-from doe.design.factorial import run_plan
 from doe.design.spec import StudySpec
 from doe.design.terms import candidate_terms
 from doe.stats.model import Frame
@@ -69,8 +68,8 @@ def design_df(spec: StudySpec, replicates: int, max_order: int) -> tuple[int, in
     """(factorial units, error df) of the study's design in ``replicates`` replicates with every
     estimable term up to ``max_order``."""
     d = spec.design
-    plan = run_plan(spec.two_level_design, d.center_points, replicates,
-                    d.blocks and replicates > 1, False, np.random.default_rng(0))
+    plan = spec.two_level_design.plan(replicates, d.center_points,
+                                      blocks=d.blocks and replicates > 1).table
     coded = plan[[f"{n}_coded" for n in spec.factor_names]].to_numpy(float)
     block = plan.block.to_numpy() if d.blocks and replicates > 1 else None
     frame = Frame(coded, tuple(spec.factor_names), block)
