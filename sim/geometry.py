@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -42,7 +43,7 @@ class StaticGeometry:
     def __init__(
         self,
         bounds: Sequence[float],
-        boxes: np.ndarray | Sequence[Sequence[float]] = (),
+        boxes: npt.ArrayLike = (),
         polygons: Sequence[np.ndarray] = (),
         walls: Sequence[np.ndarray] = (),
     ) -> None:

@@ -28,8 +28,8 @@ def clip_ranges(ranges: np.ndarray, range_min: float, range_max: float) -> np.nd
 
 def build(
     ranges: np.ndarray,
-    goal_distance: np.ndarray,
-    goal_bearing: np.ndarray,
+    goal_distance: np.ndarray | float,
+    goal_bearing: np.ndarray | float,
     range_min: float,
     range_max: float,
     goal_distance_max: float,

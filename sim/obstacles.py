@@ -18,9 +18,10 @@ the loop), ``speed``, 0, 0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 BOUNCE, PATROL = 0, 1
 
@@ -53,6 +54,16 @@ class MovingObstacles:
     heading_range: np.ndarray
     waypoints: np.ndarray
     phase_range: np.ndarray
+    # derived in __post_init__ (see there)
+    _b: npt.NDArray[np.intp] = field(init=False, repr=False, compare=False)
+    _p: npt.NDArray[np.intp] = field(init=False, repr=False, compare=False)
+    _lo: np.ndarray = field(init=False, repr=False, compare=False)
+    _width: np.ndarray = field(init=False, repr=False, compare=False)
+    _loop: np.ndarray = field(init=False, repr=False, compare=False)
+    _loop_p: np.ndarray = field(init=False, repr=False, compare=False)
+    _start: np.ndarray = field(init=False, repr=False, compare=False)
+    _row: npt.NDArray[np.intp] = field(init=False, repr=False, compare=False)
+    _edges: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         b, p = np.flatnonzero(self.kinds == BOUNCE), np.flatnonzero(self.kinds == PATROL)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 OUTCOMES = ("success", "collision", "timeout")
 """Outcome names; an outcome code indexes this tuple."""
@@ -10,7 +11,7 @@ OUTCOMES = ("success", "collision", "timeout")
 SUCCESS, COLLISION, TIMEOUT = range(len(OUTCOMES))
 
 
-def outcome_codes(goal: np.ndarray, collision: np.ndarray) -> np.ndarray:
+def outcome_codes(goal: npt.ArrayLike, collision: npt.ArrayLike) -> np.ndarray:
     """Outcome codes (index into OUTCOMES) of ended episodes from the ``goal`` and ``collision``
     flags of their last step: success (goal reached), collision, else timeout (step limit)."""
     goal, collision = np.asarray(goal, dtype=bool), np.asarray(collision, dtype=bool)

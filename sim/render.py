@@ -160,8 +160,10 @@ def frame(
     draw(ax, scenario, obstacle_positions, trails, pose, ranges, robot_radius, goal_radius)
     ax.set_title(title or scenario.name, fontsize=10)
     fig.tight_layout()
-    fig.canvas.draw()
-    return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)  # _figure gives every figure an Agg canvas
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
 def episode_gif(
@@ -228,8 +230,8 @@ def navigation_png(
     ax.scatter(waypoints[:, 0], waypoints[:, 1], s=6, color="#7048e8", zorder=6,
                label="waypoints")
     if collided:
-        ax.scatter(*trajectory[-1], s=120, marker="x", color="#c92a2a", zorder=7,
-                   label="collision")
+        ax.scatter(trajectory[-1, 0], trajectory[-1, 1], s=120, marker="x", color="#c92a2a",
+                   zorder=7, label="collision")
     ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
     ax.set_xlim(-0.05, scenario.width + 0.05)
     ax.set_ylim(-0.05, scenario.height + 0.05)
