@@ -9,6 +9,7 @@ from __future__ import annotations
 import re
 import shutil
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,7 @@ def save_checkpoints(
         payload = {"format": FORMAT, "step": step, **state}
         write_with(
             checkpoint_dir(out_dir) / f"step-{step:012d}.pt",
-            lambda p, data=payload: torch.save(data, p),
+            partial(torch.save, payload),
         )
     for out_dir in out_dirs:
         for old in checkpoint_steps(out_dir) - {step}:

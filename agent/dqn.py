@@ -4,7 +4,7 @@ Polyak/hard target updates and the epsilon-greedy schedule."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -81,6 +81,7 @@ class Adam:
         bias2_sqrt = (1 - b2**self.step_count) ** 0.5
         for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq):
             g = p.grad
+            assert g is not None  # every parameter enters the loss
             m.mul_(b1).add_(g * (1 - b1))
             v.mul_(b2).add_(g * g * (1 - b2))
             p.sub_(m / (v.sqrt() / bias2_sqrt + self.eps) * step_size)
@@ -142,8 +143,9 @@ class PackedDQN:
 
     @torch.no_grad()
     def _clip_gradients(self) -> None:
-        grads = [p.grad for p in self.online.parameters()]
-        sq = sum(g.square().sum(dim=tuple(range(1, g.dim()))) for g in grads)
+        # every parameter enters the loss: backward() gave each a gradient
+        grads = cast(list[torch.Tensor], [p.grad for p in self.online.parameters()])
+        sq = cast(torch.Tensor, sum(g.square().sum(dim=tuple(range(1, g.dim()))) for g in grads))
         coef = (self.cfg.max_grad_norm / (sq.sqrt() + 1e-6)).clamp(max=1.0)
         for g in grads:
             g.mul_(coef.view(-1, *([1] * (g.dim() - 1))))

@@ -147,6 +147,7 @@ class _PackWorlds:
             if out is None:
                 out = np.empty((self.num_agents, self.num_envs, obs.shape[-1]), obs.dtype)
             out[members] = obs.reshape(len(members), self.num_envs, -1)
+        assert out is not None  # a pack has at least one group
         return out
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
@@ -215,9 +216,9 @@ def train_many(
     bit-identical to an uninterrupted run, and to training each agent alone.
     """
     torch.set_num_threads(1)
-    out_dirs = [Path(d) for d in out_dirs]
-    _check_pack(configs, out_dirs)
-    agents = [_Agent(c, d, make_env) for c, d in zip(configs, out_dirs)]
+    dirs = [Path(d) for d in out_dirs]
+    _check_pack(configs, dirs)
+    agents = [_Agent(c, d, make_env) for c, d in zip(configs, dirs)]
     if not (resume and all(_finished(a) for a in agents)):
         _train_pack(agents, _PackWorlds(agents, make_env), resume, progress)
     results = []

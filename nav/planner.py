@@ -29,17 +29,17 @@ class GridGraph:
         self.shape, self.cell = (int(shape[0]), int(shape[1])), float(cell)
         h, w = self.shape
         idx = np.arange(h * w).reshape(h, w)
-        src, dst, length = [], [], []
+        srcs, dsts, lengths = [], [], []
         for di, dj in KING + (KNIGHT if neighbours == 16 else ()):
             i, j = np.meshgrid(
                 np.arange(max(0, -di), h - max(0, di)),
                 np.arange(max(0, -dj), w - max(0, dj)),
                 indexing="ij",
             )
-            src.append(idx[i, j].ravel())
-            dst.append(idx[i + di, j + dj].ravel())
-            length.append(np.full(i.size, cell * np.hypot(di, dj)))
-        src, dst, length = (np.concatenate(a) for a in (src, dst, length))
+            srcs.append(idx[i, j].ravel())
+            dsts.append(idx[i + di, j + dj].ravel())
+            lengths.append(np.full(i.size, cell * np.hypot(di, dj)))
+        src, dst, length = (np.concatenate(a) for a in (srcs, dsts, lengths))
         order = np.argsort(src, kind="stable")  # CSR order: edges grouped by their source
         self.src, self.dst, self.length = src[order], dst[order], length[order]
         self.indptr = np.searchsorted(self.src, np.arange(h * w + 1))
@@ -86,7 +86,7 @@ class GridGraph:
             self._graph.data = weight[i]
             # the graph is symmetric: distances from the goal are the costs to go to it, and a
             # cell's predecessor on the path from the goal is its next cell toward it
-            dist[i], nxt[i] = dijkstra(
+            dist[i], nxt[i] = dijkstra(  # type: ignore[call-overload]  # scipy-stubs: indices takes no int (scipy: array_like or int)
                 self._graph, indices=int(goal), return_predecessors=True, limit=limit[i]
             )
         nxt[nxt < 0] = -1
