@@ -195,8 +195,9 @@ def _serve(node: Any, load: Callable[[Path], tuple[NumpyPolicy, PolicyMetadata]]
     def on_goal(msg: Any) -> None:
         if msg.header.frame_id and msg.header.frame_id != settings.odom_frame:
             log.warning(f"goal in frame {msg.header.frame_id!r} taken as {settings.odom_frame!r}")
-        decider.set_goal(point_from_pose_stamped(msg))
-        log.info(f"goal ({decider.goal[0]:.2f}, {decider.goal[1]:.2f})")
+        goal = point_from_pose_stamped(msg)
+        decider.set_goal(goal)
+        log.info(f"goal ({goal[0]:.2f}, {goal[1]:.2f})")
 
     last_reason = [""]
 

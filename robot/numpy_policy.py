@@ -58,7 +58,7 @@ class NumpyPolicy:
         for k, (w, b) in enumerate(self.layers):
             arrays[f"weight_{k}"], arrays[f"bias_{k}"] = w, b
         with atomic_open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+            np.savez(fh, **arrays)  # type: ignore[arg-type]  # numpy stubs: **arrays meets allow_pickle
 
     @classmethod
     def load(cls, path: str | Path) -> NumpyPolicy:

@@ -24,7 +24,7 @@ import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -126,14 +126,14 @@ def replay(
             stamps.append(stamp)
             if progress:
                 progress("replay", i + 1, total)
-        topics = [
-            conns[0].topic if conns else None for conns in (scan_conns, odom_conns, cmd_conns)
-        ]
-        result = _result(np.array(stamps, dtype=np.int64), decisions, cmds, meta, *topics)
+        odom_found, cmd_found = (conns[0].topic if conns else None
+                                 for conns in (odom_conns, cmd_conns))
+        result = _result(np.array(stamps, dtype=np.int64), decisions, cmds, meta,
+                         scan_conns[0].topic, odom_found, cmd_found)  # _pick_topics found a scan
         write_with(out_csv, lambda p: result.rows.to_csv(p, index=False))
         if write_bag is not None:
             policy_cmds = [(s, d.v, d.w) for s, d in zip(stamps, decisions)]
-            skipped = _write_policy_bag(reader, write_bag, storage, policy_cmds, topics[2])
+            skipped = _write_policy_bag(reader, write_bag, storage, policy_cmds, cmd_found)
             result = dataclasses.replace(result, skipped_topics=tuple(skipped))
     return result
 
@@ -278,8 +278,10 @@ def _write_policy_bag(
         messages = ((stamp, conn, raw) for conn, stamp, raw in reader.messages(connections=known))
         for stamp, conn, data in heapq.merge(commands, messages, key=lambda m: m[0]):
             if conn is None:
-                cdr = bags.typestore().serialize_cdr(bags.twist(*data), bags.TWIST)
+                v, w = cast(tuple[float, float], data)  # a command, not a raw message
+                cdr = bags.typestore().serialize_cdr(bags.twist(v, w), bags.TWIST)
                 writer.write(cmd_out, stamp, cdr)
             else:
-                writer.write(connmap[(conn.id, conn.owner)], stamp, convmap[conn.msgtype](data))
+                raw = cast(bytes, data)  # a raw message of the bag
+                writer.write(connmap[(conn.id, conn.owner)], stamp, convmap[conn.msgtype](raw))
     return sorted({c.topic for c in reader.connections} - {c.topic for c in known})
