@@ -8,6 +8,7 @@ is one line ``error: ...`` on stderr and exit status 2 (``main``).
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -24,8 +25,8 @@ from navdoe.errors import InputError
 # click's exception types, from the click typer runs on (recent typer vendors its own copy and
 # re-exports only BadParameter, a UsageError)
 _CLICK = {c.__name__: c for c in typer.BadParameter.__mro__}
-UsageError: type[Exception] = _CLICK["UsageError"]
-ClickException: type[Exception] = _CLICK["ClickException"]
+UsageError: type[Any] = _CLICK["UsageError"]  # click's or typer's own: no static type
+ClickException: type[Any] = _CLICK["ClickException"]
 
 app = typer.Typer(
     name="doe",
@@ -76,8 +77,8 @@ def main() -> None:
         error(f"{err.format_message()}{where}")
         code = 2
     except ClickException as err:
-        error(err.format_message())  # type: ignore[attr-defined]
-        code = err.exit_code  # type: ignore[attr-defined]
+        error(err.format_message())
+        code = err.exit_code
     except InputError as err:
         error(str(err))
         code = 2

@@ -4,6 +4,7 @@ doe.run.confirm and doe.report.figures."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -68,12 +69,14 @@ def confirm_command(
                           f"{job_id}/error.txt)", highlight=False)
         raise typer.Exit(1)
     rows = result.table
+    assert rows is not None  # confirm.csv is written unless an agent failed
     for verdict in result.verdicts:
         table = Table(title=f"Confirmation of study {spec.name} at the {verdict.point} settings",
                       title_justify="left")
         for col in ("agent", "seed", "success % per repeat", "mean %", "in PI"):
             table.add_column(col, justify="right")
         at = rows[rows.point == verdict.point]
+        agent: Any  # an itertuples row: its columns' types are known only at run time
         for agent in at[at.row == "agent"].itertuples():
             repeats = at[(at.row == "repeat") & (at.agent == agent.agent)].success_rate
             table.add_row(str(agent.agent), str(agent.seed),

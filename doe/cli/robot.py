@@ -133,6 +133,7 @@ def replay_command(
         f"(odometry {res.odom_topic or 'none: robot at the origin'}), {stops} stops"
     )
     if res.agreement is not None:
+        assert res.cmd_topic is not None  # an agreement is measured against recorded commands
         console.print(res.agreement.summary(res.cmd_topic))
     if write_bag is not None:
         left = (

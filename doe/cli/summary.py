@@ -7,8 +7,9 @@ that terms such as ``A:B:D`` print as written.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any, cast
 
 from joblib import cpu_count
 from rich.console import Console
@@ -52,6 +53,7 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
         aliases = Table(title="Alias structure (up to 3-factor interactions)", title_justify="left")
         aliases.add_column("effect")
         aliases.add_column("aliased with")
+        row: Any
         for row in design.alias_table(3).itertuples(index=False):
             aliases.add_row(row.effect, row.aliases or "-")
         console.print(aliases)
@@ -125,6 +127,7 @@ def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> No
     table = Table(title="Effects, largest first (active in bold)", title_justify="left")
     for col in ("term", "effect", "coef", "se coef", "t", "p"):
         table.add_column(col, justify="right" if col != "term" else "left")
+    row: Any
     for row in ranked.itertuples(index=False):
         active = row.p_value < a.options.alpha
         cells = [escape(row.term), _num(row.effect), _num(row.coef), _num(row.se_coef),
@@ -142,7 +145,7 @@ def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> No
                   f"   R-sq(pred) = {_pct(s['r_sq_pred'])}   (error df {a.fit.df_resid})")
     if a.variance is not None:
         parts = [f"{r.component}: sd {_num(r.std_dev)} ({r.df} df)"
-                 for r in a.variance.itertuples()]
+                 for r in cast(Iterator[Any], a.variance.itertuples())]
         console.print("Variance components of " + d.response + ": " + "; ".join(parts))
     if a.fit.df_resid > 0 and s["s"] > 0:
         n = int((~d.center).sum())

@@ -15,7 +15,7 @@ from doe.cli.progress import progress_bar, rich_progress
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:  # torch is imported only when a command runs
-    from agent.evaluate import EvalResult
+    from agent.evaluate import EvalResult, ProgressFn
 
 CONFIG_KEYS = "Config keys for --set: " + ", ".join(config_paths())
 SET_HELP = "Override a config key, e.g. --set reward.a3=0.5 (repeatable)."
@@ -86,11 +86,12 @@ def train_command(
     with progress_bar(console) as progress:
         update = rich_progress(progress)
         result = train(config, out, resume=resume, progress=update)
-        others = {
-            name: evaluate_baseline(name, config,
-                                    progress=lambda _, d, t, n=name: update(n, d, t))
-            for name in (BASELINES if baselines else ())
-        }
+
+        def under(name: str) -> ProgressFn:  # a baseline's progress, shown under its name
+            return lambda _, done, total: update(name, done, total)
+
+        others = {name: evaluate_baseline(name, config, progress=under(name))
+                  for name in (BASELINES if baselines else ())}
     evaluation = result.evaluation
     console.print(eval_table(f"{config.scenario.eval}: greedy policy, seed {config.seed}",
                              evaluation))

@@ -195,7 +195,7 @@ def defining_words(generators: Sequence[Generator]) -> list[SignedTerm]:
     words = []
     for r in range(1, len(base) + 1):
         for combo in itertools.combinations(base, r):
-            sign, word = 1, frozenset()
+            sign, word = 1, frozenset[int]()
             for s, w in combo:
                 sign, word = sign * s, word ^ w
             words.append((sign, word))
@@ -250,9 +250,9 @@ def fractional_factorial(factors: Sequence[str], generators: Sequence[Generator]
     by_factor = {g.factor: g for g in generators}
     parts = []
     for i in range(k):
-        g = by_factor.get(i)
-        parts.append(code[i] if g is None else
-                     ("-" if g.sign < 0 else "") + "".join(code[f] for f in sorted(g.word)))
+        gen = by_factor.get(i)
+        parts.append(code[i] if gen is None else
+                     ("-" if gen.sign < 0 else "") + "".join(code[f] for f in sorted(gen.word)))
     matrix = pydoe.fracfact(" ".join(parts))
     matrix = matrix[np.argsort(_yates_key(matrix[:, basic]), kind="stable")]
     return TwoLevelDesign("fractional", tuple(factors), matrix, tuple(generators))

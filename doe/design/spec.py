@@ -386,6 +386,7 @@ class StudySpec(StrictModel):
     def jobs(self) -> list[Job]:
         """One job per training, in run order."""
         out = []
+        row: Any  # an itertuples row: its columns' types are known only at run time
         for row in self.runs.sort_values("run_order").itertuples(index=False):
             point, rep = int(row.point), int(row.replicate)
             levels = {n: f.actual(getattr(row, f"{n}_coded")) for n, f in self.factors.items()}
@@ -508,7 +509,7 @@ def _known_keys(loc: tuple[Any, ...]) -> list[str]:
     return list(model.model_fields) if model and len(parent) == 1 else []
 
 
-def _explain(err: ValidationError) -> tuple[str, str]:
+def _explain(err: ValidationError) -> tuple[str | None, str]:
     """(dotted key, what is expected) for the first pydantic error."""
     e = err.errors()[0]
     loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and p in ("int", "float")))

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import shutil
 import time
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -144,7 +145,9 @@ def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     if design.kind == "fractional":
         blocks.append(Text(f"Generators: {design.generators_text()}; defining relation: "
                            f"{design.relation_text()}."))
-        blocks.append(TableBlock(aliases_table(spec)))
+        aliases = aliases_table(spec)
+        assert aliases is not None  # a regular fraction has its alias table
+        blocks.append(TableBlock(aliases))
     study_file = folder.study_file
     text = study_file.read_text(encoding="utf-8") if study_file.is_file() else ""
     if text:
@@ -205,6 +208,7 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
         if gaps:
             blocks.append(Text(gaps))
     prediction = folder.read_analysis("prediction")
+    assert prediction is not None  # ensure_analysis wrote it
     data = load_dataset(folder.results_file, spec, response=prediction.response.iloc[0])
     constant = constant_response(data.y, data.response)
     if constant:
@@ -215,7 +219,7 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
         for fmt in FORMATS:
             src = folder.analysis_dir / f"{stem}.{fmt}"
             if src.is_file():
-                write_with(staging / "figures" / src.name, lambda p, s=src: shutil.copyfile(s, p))
+                write_with(staging / "figures" / src.name, partial(shutil.copyfile, src))
         formats = tuple(f for f in VECTOR if (folder.analysis_dir / f"{stem}.{f}").is_file())
         blocks.append(Image(f"figures/{stem}.png", PLOTS[stem], formats))
     return blocks
@@ -224,6 +228,7 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
 def _recommendation(folder: StudyFolder) -> list[Block]:
     recommended = folder.read_analysis("recommended")
     prediction = folder.read_analysis("prediction")
+    assert recommended is not None and prediction is not None  # ensure_analysis wrote them
     p = prediction.iloc[0]
     level = f"{100 * p.level:g}%"
     return [
@@ -242,7 +247,9 @@ def _confirmation(folder: StudyFolder) -> list[Block]:
     if table is None:
         return blocks + [Text("Not run yet: `doe confirm` trains new agents at the recommended "
                               "settings and checks them against the prediction interval.")]
-    level = float(folder.read_analysis("prediction").level.iloc[0])
+    prediction = folder.read_analysis("prediction")
+    assert prediction is not None  # ensure_analysis wrote it
+    level = float(prediction.level.iloc[0])
     summary = table[table.row != "repeat"].drop(columns=["repeat"])
     return blocks + [
         *(Text(v.message()) for v in verdict_of(table, level)),

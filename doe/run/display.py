@@ -6,7 +6,7 @@ whatever process (loky worker, Dask worker on another host) runs a job.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from rich.console import Group, RenderableType
 from rich.progress import (
@@ -76,7 +76,8 @@ class StudyProgress:
         return Group(self.bar, running) if running.row_count else self.bar
 
 
-def status_table(title: str, rows: list[tuple[JobStatus, JobFolder, Mapping[str, float]]]) -> Table:
+def status_table(title: str, rows: Sequence[tuple[JobStatus, JobFolder, Mapping[str, float]]]
+                 ) -> Table:
     """`doe status`: per job its factor levels, state, evaluation and training success, time."""
     table = Table(title=title, title_justify="left")
     levels = list(rows[0][2]) if rows else []

@@ -215,8 +215,9 @@ def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list
                 resumed.append(f"{p.job_id} at step {s.checkpoint:,}")
     estimate = ""
     seconds = [trainer.seconds(p.config) for p in planned if p.job_id in todo]
-    if seconds and None not in seconds and n_jobs > 0:  # n_jobs -1: every worker of a cluster
-        estimate = f", about {format_seconds(estimate_seconds(seconds, n_jobs))}"
+    known = [s for s in seconds if s is not None]
+    if seconds and len(known) == len(seconds) and n_jobs > 0:  # n_jobs -1: every cluster worker
+        estimate = f", about {format_seconds(estimate_seconds(known, n_jobs))}"
     console.print(f"[bold]Study {spec.name}[/]: {len(planned)} jobs in packs of up to "
                   f"{spec.run.pack}; {len(todo)} to run on {pool.describe()}{estimate}",
                   highlight=False)

@@ -96,9 +96,10 @@ def measured_sigma(folder: StudyFolder) -> tuple[float, str]:
     model's S (model_summary.csv). InputError when it has neither."""
     variance = folder.read_analysis("variance")
     if variance is not None and "training seed" in set(variance.component):
-        row = variance.set_index("component").loc["training seed"]
+        seed = variance.set_index("component")
+        mean_square, df = seed["mean_square"]["training seed"], seed["df"]["training seed"]
         where = folder.analysis_dir / "variance.csv"
-        return math.sqrt(float(row.mean_square)), f"seed-to-seed, {where} ({int(row.df)} df)"
+        return math.sqrt(float(mean_square)), f"seed-to-seed, {where} ({int(df)} df)"
     summary = folder.read_analysis("model_summary")
     if summary is not None and math.isfinite(float(summary.s.iloc[0])):
         return float(summary.s.iloc[0]), f"the model's S, {folder.analysis_dir}/model_summary.csv"

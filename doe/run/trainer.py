@@ -21,7 +21,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import pandas as pd
 
@@ -97,8 +97,9 @@ class DQNTrainer(Trainer):
         per_repeat = pd.read_csv(folder.path / "episodes.csv").groupby("repeat").agg(
             mean_steps=("steps", "mean"), mean_path_length=("path_length", "mean"))
         train_rate = folder.train_success_rate()
+        records = cast(list[dict[str, Any]], evaluation.to_dict("records"))  # str column names
         return [{**r, **per_repeat.loc[r["repeat"]].to_dict(), "train_success_rate": train_rate}
-                for r in evaluation.to_dict("records")]
+                for r in records]
 
 
 @dataclass(frozen=True)

@@ -28,10 +28,11 @@ from __future__ import annotations
 import itertools
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -162,7 +163,7 @@ class Analysis:
         paths = []
         for name, table in tables.items():
             path = folder / name
-            write_with(path, lambda p, t=table: t.to_csv(p, index=False))
+            write_with(path, partial(table.to_csv, index=False))
             paths.append(path)
         notes = folder / "notes.txt"
         if self.notes:
@@ -295,8 +296,8 @@ def _predictor(data: Dataset, final: Fit, options: Options
     without counts: OLS of arcsin(sqrt(p)). Otherwise OLS on the analysed scale.
     """
     terms = " + ".join(term_label(t, data.factors) for t in final.terms) or "(constant)"
-    common = {"response": data.response, "percent": data.percent, "level": PREDICTION_LEVEL,
-              "terms": terms}
+    common: dict[str, Any] = {"response": data.response, "percent": data.percent,
+                              "level": PREDICTION_LEVEL, "terms": terms}
     if np.ptp(data.y) == 0:
         return lambda point, name: Prediction(
             name, scale=data.response, method="constant response: nothing to predict",
@@ -306,6 +307,7 @@ def _predictor(data: Dataset, final: Fit, options: Options
     if how == "none" and data.successes is not None:
         glm = _binomial(data, final.X)
         if glm is not None:
+            assert data.trials is not None  # a dataset has trials with its successes
             res, dispersion = glm
             episodes = float(np.mean(data.trials))
             cov = np.asarray(res.cov_params())
@@ -348,6 +350,7 @@ def _binomial(data: Dataset, X: np.ndarray) -> tuple[Any, float] | None:
     import statsmodels.api as sm
     from statsmodels.tools.sm_exceptions import PerfectSeparationWarning
 
+    assert data.successes is not None and data.trials is not None  # called with counts only
     endog = np.column_stack([data.successes, data.trials - data.successes])
     with warnings.catch_warnings():
         # statsmodels also flags an exact fit of observed rates as "separation"; judge it here
@@ -396,6 +399,7 @@ def _variance(data: Dataset) -> pd.DataFrame | None:
     """
     if not data.trainings or data.repeats is None:
         return None
+    assert data.within_ss is not None  # a study's dataset has its within-agent sum of squares
     rows = []
     df_w = int(np.sum(data.repeats - 1))
     s2_w = data.within_ss / df_w if df_w > 0 else math.nan
@@ -421,7 +425,7 @@ def _notes(data: Dataset, a: Analysis) -> list[str]:
     out = [f"factor {row.factor} is fully aliased with {row.aliased_with} (the same column of "
            f"levels up to sign): their effects cannot be told apart, and {row.factor} moves "
            f"with {row.aliased_with} in the recommendation"
-           for row in a.recommended.itertuples() if row.aliased_with]
+           for row in cast(Iterator[Any], a.recommended.itertuples()) if row.aliased_with]
     if np.ptp(data.y) == 0:
         out.append(f"the response is constant ({data.y[0]:g} in every run): no effect can be "
                    "estimated; widen the factor ranges or change the base settings")
@@ -438,7 +442,7 @@ def _notes(data: Dataset, a: Analysis) -> list[str]:
     if data.planned is not None and data.n < data.planned:
         out.append(f"incomplete study: results for {data.n} of {data.planned} trainings")
     curv = a.anova().set_index("source")
-    if "Curvature" in curv.index and curv.loc["Curvature", "p_value"] < a.options.alpha:
+    if "Curvature" in curv.index and curv["p_value"]["Curvature"] < a.options.alpha:
         out.append("curvature is significant: the best setting may lie inside the region, not at "
                    "a corner; consider a response-surface follow-up")
     if a.fit.df_resid == 0 and a.lenth is None:

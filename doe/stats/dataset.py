@@ -65,7 +65,8 @@ class Dataset:
     def actual(self, j: int, coded: float) -> float:
         """Actual level of factor ``j`` at a coded level."""
         low, high = self.levels[j]
-        return {-1: low, 1: high}.get(coded, (low + high) / 2 + coded * (high - low) / 2)
+        corners: dict[float, float] = {-1: low, 1: high}
+        return corners.get(coded, (low + high) / 2 + coded * (high - low) / 2)
 
 
 def load_dataset(
@@ -298,7 +299,8 @@ def _code(
         found.append((float(low), float(high)))
     partial = (coded == 0).any(axis=1) & ~(coded == 0).all(axis=1)
     if partial.any():
-        raise InputError(source, str(values.columns[np.argmax((coded[partial] == 0).any(axis=0))]),
+        column = int(np.argmax((coded[partial] == 0).any(axis=0)))
+        raise InputError(source, str(values.columns[column]),
                          "midpoint levels only in center-point rows, where every factor is at its "
                          "midpoint")
     return coded, found

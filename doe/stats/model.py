@@ -103,7 +103,7 @@ class Frame:
             col = term_column(self.coded, t)
             resid = col - basis @ (basis.T @ col)
             norm = np.linalg.norm(resid)
-            if norm > 1e-8 * max(np.linalg.norm(col), 1.0):
+            if norm > 1e-8 * max(float(np.linalg.norm(col)), 1.0):
                 basis = np.column_stack([basis, resid / norm])
                 kept.append(t)
                 continue

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -193,7 +194,7 @@ def interaction_matrix(a: Analysis) -> Figure:
     """Per pair (row factor i, column factor j): mean response versus j, one line per level of i."""
     k = len(a.factors)
     n = max(k - 1, 1)
-    width = "two" if n > 2 else "one"
+    width: Literal["one", "two"] = "two" if n > 2 else "one"
     fig = Figure(figsize=size(width, size(width, 0)[0] * 0.85 * n / max(n, 2)),
                  layout="constrained")
     axes = fig.subplots(n, n, sharey=True, squeeze=False)

@@ -100,6 +100,7 @@ def design_power(spec: StudySpec, sigma: float, target: float | None = None,
     effect = detectable_effect(sigma, n, df, a.alpha) if df > 0 else float("nan")
     def enough(m: int) -> bool:
         n_m, df_m, _ = model(m)
+        assert target is not None  # called only with a target
         return df_m > 0 and effect_power(target, sigma, n_m, df_m, a.alpha) >= POWER
 
     need = None

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import matplotlib
 from cycler import cycler
 from matplotlib.figure import Figure
+from matplotlib.typing import RcKeyType
 
 from navdoe.atomic import write_with
 
@@ -35,7 +37,7 @@ WIDTHS = {"one": 3.5, "two": 7.16}  # inches
 DPI = 300
 FORMATS = ("png", "pdf", "svg")
 
-RC = {
+RC: dict[RcKeyType, Any] = {
     "font.family": "DejaVu Sans",
     "font.size": 8,
     "axes.titlesize": 8,
@@ -84,7 +86,6 @@ def save_figure(fig: Figure, stem: str | Path) -> list[Path]:
     with styled():
         for fmt in FORMATS:
             path = stem.with_name(f"{stem.name}.{fmt}")
-            write_with(path, lambda p, f=fmt: fig.savefig(p, format=f, dpi=DPI,
-                                                          metadata=_METADATA[f]))
+            write_with(path, partial(fig.savefig, format=fmt, dpi=DPI, metadata=_METADATA[fmt]))
             paths.append(path)
     return paths
