@@ -15,7 +15,7 @@ $(STAMP): $(BIN)/python pyproject.toml constraints.txt
 
 install: $(STAMP)
 
-test: $(STAMP)
+test: lint
 	$(BIN)/python -m pytest -q
 
 study: $(STAMP)
@@ -31,3 +31,4 @@ clean:
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy
