@@ -22,6 +22,7 @@ from doe.design.terms import letter
 from doe.run.display import format_seconds
 from doe.stats.analysis import Analysis
 from doe.stats.power import DesignPower, detectable_effect
+from doe.stats.quadratic import SurfaceAnalysis
 
 
 def _num(x: float, digits: int = 4) -> str:
@@ -38,15 +39,19 @@ def _pct(x: float) -> str:
 
 def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
-    design, plan = spec.two_level_design, spec.run_plan
-    console.print(f"[bold]Study {spec.name}[/]: {design.describe()}")
+    from doe.cli.surface import describe, print_design
+
+    design = spec.two_level_design if spec.is_factorial else None
+    console.print(f"[bold]Study {spec.name}[/]: {describe(spec)}")
     factors = Table(title="Factors", title_justify="left")
     for col in ("", "factor", "config key", "low", "high"):
         factors.add_column(col)
     for j, (name, f) in enumerate(spec.factors.items()):
         factors.add_row(letter(j), name, f.path, f"{f.low:g}", f"{f.high:g}")
     console.print(factors)
-    if design.kind == "fractional":
+    if design is None:
+        print_design(console, spec)
+    elif design.kind == "fractional":
         console.print(f"Generators: {design.generators_text()}")
         console.print(f"Defining relation: {design.relation_text()}")
         console.print(f"Resolution: {roman(design.resolution)}")
@@ -60,7 +65,8 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     elif design.kind == "plackett_burman":
         console.print("Resolution III: main effects are partially aliased with two-factor "
                       "interactions; analyse main effects only.")
-    runs = Table(title=f"Runs (standard order; {plan.order_text()})", title_justify="left")
+    order = f"; {spec.run_plan.order_text()}" if design is not None else ""
+    runs = Table(title=f"Runs (standard order{order})", title_justify="left")
     table = spec.design_table()
     for col in table.columns:
         if not col.endswith("_coded"):
@@ -68,7 +74,8 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     for row in table.itertuples(index=False):
         runs.add_row(*(f"{getattr(row, c):g}" for c in table.columns if not c.endswith("_coded")))
     console.print(runs)
-    trainings = plan.describe()
+    trainings = (spec.run_plan.describe() if design is not None
+                 else f"[bold]{spec.trainings} trainings[/]")
     if spec.trainer is not None:
         console.print(f"{trainings}, each one call of {escape(spec.trainer)}")
     else:
@@ -110,14 +117,27 @@ def print_power(console: Console, power: DesignPower | None, source: str) -> Non
                       f"(planned: {p.replicates})", highlight=False)
 
 
-def print_analysis(console: Console, a: Analysis, written: Sequence[Path]) -> None:
-    """Ranked active terms, effect sizes, model quality and the recommended settings."""
+def print_heading(console: Console, title: str, a: Analysis | SurfaceAnalysis) -> None:
+    """``title of <response> (<source>): n units, k factors, alpha`` and the warnings."""
     d = a.data
     unit = "trainings" if d.trainings else "observations"
-    console.print(f"[bold]Analysis of {escape(a.label)}[/] ({escape(d.source)}): {d.n} {unit}, "
+    console.print(f"[bold]{title} of {escape(a.label)}[/] ({escape(d.source)}): {d.n} {unit}, "
                   f"{len(d.factors)} factors, alpha = {a.options.alpha}")
     for note in a.notes:
         console.print(f"[yellow]warning:[/] {escape(note)}", highlight=False)
+
+
+def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
+                   written: Sequence[Path]) -> None:
+    """Ranked active terms, effect sizes, model quality and the recommended settings (or the
+    second-order analysis, ``doe.cli.surface``)."""
+    if isinstance(a, SurfaceAnalysis):
+        from doe.cli.surface import print_surface_analysis
+
+        print_surface_analysis(console, a, written)
+        return
+    d = a.data
+    print_heading(console, "Analysis", a)
     if a.lenth is not None:
         console.print(f"Lenth: PSE = {_num(a.lenth.pse)}, ME = {_num(a.lenth.me)}, "
                       f"SME = {_num(a.lenth.sme)} ({a.lenth.m} effects, {a.lenth.df:.3g} df)")
