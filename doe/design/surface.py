@@ -86,7 +86,7 @@ def surface_plan(
     """The run plan of ``portions`` (each with its block number), appended to ``start`` (a plan
     already made, kept as it is; None: a new plan).
 
-    Columns as ``doe.design.factorial.run_plan``: std_order (portion by portion, replicate by
+    Columns as ``doe.design.plan.RunPlan.table``: std_order (portion by portion, replicate by
     replicate), run_order (after ``start``'s runs; random within each block with
     ``randomize``, blocks in order), point (numbered on from ``start``'s), replicate, block,
     center_point and ``<factor>_coded`` (floats).
