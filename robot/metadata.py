@@ -21,7 +21,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from navdoe.atomic import write_text
 from navdoe.errors import InputError
@@ -138,7 +138,8 @@ class PolicyMetadata:
             range_min=number("observation.range_min"),
             range_max=number("observation.range_max"),
             goal_distance_max=number("observation.goal_distance_max"),
-            actions=tuple(numbers(f"actions.{i}", 2) for i in range(len(actions))),  # type: ignore
+            actions=tuple(cast(tuple[float, float], numbers(f"actions.{i}", 2))  # two, checked
+                          for i in range(len(actions))),
             v_max=number("limits.v_max"),
             w_max=number("limits.w_max"),
             control_period=number("control_period"),
