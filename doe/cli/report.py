@@ -64,6 +64,7 @@ def confirm_command(
                           f"{job_id}/error.txt)", highlight=False)
         raise typer.Exit(1)
     rows = result.table
+    assert rows is not None  # confirm.csv is written unless an agent failed
     for verdict in result.verdicts:
         table = Table(title=f"Confirmation of study {spec.name} at the {verdict.point} settings",
                       title_justify="left")

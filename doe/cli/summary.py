@@ -7,8 +7,9 @@ that terms such as ``A:B:D`` print as written.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any, cast
 
 from joblib import cpu_count
 from rich.console import Console
@@ -40,7 +41,6 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
     from doe.cli.surface import describe, print_design
 
-    d = spec.design
     design = spec.two_level_design if spec.is_factorial else None
     console.print(f"[bold]Study {spec.name}[/]: {describe(spec)}")
     factors = Table(title="Factors", title_justify="left")
@@ -58,13 +58,15 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
         aliases = Table(title="Alias structure (up to 3-factor interactions)", title_justify="left")
         aliases.add_column("effect")
         aliases.add_column("aliased with")
+        row: Any
         for row in design.alias_table(3).itertuples(index=False):
             aliases.add_row(row.effect, row.aliases or "-")
         console.print(aliases)
     elif design.kind == "plackett_burman":
         console.print("Resolution III: main effects are partially aliased with two-factor "
                       "interactions; analyse main effects only.")
-    runs = Table(title="Runs (standard order)", title_justify="left")
+    order = f"; {spec.run_plan.order_text()}" if design is not None else ""
+    runs = Table(title=f"Runs (standard order{order})", title_justify="left")
     table = spec.design_table()
     for col in table.columns:
         if not col.endswith("_coded"):
@@ -72,9 +74,7 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     for row in table.itertuples(index=False):
         runs.add_row(*(f"{getattr(row, c):g}" for c in table.columns if not c.endswith("_coded")))
     console.print(runs)
-    trainings = (f"{design.runs} design points x {d.replicates} replicate(s)"
-                 + (f" + {d.center_points} center point(s) per replicate" if d.center_points
-                    else "") + f" = [bold]{spec.trainings} trainings[/]" if design is not None
+    trainings = (spec.run_plan.describe() if design is not None
                  else f"[bold]{spec.trainings} trainings[/]")
     if spec.trainer is not None:
         console.print(f"{trainings}, each one call of {escape(spec.trainer)}")
@@ -147,6 +147,7 @@ def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
     table = Table(title="Effects, largest first (active in bold)", title_justify="left")
     for col in ("term", "effect", "coef", "se coef", "t", "p"):
         table.add_column(col, justify="right" if col != "term" else "left")
+    row: Any
     for row in ranked.itertuples(index=False):
         active = row.p_value < a.options.alpha
         cells = [escape(row.term), _num(row.effect), _num(row.coef), _num(row.se_coef),
@@ -164,7 +165,7 @@ def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
                   f"   R-sq(pred) = {_pct(s['r_sq_pred'])}   (error df {a.fit.df_resid})")
     if a.variance is not None:
         parts = [f"{r.component}: sd {_num(r.std_dev)} ({r.df} df)"
-                 for r in a.variance.itertuples()]
+                 for r in cast(Iterator[Any], a.variance.itertuples())]
         console.print("Variance components of " + d.response + ": " + "; ".join(parts))
     if a.fit.df_resid > 0 and s["s"] > 0:
         n = int((~d.center).sum())

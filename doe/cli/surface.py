@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -109,6 +110,7 @@ def print_design(console: Console, spec: StudySpec) -> None:
                             "interactions)", title_justify="left")
             aliases.add_column("effect")
             aliases.add_column("aliased with")
+            row: Any  # itertuples rows: their columns' types are known only at run time
             for row in cube.alias_table(3).itertuples(index=False):
                 aliases.add_row(row.effect, row.aliases or "-")
             console.print(aliases)
@@ -123,6 +125,7 @@ def print_surface_analysis(console: Console, a: SurfaceAnalysis, written: Sequen
     table = Table(title="Coded coefficients", title_justify="left")
     for col in ("term", "coef", "se coef", "t", "p"):
         table.add_column(col, justify="right" if col != "term" else "left")
+    row: Any  # itertuples rows: their columns' types are known only at run time
     for row in a.fit.coefficients().itertuples(index=False):
         cells = [escape(row.term), _num(row.coef), _num(row.se_coef), _num(row.t_value, 3),
                  _num(row.p_value, 3)]

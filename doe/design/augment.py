@@ -86,7 +86,7 @@ class FoldedDesign(TwoLevelDesign):
     relation: tuple[SignedTerm, ...] = ()
 
     @property
-    def defining_relation(self) -> list[SignedTerm]:  # type: ignore[override]
+    def defining_relation(self) -> list[SignedTerm]:
         return list(self.relation)
 
     def describe(self) -> str:

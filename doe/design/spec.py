@@ -58,8 +58,8 @@ from doe.design.factorial import (
     full_factorial,
     parse_generator,
     plackett_burman,
-    run_plan,
 )
+from doe.design.plan import RunPlan
 from doe.design.responses import Response
 from doe.design.seeding import StudyStream
 from doe.design.surface import (
@@ -468,13 +468,11 @@ class StudySpec(StrictModel):
     def _base_runs(self) -> pd.DataFrame:
         """The run plan of ``design`` (before the added blocks)."""
         d = self.design
-        order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER),))
-        rng = np.random.default_rng(order)
         if d.type in SURFACE_KINDS:
-            return surface_plan(self._portions(), d.replicates, d.randomize, rng,
-                                self.factor_names)
-        return run_plan(self.two_level_design, d.center_points, d.replicates, d.blocks,
-                        d.randomize, rng)
+            order = np.random.SeedSequence(self.seed, spawn_key=(int(StudyStream.RUN_ORDER),))
+            return surface_plan(self._portions(), d.replicates, d.randomize,
+                                np.random.default_rng(order), self.factor_names)
+        return self.run_plan.table.copy()
 
     def _add_block(self, plan: pd.DataFrame, entry: Augment, index: int) -> pd.DataFrame:
         """``plan`` with the block of ``augment[index - 1]`` after it (its run order from the
@@ -499,8 +497,16 @@ class StudySpec(StrictModel):
         return resolve_config(self.base, {}, self.source)
 
     @cached_property
+    def run_plan(self) -> RunPlan:
+        """The two-level design's run plan: replicates, center points, blocks, run order from
+        the seed (ValueError for a Box-Behnken design)."""
+        d = self.design
+        return self.two_level_design.plan(d.replicates, d.center_points, d.blocks, d.randomize,
+                                          self.seed)
+
+    @cached_property
     def runs(self) -> pd.DataFrame:
-        """The run plan (see ``doe.design.factorial.run_plan``, ``doe.design.surface``) and the
+        """The run plan (see ``doe.design.plan.RunPlan``, ``doe.design.surface``) and the
         added blocks, plus each factor's actual level."""
         table = self._base_runs()
         for i, entry in enumerate(self.augment):
@@ -530,6 +536,7 @@ class StudySpec(StrictModel):
     def jobs(self) -> list[Job]:
         """One job per training, in run order."""
         out = []
+        row: Any  # an itertuples row: its columns' types are known only at run time
         for row in self.runs.sort_values("run_order").itertuples(index=False):
             point, rep = int(row.point), int(row.replicate)
             levels = {n: f.actual(getattr(row, f"{n}_coded")) for n, f in self.factors.items()}
@@ -657,7 +664,7 @@ def _known_keys(loc: tuple[Any, ...]) -> list[str]:
     return list(model.model_fields) if model and len(parent) == 1 else []
 
 
-def _explain(err: ValidationError) -> tuple[str, str]:
+def _explain(err: ValidationError) -> tuple[str | None, str]:
     """(dotted key, what is expected) for the first pydantic error."""
     e = err.errors()[0]
     loc = tuple(p for p in e["loc"] if not (isinstance(p, str) and (

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import shutil
 import time
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -154,16 +155,13 @@ def _training(spec: StudySpec, folder: StudyFolder) -> tuple[str, ...]:
 
 
 def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
-    design, d = spec.two_level_design, spec.design
-    runs = (f"{design.runs} design points x {d.replicates} replicate(s)"
-            + (f" + {d.center_points} center point(s) per replicate" if d.center_points else "")
-            + f" = {spec.trainings} trainings")
+    design, plan = spec.two_level_design, spec.run_plan
+    runs = (plan.describe() if spec.is_factorial else
+            f"{plan.describe()}, and the added blocks: {spec.trainings} trainings in all")
     blocks: list[Block] = [
         Heading("1. Study"),
         Bullets((
-            f"Design: {design.describe()}; {runs}; run order "
-            + (f"randomized with the study seed {spec.seed}" if d.randomize else "not randomized")
-            + ("; each replicate is a block" if d.blocks else "") + ".",
+            f"Design: {design.describe()}; {runs}; {plan.order_text()}.",
             *_training(spec, folder),
             f"Analysis: alpha = {spec.analysis.alpha}, transform {spec.analysis.transform}"
             + (", hierarchical backward elimination" if spec.analysis.reduce else "") + ".",
@@ -173,7 +171,9 @@ def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     if design.kind == "fractional":
         blocks.append(Text(f"Generators: {design.generators_text()}; defining relation: "
                            f"{design.relation_text()}."))
-        blocks.append(TableBlock(aliases_table(spec)))
+        aliases = aliases_table(spec)
+        assert aliases is not None  # a regular fraction has its alias table
+        blocks.append(TableBlock(aliases))
     study_file = folder.study_file
     text = study_file.read_text(encoding="utf-8") if study_file.is_file() else ""
     if text:
@@ -247,6 +247,7 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
         if gaps:
             blocks.append(Text(gaps))
     prediction = folder.read_analysis("prediction")
+    assert prediction is not None  # ensure_analysis wrote it
     data = load_dataset(folder.results_file, spec, response=prediction.response.iloc[0])
     constant = constant_response(data.y, data.response)
     if constant:
@@ -257,7 +258,7 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
         for fmt in FORMATS:
             src = folder.analysis_dir / f"{stem}.{fmt}"
             if src.is_file():
-                write_with(staging / "figures" / src.name, lambda p, s=src: shutil.copyfile(s, p))
+                write_with(staging / "figures" / src.name, partial(shutil.copyfile, src))
         formats = tuple(f for f in VECTOR if (folder.analysis_dir / f"{stem}.{f}").is_file())
         blocks.append(Image(f"figures/{stem}.png", PLOTS[stem], formats))
     return blocks
@@ -266,6 +267,7 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
 def _recommendation(folder: StudyFolder) -> list[Block]:
     recommended = folder.read_analysis("recommended")
     prediction = folder.read_analysis("prediction")
+    assert recommended is not None and prediction is not None  # ensure_analysis wrote them
     p = prediction.iloc[0]
     level = f"{100 * p.level:g}%"
     return [
@@ -285,6 +287,7 @@ def _confirmation(spec: StudySpec, folder: StudyFolder) -> list[Block]:
         return blocks + [Text("Not run yet: `doe confirm` trains new agents at the recommended "
                               "settings and checks them against the prediction interval.")]
     prediction = folder.read_analysis("prediction")
+    assert prediction is not None  # ensure_analysis wrote it
     level, response = float(prediction.level.iloc[0]), str(prediction.response.iloc[0])
     if response not in table.columns:
         return blocks + [Text(f"`{CONFIRM_FILE}` confirms another response than the analysis "

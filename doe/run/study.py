@@ -58,7 +58,7 @@ def write_analysis(data: Dataset, options: AnalysisSpec,
     files."""
     from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
-    from doe.stats.quadratic import analyze_quadratic, supports_quadratic
+    from doe.stats.quadratic import SurfaceAnalysis, analyze_quadratic, supports_quadratic
     from doe.stats.surface_plots import draw_surface_plots
 
     k = len(data.factors)
@@ -74,10 +74,11 @@ def write_analysis(data: Dataset, options: AnalysisSpec,
         result = (analyze_quadratic if quadratic else analyze)(data, options)
     except ValueError as err:
         raise InputError(data.source, data.response, str(err)) from None
-    draw = draw_surface_plots if quadratic else draw_plots
     try:
         with atomic_folder(target) as staging:
-            written = result.write(staging) + save_plots(draw(result), staging)
+            figures = (draw_surface_plots(result) if isinstance(result, SurfaceAnalysis)
+                       else draw_plots(result))
+            written = result.write(staging) + save_plots(figures, staging)
     except KeyboardInterrupt:
         kept = ("the previous complete analysis is left as it was" if target.is_dir()
                 else "no analysis was written")
@@ -166,9 +167,10 @@ def measured_sigma(folder: StudyFolder) -> tuple[float, str]:
     model's S (model_summary.csv). InputError when it has neither."""
     variance = folder.read_analysis("variance")
     if variance is not None and "training seed" in set(variance.component):
-        row = variance.set_index("component").loc["training seed"]
+        seed = variance.set_index("component")
+        mean_square, df = seed["mean_square"]["training seed"], seed["df"]["training seed"]
         where = folder.analysis_dir / "variance.csv"
-        return math.sqrt(float(row.mean_square)), f"seed-to-seed, {where} ({int(row.df)} df)"
+        return math.sqrt(float(mean_square)), f"seed-to-seed, {where} ({int(df)} df)"
     summary = folder.read_analysis("model_summary")
     if summary is not None and math.isfinite(float(summary.s.iloc[0])):
         return float(summary.s.iloc[0]), f"the model's S, {folder.analysis_dir}/model_summary.csv"

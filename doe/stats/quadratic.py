@@ -26,6 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -187,6 +188,7 @@ def region_optimum(fit: QuadraticFit, region: Region, sign: float,
         return -sign * (fit.b + 2 * fit.B @ x)
 
     k = fit.k
+    constraints: tuple[Any, ...]
     if region.shape == "cube":
         bounds, constraints = [(-region.radius, region.radius)] * k, ()
     else:
@@ -195,8 +197,10 @@ def region_optimum(fit: QuadraticFit, region: Region, sign: float,
                         "jac": lambda x: -2 * x},)
     best, value = None, math.inf
     for x0 in np.unique(np.vstack([starts, np.zeros(k)]), axis=0):
-        res = optimize.minimize(objective, x0, jac=gradient, method="SLSQP", bounds=bounds,
-                                constraints=constraints, options={"ftol": 1e-12, "maxiter": 200})
+        # scipy-stubs: no overload of minimize takes this SLSQP call (jac, bounds, constraints)
+        res = optimize.minimize(  # type: ignore[call-overload]
+            objective, x0, jac=gradient, method="SLSQP", bounds=bounds,
+            constraints=constraints, options={"ftol": 1e-12, "maxiter": 200})
         if res.fun < value - 1e-12 and region.contains(res.x):
             best, value = res.x, res.fun
     return np.asarray(best if best is not None else np.zeros(k)) + 0.0
@@ -358,7 +362,8 @@ def analyze_quadratic(data: Dataset, options: Options) -> SurfaceAnalysis:
     recommended = region_optimum(fit, region, sign, data.coded)
     wanted = "maximum" if sign > 0 else "minimum"
     if stationary is not None:
-        if eigenvalues is not None and nature(eigenvalues) == wanted and region.contains(
+        assert eigenvalues is not None  # computed with the stationary point
+        if nature(eigenvalues) == wanted and region.contains(
                 stationary):
             recommended = stationary + 0.0
         elif not region.contains(stationary):

@@ -71,7 +71,7 @@ def contour_plot(a: SurfaceAnalysis, i: int, j: int) -> Figure:
     d = a.data.coded
     ax.plot(_actual(a, i, d[:, i]), _actual(a, j, d[:, j]), "o", color=BLACK, ms=3,
             label="design points", clip_on=False)
-    center = (_actual(a, i, 0.0), _actual(a, j, 0.0))
+    center = (float(_actual(a, i, 0.0)), float(_actual(a, j, 0.0)))
     half = tuple((hi - lo) / 2 for lo, hi in (a.data.levels[i], a.data.levels[j]))
     r = a.region.radius
     width, height = 2 * r * half[0], 2 * r * half[1]
