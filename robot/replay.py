@@ -176,6 +176,7 @@ def _map_png(path: str | Path, decider: Decider, odom: Series | None, bag: str |
     if nav is None:
         raise InputError(bag, "scan", "at least one scan the policy acted on, to build a map")
     poses = np.array(odom[1]) if odom is not None else np.array([ORIGIN])
+    assert decider.goal is not None  # a navigator exists only once a goal was set
     odometry_map_png(
         path,
         nav.map.occupied[0].reshape(nav.graph.shape),

@@ -26,6 +26,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -68,7 +69,7 @@ class Method:
     confirmed: list[float]
     best_so_far: list[float] | None = None
 
-    def row(self, response: str) -> dict[str, object]:
+    def row(self, response: str) -> dict[str, Any]:
         """compare.csv's row of this method."""
         y = np.asarray(self.confirmed, float)
         n, mean = len(y), float(y.mean())
@@ -123,7 +124,8 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
                               float(best[tuning.response]), [],
                               list(sign * np.fmax.accumulate(values))))
     here = folder.path / COMPARE_DIR
-    first = {}  # settings -> the first method with them: later ones share its agents
+    # settings -> the first method with them: later ones share its agents
+    first: dict[tuple[tuple[str, float], ...], str] = {}
     for m in methods:
         first.setdefault(tuple(m.settings.items()), m.name)
     with open_pool(pool) as n_jobs, study_lock(here):

@@ -184,8 +184,8 @@ def _plan_trial(spec: StudySpec, trainer: Trainer, study: optuna.Study, sampler:
     levels = {}
     for name, f in spec.factors.items():
         integer = base is not None and isinstance(get_path(base, f.path), int)
-        suggest = trial.suggest_int if integer else trial.suggest_float
-        levels[name] = suggest(name, f.low, f.high)
+        levels[name] = (trial.suggest_int(name, int(f.low), int(f.high)) if integer
+                        else trial.suggest_float(name, f.low, f.high))
     seed = trial_seed(spec, number)
     job = Job(job_id=f"t{number:04d}", std_order=number + 1, run_order=number + 1,
               point=number + 1, replicate=1, block=1, center_point=False, seed=seed,

@@ -43,7 +43,8 @@ def individual(y: np.ndarray | float, response: Response) -> np.ndarray:
         return np.clip((y - low) / (high - low), 0, 1) ** w
     if response.goal == "minimize":
         return np.clip((high - y) / (high - low), 0, 1) ** w
-    t = float(response.target)  # type: ignore[arg-type] (a target goal has one)
+    assert response.target is not None  # a target goal has one (Response validates it)
+    t = float(response.target)
     rising = np.clip((y - low) / (t - low), 0, 1) ** w
     falling = np.clip((high - y) / (high - t), 0, 1) ** w
     return np.where(y <= t, rising, falling)
@@ -80,7 +81,8 @@ def optimize(predictors: Sequence[Predictor], responses: Sequence[Response], k: 
 
     def value(x: np.ndarray) -> float:
         fits = [p(at(x)).fit for p in predictors]
-        return float(composite([individual(f, r) for f, r in zip(fits, responses)], importance))
+        d = np.array([individual(f, r) for f, r in zip(fits, responses)])
+        return float(composite(d, importance))
 
     m = len(active)
     corners = (np.array(list(itertools.product((-1.0, 1.0), repeat=m))).reshape(-1, m)
@@ -90,8 +92,8 @@ def optimize(predictors: Sequence[Predictor], responses: Sequence[Response], k: 
         best_corners = corners[np.argsort(-np.array(scores), kind="stable")[:3]]
         halton = qmc.scale(qmc.Halton(m, scramble=False).random(STARTS + 1)[1:], -1, 1)
         for start in [*best_corners, np.zeros(m), *halton]:
-            res = sp_optimize.minimize(lambda x: -value(x), start, method="L-BFGS-B",
-                                       bounds=[(-1.0, 1.0)] * m)
+            res = sp_optimize.minimize(  # type: ignore[call-overload]  # stubs: lambda objective
+                lambda x: -value(x), start, method="L-BFGS-B", bounds=[(-1.0, 1.0)] * m)
             candidates.append(np.clip(res.x, -1, 1))
             scores.append(value(candidates[-1]))
     best = at(candidates[int(np.argmax(np.array(scores) >= max(scores) - 1e-9))])

@@ -277,6 +277,7 @@ class SurfaceAnalysis:
         return self.data.coded[np.flatnonzero(setting == top)[0]], float(means[top]), int(
             np.sum(setting == top))
 
+    @property
     def predictions(self) -> list[Prediction]:
         """At the recommendation and at the best observed design point."""
         return [self.prediction(self.recommended, RECOMMENDED),
@@ -328,7 +329,7 @@ class SurfaceAnalysis:
                   "model_summary.csv": pd.DataFrame([self.fit.summary()]),
                   "stationary.csv": self.stationary_table(),
                   "recommended.csv": self.recommended_table(),
-                  "prediction.csv": pd.DataFrame([p.row() for p in self.predictions()])}
+                  "prediction.csv": pd.DataFrame([p.row() for p in self.predictions])}
         canonical = self.canonical_table()
         if canonical is not None:
             tables["canonical.csv"] = canonical
