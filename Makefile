@@ -15,8 +15,10 @@ $(STAMP): $(BIN)/python pyproject.toml constraints.txt
 
 install: $(STAMP)
 
+TEST_WORKERS ?= 2   # pytest-xdist processes (CI has 2 cores)
+
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 study: $(STAMP)
 	$(BIN)/doe run studies/paper.yaml

@@ -172,7 +172,7 @@ def test_rollout_draws_trajectories(trained, doe_here, tmp_path):
     # under the map planner, the map the first episode built is drawn beside the trajectories
     code, stdout, err = doe_here("rollout", "dwa", "--scenario", "E1-2", "--out",
                                  tmp_path / "maze.png", "--set", "nav.planner=map")
-    assert code == 0 and "maze_map.png" in stdout, err
+    assert code == 0 and "maze_map.png" in stdout.replace("\n", ""), err  # rich wraps lines
     with Image.open(tmp_path / "maze_map.png") as im:
         pixels = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
     map_red = (np.abs(pixels - [234, 154, 154]).sum(axis=1) < 40).mean()  # occupied cells
