@@ -70,10 +70,27 @@ class OccupancyMap:
 
 
 @njit(cache=True, nogil=True)
-def _cell(dx: float, dy: float, cell: float, height: int, width: int) -> int:
-    """The flat cell at (``dx``, ``dy``) from the grid's corner, as GridGraph.cells clips it."""
+def _touch(
+    dx: float,
+    dy: float,
+    cell: float,
+    height: int,
+    width: int,
+    seen: np.ndarray,
+    touched: np.ndarray,
+    n: int,
+) -> int:
+    """Add the cell at (``dx``, ``dy``) from the grid's corner, if on the grid and not ``seen``
+    in this scan yet, as ``touched[n]``; the new count. Cells as GridGraph.cells clips them."""
+    if not (0.0 <= dx < width * cell and 0.0 <= dy < height * cell):
+        return n
     i = min(max(int(np.floor(dy / cell)), 0), height - 1)
-    return i * width + min(max(int(np.floor(dx / cell)), 0), width - 1)
+    v = i * width + min(max(int(np.floor(dx / cell)), 0), width - 1)
+    if seen[v]:
+        return n
+    seen[v] = True
+    touched[n] = v
+    return n + 1
 
 
 @njit(cache=True, nogil=True)
@@ -113,12 +130,7 @@ def _scan_update(
                 if not t < reach:
                     break
                 fx, fy = x[g] + t * cos[g, b], y[g] + t * sin[g, b]
-                if fx >= x0 and fy >= y0 and fx < x0 + width * cell and fy < y0 + height * cell:
-                    v = _cell(fx - x0, fy - y0, cell, height, width)
-                    if not seen[v]:
-                        seen[v] = True
-                        touched[n] = v
-                        n += 1
+                n = _touch(fx - x0, fy - y0, cell, height, width, seen, touched, n)
         for q in range(n):
             v = touched[q]
             seen[v] = False
@@ -129,12 +141,7 @@ def _scan_update(
             if not r < range_max:
                 continue
             hx, hy = x[g] + r * cos[g, b], y[g] + r * sin[g, b]
-            if hx >= x0 and hy >= y0 and hx < x0 + width * cell and hy < y0 + height * cell:
-                v = _cell(hx - x0, hy - y0, cell, height, width)
-                if not seen[v]:
-                    seen[v] = True
-                    touched[n] = v
-                    n += 1
+            n = _touch(hx - x0, hy - y0, cell, height, width, seen, touched, n)
         for q in range(n):
             v = touched[q]
             seen[v] = False
