@@ -1,8 +1,8 @@
 # The study to run first: about 3 minutes on 2 cores for `doe run` (1 more for `doe report`), and
-# its agents learn (success rates that differ between design points). A 2^(5-2) resolution III fraction over
-# all five weights (D = AB, E = AC): 8 trainings of 150,000 steps in 2 packs of 4, each agent
-# evaluated 2 x 200 episodes on the unseen `test` room. Main effects are aliased with two-factor
-# interactions: a first look, not the paper's study.
+# its agents learn (success rates that differ between design points). A 2^(5-2) resolution III
+# fraction over all five weights (D = AB, E = AC): 8 trainings of 150,000 steps in 2 packs of 4,
+# each agent evaluated 2 x 200 episodes on the unseen `test` room. Main effects are aliased with
+# two-factor interactions: a first look, not the paper's study.
 name: first
 seed: 11
 factors:
