@@ -15,10 +15,10 @@ $(STAMP): $(BIN)/python pyproject.toml constraints.txt
 
 install: $(STAMP)
 
-TEST_WORKERS ?= 2   # pytest-xdist processes (CI has 2 cores)
+TEST_WORKERS ?= 2   # pytest-xdist processes (CI has 2 cores); each test file runs in one of them
 
 test: lint
-	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 study: $(STAMP)
 	$(BIN)/doe run studies/paper.yaml

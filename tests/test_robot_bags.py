@@ -335,7 +335,7 @@ def doe(*args) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_bad_bags_give_their_messages(root, tmp_path):
+def test_bad_bags_give_their_messages(root, recorded, tmp_path):  # recorded: root/room_bag
     (tmp_path / "text.bag").write_text("not a bag")
     (tmp_path / "empty").mkdir()
     with bags.new_bag(tmp_path / "odom_only") as writer:
