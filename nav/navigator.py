@@ -2,11 +2,10 @@
 
 Every step it adds each world's scan (at its odometry pose) to that world's occupancy map,
 replans the worlds whose path is stale, and hands the local policy the observation with the goal
-replaced by a waypoint ``lookahead`` metres along the path. A plan is a Dijkstra search from the
-goal toward the robot's cell over the world's grid (``nav.planner.GridGraph.search``, an A*);
-a cell's cost grows near obstacles seen occupied, cells within the
-robot's radius of one are blocked (crossed only if nothing else is known), and occupied cells
-more so.
+replaced by a waypoint ``lookahead`` metres along the path. A plan is an A* search from the goal
+toward the robot's cell over the world's grid (``nav.planner.GridGraph.search``); a cell's cost
+grows near obstacles seen occupied, cells within the robot's radius of one are blocked (crossed
+only if nothing else is known), and occupied cells more so.
 
 A world replans when its episode begins, when a newly seen obstacle blocks its path within two
 ``lookahead`` ahead (at most every ``replan_gap`` steps), when its robot has strayed more than
