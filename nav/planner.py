@@ -67,12 +67,10 @@ class GridGraph:
         self,
         cost: np.ndarray,
         goals: np.ndarray,
-        limit: np.ndarray | float = np.inf,
         targets: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Cost to go (k, H * W) from every cell to the goal cell of each of k grids, and the
         next cell toward the goal (k, H * W; -1 at the goal and where none is reachable).
-        Cells farther than ``limit`` (per grid) from the goal are left unsearched (``inf``).
         With ``targets`` (k,) cells, each search stops once its target's cost is known (A*):
         the costs of the target and of the cells on its path are exact, the others are not."""
         cost = np.ascontiguousarray(np.atleast_2d(cost), dtype=np.float64)
@@ -89,7 +87,6 @@ class GridGraph:
             np.full(k, -1, np.int64)
             if targets is None
             else np.reshape(targets, -1).astype(np.int64),
-            np.broadcast_to(np.asarray(limit, dtype=np.float64), (k,)).copy(),
             self.cell,
             dist,
             nxt,

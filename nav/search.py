@@ -59,7 +59,6 @@ def search_grids(
     length: np.ndarray,
     goals: np.ndarray,
     targets: np.ndarray,
-    limits: np.ndarray,
     cell: float,
     dist: np.ndarray,
     nxt: np.ndarray,
@@ -68,11 +67,10 @@ def search_grids(
     rows of ``width``) and ``nxt`` with each cell's next cell toward the goal (-1: none).
 
     Moves are the offsets (``di``, ``dj``) of lengths ``length``; a move costs its length times
-    the mean of its cells' costs (an ``inf`` cell is never entered). Cells farther than
-    ``limits[g]`` stay ``inf``. Where ``targets[g] >= 0`` the search is an A* toward that cell
-    (octile distance, or Euclidean with more than 8 moves, times the grid's least cost) and
-    stops once the target is settled: the target's cost and the cells of the path from it are
-    exact, other cells an upper bound or ``inf``.
+    the mean of its cells' costs (an ``inf`` cell is never entered). Where ``targets[g] >= 0``
+    the search is an A* toward that cell (octile distance, or Euclidean with more than 8 moves,
+    times the grid's least cost) and stops once the target is settled: the target's cost and
+    the cells of the path from it are exact, other cells an upper bound or ``inf``.
     """
     k, n = cost.shape
     height = n // width
@@ -85,7 +83,7 @@ def search_grids(
         d[:] = np.inf
         p[:] = -1
         closed[:] = False
-        target, limit = targets[g], limits[g]
+        target = targets[g]
         scale = 0.0
         if target >= 0:
             scale = np.inf
@@ -113,7 +111,7 @@ def search_grids(
                 if closed[v]:
                     continue
                 nd = d[u] + length[m] * 0.5 * (c[u] + c[v])
-                if nd < d[v] and nd <= limit:
+                if nd < d[v]:
                     d[v] = nd
                     p[v] = u
                     h = 0.0
