@@ -228,7 +228,8 @@ def main() -> None:
     parser.add_argument(
         "--pack-only", action="store_true", help="skip sections 1-3 (updates, collection, alone)"
     )
-    parser.add_argument("--sb3-seeds", type=int, default=3, help="SB3 trainings (seeds 0..)")
+    parser.add_argument("--sb3-seeds", type=int, default=3, help="SB3 trainings")
+    parser.add_argument("--sb3-first", type=int, default=0, help="seed of the first SB3 training")
     parser.add_argument(
         "--set", nargs="*", default=[], help="config overrides key=value (e.g. dqn.double=false)"
     )
@@ -266,7 +267,7 @@ def main() -> None:
 
     if not args.no_sb3:
         runs = []
-        for seed in range(args.sb3_seeds):
+        for seed in range(args.sb3_first, args.sb3_first + args.sb3_seeds):
             cfg = resolve_config(config.model_dump(), {"seed": seed})
             runs.append(sb3_train_and_evaluate(cfg, args.steps))
             wall, rate = runs[-1]
