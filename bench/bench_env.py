@@ -8,6 +8,11 @@ step written the straightforward way: a Python loop over worlds, beams and shape
 ``math``; it lives only here, as the baseline) and the ratio. Each figure is the best of five
 timed rounds (the machine is shared). Before timing, both implementations take one step from
 the same state and the largest observation difference is printed (they compute the same thing).
+
+Then training's worlds (TrainConfig's env: random starts anywhere, about 1 in 5 clear) at
+N = 256 (a pack of 8 x 32): with the rejection sampling's attempts drawn
+``RESET_TRIES_AT_ONCE`` at a time against one at a time (the baseline, how resets drew before);
+both give identical observations (checked).
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 import sim  # noqa: E402
+import sim.world  # noqa: E402
+from agent.config import TrainConfig  # noqa: E402
 from sim.obstacles import BOUNCE  # noqa: E402
 
 
@@ -233,6 +240,27 @@ def main() -> None:
         fast = rate(env.step, actions, n, args.seconds)
         slow = rate(LoopWorlds(env).step, actions, n, args.seconds)
         print(f"{n:>7} {fast:>16,.0f} {slow:>13,.0f} {fast / slow:>6.1f}x")
+    resets(args.seconds)
+
+
+def resets(seconds: float, n: int = 256) -> None:
+    """Training worlds: attempts of the start rejection sampling drawn together vs one by one."""
+    config = TrainConfig().env
+    rng = np.random.default_rng(7)
+    actions = [rng.integers(0, len(config.action_table()), n) for _ in range(4000)]
+    together = sim.world.RESET_TRIES_AT_ONCE
+    rates, obs = {}, {}
+    for at_once in (1, together):
+        sim.world.RESET_TRIES_AT_ONCE = at_once
+        env = sim.BatchedNavEnv("train", n, config=config, seed=3)
+        env.reset()
+        obs[at_once] = [env.step(a)[0] for a in actions[:50]]
+        rates[at_once] = rate(env.step, actions, n, seconds)
+    sim.world.RESET_TRIES_AT_ONCE = together
+    same = all(np.array_equal(a, b) for a, b in zip(obs[1], obs[together]))
+    print(f"training worlds (random starts), N = {n}: start attempts one per pass "
+          f"{rates[1]:,.0f} env steps/s, {together} per pass {rates[together]:,.0f}: "
+          f"x{rates[together] / rates[1]:.2f}; identical observations: {same}")
 
 
 if __name__ == "__main__":

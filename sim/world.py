@@ -19,6 +19,7 @@ from sim.scenario import Scenario, load_scenario
 
 F32 = np.float32
 MAX_RESET_TRIES = 1000
+RESET_TRIES_AT_ONCE = 8  # attempts drawn in one pass (about 1 in 5 random starts is clear)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -369,7 +370,10 @@ class Worlds:
     def _draw_episodes(self, idx: np.ndarray) -> tuple[np.ndarray, ...]:
         """Start poses, obstacle draws and obstacle positions for new episodes in worlds ``idx``,
         the robot clear of the obstacles (rejection sampling, attempt t from each world's stream
-        at ``(episode, t)``): ``x, y, theta, params, pos``."""
+        at ``(episode, t)``; the first clear attempt counts): ``x, y, theta, params, pos``.
+
+        Attempts are drawn ``RESET_TRIES_AT_ONCE`` at a time for every pending world: one numpy
+        pass instead of one per attempt, the same draws and the same outcome."""
         cfg, sc = self.config, self.scenario
         r, margin = cfg.robot.radius, cfg.start_clearance
         k, m = len(idx), sc.moving.count
@@ -377,13 +381,15 @@ class Worlds:
         params = np.empty((4, m, k))
         pos = np.empty((2, m, k))
         pending = np.arange(k)
-        for attempt in range(MAX_RESET_TRIES):
-            w = idx[pending]
+        for first in range(0, MAX_RESET_TRIES, RESET_TRIES_AT_ONCE):
+            tries = np.arange(first, min(first + RESET_TRIES_AT_ONCE, MAX_RESET_TRIES))
+            w = np.tile(idx[pending], len(tries))  # attempt-major: (tries x pending,)
+            attempt = np.repeat(tries, len(pending))
             u = streams.uniform(
                 streams.counters(self.keys[w], self.episodes[w], streams.START, attempt), 3 + 4 * m
             )
             px, py, pth, check_static = self._start_poses(u[:3])
-            ok = np.ones(len(pending), dtype=bool)
+            ok = np.ones(len(w), dtype=bool)
             if check_static:  # a jittered start as clear as the scenario's own, if that is tighter
                 need = r + margin if cfg.random_start else min(r + margin, self._start_clearance)
                 ok &= sc.geometry.clearance(px, py) >= need
@@ -394,10 +400,13 @@ class Worlds:
             p = sc.moving.positions(prm, 0.0)
             if m:
                 ok &= (self._moving_gap2(px, py, p, margin) >= 0).all(axis=0)
-            done = pending[ok]
-            x[done], y[done], theta[done] = px[ok], py[ok], pth[ok]
-            params[:, :, done], pos[:, :, done] = prm[:, :, ok], p[:, :, ok]
-            pending = pending[~ok]
+            ok = ok.reshape(len(tries), len(pending))
+            found = ok.any(axis=0)
+            pick = ok.argmax(axis=0)[found] * len(pending) + np.flatnonzero(found)
+            done = pending[found]
+            x[done], y[done], theta[done] = px[pick], py[pick], pth[pick]
+            params[:, :, done], pos[:, :, done] = prm[:, :, pick], p[:, :, pick]
+            pending = pending[~found]
             if not len(pending):
                 return x, y, theta, params, pos
         raise RuntimeError(
