@@ -2,9 +2,15 @@
 monitor): of the discrete actions, the one the policy ranks highest among those whose arc, held
 for ``horizon`` seconds, stays ``margin`` clear of every point of the current scan; the clearest
 action where none does. DWA (agent/baselines.py) scores the same arcs.
+
+:class:`ScanArcs` and :func:`shielded` work on any scan (ranges at their own angles: the robot's
+real scanner, robot/decision.py); :class:`ArcCheck` and :class:`Shield` on the simulator's
+observations (its beams at ``sim.lidar.beam_angles``).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -13,36 +19,65 @@ from sim.config import EnvConfig
 from sim.lidar import beam_angles
 
 SHIELD_MARGIN = 0.01  # m beyond the robot's radius an admissible arc keeps from every scan point
+SHIELD_SAMPLES = 4  # points along each arc the shield checks
 
 
-class ArcCheck:
-    """Every action's arc in the robot frame (``samples`` points over ``horizon`` seconds) and
-    its clearance from the scan points of an observation."""
+class ScanArcs:
+    """Every action's arc in the robot frame (``samples`` points over ``horizon`` seconds) for an
+    action table ``actions`` ((v, w) pairs), and its clearance from the points of a scan whose
+    ranges at or beyond ``range_max`` (and inf) return nothing."""
 
-    def __init__(self, config: EnvConfig, horizon: float, samples: int) -> None:
-        self.config = config
-        table = np.asarray(config.action_table(), dtype=np.float64)
+    def __init__(
+        self,
+        actions: Sequence[tuple[float, float]],
+        radius: float,
+        range_max: float,
+        horizon: float,
+        samples: int,
+    ) -> None:
+        self.radius, self.range_max = radius, range_max
+        table = np.asarray(actions, dtype=np.float64)
         times = horizon * np.arange(1, samples + 1) / samples
         inc = [kinematics.increments(table, t) for t in times]
         self.arc_x = np.stack([i.chord * np.cos(i.half_turn) for i in inc], 1)  # (A, K)
         self.arc_y = np.stack([i.chord * np.sin(i.half_turn) for i in inc], 1)
         self.end_theta = inc[-1].turn
-        self.beams = beam_angles(config.lidar.n_beams)
 
-    def clearance(self, obs: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray:
-        """(N, A): the least distance (m) from each action's arc to a scan point, less the
-        robot's radius (beams that return nothing are no points); with ``actions`` (N,), (N,)
-        for those actions alone."""
-        cfg = self.config
-        ranges = obs[:, : cfg.lidar.n_beams].astype(np.float64) * cfg.lidar.range_max
-        hit = ranges < cfg.lidar.range_max * 0.999
-        px = np.where(hit, ranges * np.cos(self.beams), 1e3)[:, None, None, :]
-        py = np.where(hit, ranges * np.sin(self.beams), 1e3)[:, None, None, :]
+    def scan_clearance(
+        self, ranges: np.ndarray, angles: np.ndarray, actions: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(N, A): the least distance (m) from each action's arc to a point of the scans
+        ``ranges`` (N, P) (m) at ``angles`` (P,) (rad counterclockwise from straight ahead),
+        less the robot's radius; with ``actions`` (N,), (N,) for those actions alone."""
+        ranges = np.asarray(ranges, dtype=np.float64)
+        hit = ranges < self.range_max * 0.999
+        r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
+        px = np.where(hit, r * np.cos(angles), 1e3)[:, None, None, :]
+        py = np.where(hit, r * np.sin(angles), 1e3)[:, None, None, :]
         ax, ay = self.arc_x[None], self.arc_y[None]  # (1, A, K)
         if actions is not None:
             ax, ay = self.arc_x[actions, None], self.arc_y[actions, None]  # (N, 1, K)
         dist = np.hypot(ax[..., None] - px, ay[..., None] - py).min(-1).min(-1)
-        return dist - cfg.robot.radius if actions is None else dist[:, 0] - cfg.robot.radius
+        return dist - self.radius if actions is None else dist[:, 0] - self.radius
+
+
+class ArcCheck(ScanArcs):
+    """The arcs of ``config``'s actions against the scan of the simulator's observations."""
+
+    def __init__(self, config: EnvConfig, horizon: float, samples: int) -> None:
+        super().__init__(
+            config.action_table(), config.robot.radius, config.lidar.range_max, horizon, samples
+        )
+        self.config = config
+        self.beams = beam_angles(config.lidar.n_beams)
+
+    def ranges(self, obs: np.ndarray) -> np.ndarray:
+        """(N, n_beams): the beams' ranges (m) in observations ``obs`` (N, obs_dim)."""
+        return obs[:, : self.config.lidar.n_beams].astype(np.float64) * self.range_max
+
+    def clearance(self, obs: np.ndarray, actions: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`scan_clearance` of the scans in observations ``obs`` (N, obs_dim)."""
+        return self.scan_clearance(self.ranges(obs), self.beams, actions)
 
 
 def best_admissible(scores: np.ndarray, clearance: np.ndarray, margin: float) -> np.ndarray:
@@ -55,18 +90,26 @@ def best_admissible(scores: np.ndarray, clearance: np.ndarray, margin: float) ->
     return best
 
 
-class Shield:
-    """Masks the actions whose arc comes within :data:`SHIELD_MARGIN` of the scan."""
+def shielded(
+    arcs: ScanArcs, scores: np.ndarray, ranges: np.ndarray, angles: np.ndarray
+) -> np.ndarray:
+    """Actions (N,): the best of ``scores`` (N, A) among the actions whose arc keeps
+    :data:`SHIELD_MARGIN` from the scans ``ranges`` (N, P) at ``angles`` (P,) (the other
+    actions are checked only where the best one is not admissible)."""
+    best = scores.argmax(-1)
+    vetoed = np.flatnonzero(arcs.scan_clearance(ranges, angles, best) <= SHIELD_MARGIN)
+    if len(vetoed):
+        clearance = arcs.scan_clearance(ranges[vetoed], angles)
+        best[vetoed] = best_admissible(scores[vetoed], clearance, SHIELD_MARGIN)
+    return best
 
-    def __init__(self, config: EnvConfig, horizon: float, samples: int = 4) -> None:
+
+class Shield:
+    """Masks the actions whose arc comes within :data:`SHIELD_MARGIN` of the observed scan."""
+
+    def __init__(self, config: EnvConfig, horizon: float, samples: int = SHIELD_SAMPLES) -> None:
         self.arcs = ArcCheck(config, horizon, samples)
 
     def choose(self, scores: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """Actions (N,): the policy's best admissible action for each row of ``scores`` (the
-        other actions are checked only where the best one is not admissible)."""
-        best = scores.argmax(-1)
-        vetoed = np.flatnonzero(self.arcs.clearance(obs, best) <= SHIELD_MARGIN)
-        if len(vetoed):
-            clearance = self.arcs.clearance(obs[vetoed])
-            best[vetoed] = best_admissible(scores[vetoed], clearance, SHIELD_MARGIN)
-        return best
+        """Actions (N,): the policy's best admissible action for each row of ``scores``."""
+        return shielded(self.arcs, scores, self.arcs.ranges(obs), self.arcs.beams)

@@ -11,6 +11,13 @@ navdoe package, not just an export's runtime folder), and the policy sees the wa
 of the goal. The robot knows no arena: the map spans the square around the start and the goal,
 ``map_margin`` metres beyond them (:func:`nav.navigator.square_extent`), and starts afresh when
 the goal or the scanner's layout changes.
+
+With the collision shield (``nav.shield: true`` in the training config, or ``shield=True``) the
+greedy action passes the simulator's shield (:func:`agent.shield.shielded`, imported only then,
+like the map planner): of the actions whose arc, held ``nav.shield_horizon`` seconds at the
+clamped twist, keeps clear of every point of the full-resolution scan (at its own angles, turned
+by ``scan_yaw``; points at or beyond the policy's ``range_max`` count as no return), the one the
+policy ranks highest. ``Decision.shielded`` says when that replaced the greedy action.
 """
 
 from __future__ import annotations
@@ -39,7 +46,8 @@ class Decision:
     ``v`` (m/s) and ``w`` (rad/s) are the twist to publish, ``reason`` says why
     (``"policy"``, ``"goal"``, ``"no goal"``, ``"no odometry"``, ``"stale odometry"``,
     ``"no scan"``, ``"stale scan"``), ``observation`` what the policy saw (None on a stop),
-    ``waypoint`` the point it was sent toward in place of the goal (map planner only)."""
+    ``waypoint`` the point it was sent toward in place of the goal (map planner only),
+    ``shielded`` whether the collision shield replaced the policy's greedy action."""
 
     action: int
     v: float
@@ -47,6 +55,7 @@ class Decision:
     reason: str
     observation: np.ndarray | None = None
     waypoint: tuple[float, float] | None = None
+    shielded: bool = False
 
 
 class Decider:
@@ -61,7 +70,8 @@ class Decider:
     ``"none"`` or ``"map"`` (default: the policy's training config's ``nav.planner``, ``"none"``
     if it has none); its other ``nav`` settings configure the map. ``scan_yaw`` (rad): the
     scanner's x axis, counterclockwise from the robot's straight ahead (a scanner mounted
-    backwards: pi), for the policy's beams and the map alike.
+    backwards: pi), for the policy's beams, the map and the shield alike. ``shield``: whether the
+    collision shield vets the policy's actions (default: the training config's ``nav.shield``).
     """
 
     def __init__(
@@ -76,6 +86,7 @@ class Decider:
         planner: str | None = None,
         map_margin: float = MAP_MARGIN,
         scan_yaw: float = 0.0,
+        shield: bool | None = None,
     ) -> None:
         if policy.sizes != meta.layers:
             raise ValueError(
@@ -85,17 +96,6 @@ class Decider:
         self.planner = planner or settings.get("planner", "none")
         if self.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {', '.join(PLANNERS)} (got {planner!r})")
-        if self.planner == "map":
-            try:
-                from nav.config import NavConfig
-            except ImportError as err:
-                raise ImportError(
-                    f"the map planner needs the navdoe package (nav/) installed ({err})"
-                ) from err
-            self.nav_config = NavConfig.model_validate({**settings, "planner": "map"})
-        self.map_margin = map_margin
-        self.navigator: Any = None  # the MapNavigator of the current goal, once there is one
-        self._navigator_key: tuple[Any, ...] | None = None
         self.policy, self.meta, self.sector = policy, meta, sector
         self.v_max = meta.v_max if v_max is None else min(meta.v_max, v_max)
         self.w_max = meta.w_max if w_max is None else min(meta.w_max, w_max)
@@ -103,6 +103,29 @@ class Decider:
         self.goal = goal
         self.scan_yaw = scan_yaw
         self._beam_angles = np.asarray(meta.beam_angles, dtype=np.float64) - scan_yaw
+        self.map_margin = map_margin
+        self.navigator: Any = None  # the MapNavigator of the current goal, once there is one
+        self._navigator_key: tuple[Any, ...] | None = None
+        self.shield = bool(settings.get("shield", False)) if shield is None else shield
+        self.shield_arcs: Any = None  # agent.shield.ScanArcs of the clamped twists, if shielded
+        if self.planner == "map" or self.shield:
+            try:
+                from agent.shield import SHIELD_SAMPLES, ScanArcs
+                from nav.config import NavConfig
+            except ImportError as err:
+                raise ImportError(
+                    "the map planner and the collision shield need the navdoe package (nav/, "
+                    f"agent/) installed ({err})"
+                ) from err
+            self.nav_config = NavConfig.model_validate(
+                {**settings, "planner": self.planner, "shield": self.shield}
+            )
+            if self.shield:
+                twists = [self.twist(a) for a in range(len(meta.actions))]
+                self.shield_arcs = ScanArcs(
+                    twists, meta.robot_radius, meta.range_max, self.nav_config.shield_horizon,
+                    SHIELD_SAMPLES,
+                )
         self._scan: tuple[Scan, float] | None = None
         self._pose: tuple[Pose, float] | None = None
 
@@ -145,8 +168,23 @@ class Decider:
             return Decision(STOP, 0.0, 0.0, reason)
         waypoint = self.plan() if self.planner == "map" else None
         obs = self.observation(waypoint)
-        action = int(self.policy.act(obs))
-        return Decision(action, *self.twist(action), "policy", obs, waypoint)
+        q = self.policy.q_values(obs)
+        greedy = action = int(np.argmax(q))
+        if self.shield:
+            from agent.shield import shielded
+
+            action = int(shielded(self.shield_arcs, q[None], *self.shield_scan())[0])
+        return Decision(
+            action, *self.twist(action), "policy", obs, waypoint, shielded=action != greedy
+        )
+
+    def shield_scan(self) -> tuple[np.ndarray, np.ndarray]:
+        """The latest scan as the shield sees it: its ranges (1, n) (m, inf: no return) and their
+        angles (n,) in the robot's frame (rad counterclockwise from straight ahead)."""
+        assert self._scan is not None
+        scan = self._scan[0]
+        angles = sample_angles(scan.angle_min, scan.angle_increment, len(scan.ranges))
+        return sample_ranges(scan)[None], angles + self.scan_yaw
 
     def plan(self) -> tuple[float, float]:
         """Add the latest scan to the map at the latest pose, replan if need be; the waypoint."""

@@ -18,8 +18,10 @@ Parameters (``PARAMETERS``): ``policy`` (export folder; default: the folder abov
 (``none`` | ``map``; empty: the policy's ``nav.planner``; ``map`` builds a map from /scan at the
 /odom poses and sends the policy waypoints: it needs the navdoe package on the robot, not just
 ``runtime/``), ``map_margin`` (m beyond the square around the start and the goal the map
-spans, default 2) and ``scan_yaw_deg`` (the scanner's x axis from the robot's straight ahead,
-180 for one mounted backwards; default 0).
+spans, default 2), ``scan_yaw_deg`` (the scanner's x axis from the robot's straight ahead,
+180 for one mounted backwards; default 0) and ``shield`` (``true`` | ``false``; empty: the
+policy's ``nav.shield``; ``true`` puts the simulator's collision shield between the policy and
+/cmd_vel, which needs the navdoe package too, and logs when it overrides the policy).
 
 rclpy is imported only in :func:`main`, so this module and its tests need no ROS.
 """
@@ -58,7 +60,9 @@ PARAMETERS: dict[str, Any] = {
     "planner": "",
     "map_margin": MAP_MARGIN,
     "scan_yaw_deg": 0.0,
+    "shield": "",
 }
+SHIELD_VALUES = {"": None, "true": True, "false": False}
 SOURCE = "node parameters"
 
 
@@ -81,6 +85,7 @@ class NodeSettings:
     planner: str | None = None
     map_margin: float = MAP_MARGIN
     scan_yaw: float = 0.0
+    shield: bool | None = None
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> NodeSettings:
@@ -110,6 +115,8 @@ class NodeSettings:
             )
         if not math.isfinite(_number(p, "scan_yaw_deg")):
             raise InputError(SOURCE, "scan_yaw_deg", f"a finite angle (got {p['scan_yaw_deg']!r})")
+        if p["shield"] not in SHIELD_VALUES:
+            raise InputError(SOURCE, "shield", f"true, false, or empty (got {p['shield']!r})")
         if not _number(p, "map_margin") > 0:
             raise InputError(SOURCE, "map_margin", f"a positive number (got {p['map_margin']!r})")
         return cls(
@@ -127,6 +134,7 @@ class NodeSettings:
             planner=p["planner"] or None,
             map_margin=float(p["map_margin"]),
             scan_yaw=math.radians(_number(p, "scan_yaw_deg")),
+            shield=SHIELD_VALUES[p["shield"]],
         )
 
     def decider(self, policy: NumpyPolicy, meta: PolicyMetadata) -> Decider:
@@ -142,6 +150,7 @@ class NodeSettings:
             self.planner,
             self.map_margin,
             self.scan_yaw,
+            self.shield,
         )
 
 
@@ -235,9 +244,10 @@ def _serve(node: Any, load: Callable[[Path], tuple[NumpyPolicy, PolicyMetadata]]
     def tick() -> None:
         decision = decider.decide(now())
         publish(decision.v, decision.w)
-        if decision.reason != last_reason[0]:
-            log.info(f"{decision.reason}: v {decision.v:.2f} m/s, w {decision.w:.2f} rad/s")
-            last_reason[0] = decision.reason
+        reason = decision.reason + (" (shield override)" if decision.shielded else "")
+        if reason != last_reason[0]:
+            log.info(f"{reason}: v {decision.v:.2f} m/s, w {decision.w:.2f} rad/s")
+            last_reason[0] = reason
 
     node.create_subscription(LaserScan, settings.scan_topic, on_scan, qos_profile_sensor_data)
     node.create_subscription(

@@ -17,7 +17,9 @@ and the agreement is the share of scans whose two actions are the same.
 With the map planner (``planner="map"``, or a policy trained with ``nav.planner: map``) the
 Decider builds its map from the scans at the odometry poses and the policy follows waypoints
 (the rows get ``waypoint_x``, ``waypoint_y``); ``map_png`` draws the map it built, the odometry
-trajectory, the last plan and the goal.
+trajectory, the last plan and the goal. With the collision shield (``shield=True``, or a policy
+trained with ``nav.shield: true``) the rows get ``shielded``: whether the shield replaced the
+policy's greedy action.
 """
 
 from __future__ import annotations
@@ -69,7 +71,8 @@ class Agreement:
 class ReplayResult:
     """One row per scan (``time`` s, ``action``, ``v``, ``w``, ``reason`` and, with recorded
     commands, ``recorded_v``, ``recorded_w``, ``agree``; with the map planner ``waypoint_x``,
-    ``waypoint_y``), the topics used, the agreement and the map planner's navigator."""
+    ``waypoint_y``; with the shield ``shielded``), the topics used, the agreement and the map
+    planner's navigator."""
 
     rows: pd.DataFrame
     scan_topic: str
@@ -108,12 +111,14 @@ def replay(
     map_margin: float = MAP_MARGIN,
     map_png: str | Path | None = None,
     scan_yaw: float = 0.0,
+    shield: bool | None = None,
 ) -> ReplayResult:
     """Replay ``bag`` through the policy; write ``out_csv`` and, with ``write_bag``, a ROS 2 copy
     of the bag whose ``/cmd_vel`` is the policy's (the recorded one as ``/cmd_vel_recorded``).
     ``planner`` (``none`` | ``map``; default the policy's ``nav.planner``), ``map_margin`` (m)
     and ``map_png``: see the module docstring; ``scan_yaw`` (rad): the scanner's mounting (see
-    :class:`~robot.decision.Decider`)."""
+    :class:`~robot.decision.Decider`); ``shield``: the collision shield on or off (default the
+    policy's ``nav.shield``)."""
     if planner is not None and planner not in PLANNERS:
         raise InputError("--planner", None, f"one of {', '.join(PLANNERS)} (got {planner!r})")
     if not map_margin > 0:
@@ -123,7 +128,8 @@ def replay(
         bags.check_storage(storage)
     policy, meta = load_policy_folder(policy_path)
     decider = Decider(
-        policy, meta, goal, sector, planner=planner, map_margin=map_margin, scan_yaw=scan_yaw
+        policy, meta, goal, sector, planner=planner, map_margin=map_margin, scan_yaw=scan_yaw,
+        shield=shield,
     )
     if map_png is not None and decider.planner != "map":
         raise InputError(
@@ -157,6 +163,8 @@ def replay(
         if decider.planner == "map":
             waypoints = np.array([d.waypoint or (np.nan, np.nan) for d in decisions]).reshape(-1, 2)
             result.rows["waypoint_x"], result.rows["waypoint_y"] = waypoints.T
+        if decider.shield:
+            result.rows["shielded"] = [d.shielded for d in decisions]
         write_with(out_csv, lambda p: result.rows.to_csv(p, index=False))
         if map_png is not None:
             _map_png(map_png, decider, odom, bag)

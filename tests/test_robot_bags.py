@@ -445,3 +445,41 @@ def test_replay_refuses_a_bad_planner_with_one_message(root, tmp_path):
     with pytest.raises(InputError, match="--map-png"):
         replay(bag, root / "seeker", out, goal=(1.0, 0.0), map_png=tmp_path / "map.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
+    """The hokuyo bag (robot fixed at the origin, goal (1, 0)), `--shield` on a policy trained
+    without it (``nav.shield_horizon`` 2 s): where the shield overrides the goal seeker, by brute
+    force the seeker's arc comes within the radius + 1 cm of a return and the chosen one's does
+    not."""
+    nav = {"shield": False, "shield_horizon": 2.0}
+    guarded = TrainConfig.model_validate({"env": {"linear_speeds": [0.15]}, "nav": nav})
+    save_policy(root / "guarded", goal_seeker_state(), guarded)
+    bag, out = BAGS / "hokuyo_demo.bag", tmp_path / "shielded.csv"
+    res = doe("replay", bag, "--policy", root / "guarded", "--out", out, "--goal", "1,0",
+              "--shield")
+    assert res.returncode == 0, res.stderr
+    rows = pd.read_csv(out)
+    plain = replay(bag, root / "guarded", tmp_path / "plain.csv", goal=(1.0, 0.0))
+    assert "shielded" not in plain.rows  # the policy's nav.shield: off, no column
+    override = rows.shielded.to_numpy()
+    assert 0 < override.sum() < len(rows)
+    assert f"{override.sum()} shield overrides" in " ".join(res.stdout.split())
+    np.testing.assert_array_equal(rows.action[~override], plain.rows.action[~override])
+    t = 2.0 * np.arange(1, 5) / 4
+
+    def clearance(action: int, scan) -> float:
+        w = TURNS[action]
+        x, y = (0.15 * t, 0 * t) if w == 0 else (0.15 / w * np.sin(w * t),
+                                                 0.15 / w * (1 - np.cos(w * t)))
+        r = np.asarray(scan.ranges, dtype=np.float64)
+        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+        ok = np.isfinite(r) & (r >= scan.range_min) & (r <= scan.range_max) & (r < 3.5 * 0.999)
+        px, py = r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])
+        return float(np.hypot(x[:, None] - px, y[:, None] - py).min()) - 0.105
+
+    scans = read_bag(bag, ("/scan",))["/scan"]
+    for i in np.flatnonzero(override):
+        assert rows.action[i] != plain.rows.action[i]
+        assert clearance(plain.rows.action[i], scans[i][1]) <= 0.01
+        assert clearance(rows.action[i], scans[i][1]) > 0.01

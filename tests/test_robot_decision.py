@@ -6,12 +6,14 @@ import math
 import numpy as np
 import pytest
 
+from agent.shield import SHIELD_MARGIN, Shield
 from navdoe.errors import InputError
 from robot.decision import STOP, Decider
 from robot.metadata import PolicyMetadata
 from robot.node import PARAMETERS, NodeSettings
 from robot.numpy_policy import NumpyPolicy
 from robot.scan import Scan
+from sim.config import EnvConfig
 
 TURNS = (-1.5, -0.75, 0.0, 0.75, 1.5)
 
@@ -157,6 +159,13 @@ def test_node_parameters(tmp_path):
         {"policy": str(tmp_path), "planner": "map", "scan_yaw_deg": 180.0}
     ).decider(goal_seeker(meta), meta)
     assert mapped.planner == "map" and mapped.scan_yaw == pytest.approx(math.pi)
+    assert not mapped.shield and decider.shield_arcs is None
+    shielded = NodeSettings.from_parameters({"policy": str(tmp_path), "shield": "true"})
+    assert shielded.decider(goal_seeker(meta), meta).shield
+    trained = metadata(training={"nav": {"shield": True}})
+    assert waiting.decider(goal_seeker(trained), trained).shield  # the policy's nav.shield
+    off = NodeSettings.from_parameters({"policy": str(tmp_path), "shield": "false"})
+    assert not off.decider(goal_seeker(trained), trained).shield
 
 
 @pytest.mark.parametrize(
@@ -171,6 +180,7 @@ def test_node_parameters(tmp_path):
         ({"planner": "astar"}, "planner"),
         ({"map_margin": 0.0}, "map_margin"),
         ({"scan_yaw_deg": math.inf}, "scan_yaw_deg"),
+        ({"shield": "yes"}, "shield"),
     ],
 )
 def test_bad_node_parameters_name_the_parameter(values, key, tmp_path):
@@ -247,3 +257,109 @@ def test_the_map_planner_sends_the_policy_around_a_wall_it_sees():
     # the map spans the square around start and goal, 2 m beyond
     assert nav.graph.origin == pytest.approx((-2.0, -3.0))
     assert nav.graph.shape == (60, 60)
+
+
+ENV = EnvConfig()  # the simulator's actions: (0.11 | 0.22 m/s) x (-1.5, -0.75, 0, 0.75, 1.5)
+FAST_AHEAD = 7  # (0.22, 0)
+
+
+def env_metadata(**changes) -> PolicyMetadata:
+    """The simulator's action table, radius and limits."""
+    return metadata(
+        actions=tuple(ENV.action_table()), robot_radius=ENV.robot.radius,
+        range_max=ENV.lidar.range_max, v_max=ENV.robot.v_max, w_max=ENV.robot.w_max,
+        layers=(27, 4, 10), **changes,
+    )
+
+
+def preferring(scores: np.ndarray) -> NumpyPolicy:
+    """A policy whose Q-values are ``scores`` whatever it sees."""
+    return NumpyPolicy([(np.zeros((4, 27)), np.zeros(4)), (np.zeros((len(scores), 4)), scores)])
+
+
+# it wants speed, then little turning (left before right among equals)
+SCORES = np.array([10 * v - abs(w) + 0.01 * w for v, w in ENV.action_table()])
+
+
+def shielded_decider(ranges: np.ndarray, scan_yaw: float = 0.0, **kwargs) -> Decider:
+    """A Decider trained with the shield (1 s horizon), at the origin, goal 2 m ahead, on a
+    scan of ``len(ranges)`` samples all around starting straight ahead (in the robot frame)."""
+    meta = env_metadata(training={"nav": {"shield": True, "shield_horizon": 1.0}})
+    d = Decider(preferring(SCORES), meta, (2.0, 0.0), scan_yaw=scan_yaw, **kwargs)
+    step = 2 * math.pi / len(ranges)
+    d.on_scan(Scan(np.asarray(ranges, dtype=np.float64), -scan_yaw, step, 0.12, 3.5), 0.0)
+    d.on_odometry((0.0, 0.0, 0.0), 0.0)
+    return d
+
+
+def line_ranges(n: int, normal: float, distance: float) -> np.ndarray:
+    """An n-sample scan of a straight wall ``distance`` m away along direction ``normal``."""
+    cos = np.cos(np.arange(n) * 2 * math.pi / n - normal)
+    return np.where(cos > 0.05, distance / np.maximum(cos, 1e-9), np.inf)
+
+
+def hand_clearance_of_a_wall_ahead(distance: float, horizon: float = 1.0) -> np.ndarray:
+    """Each action's clearance from the line x = distance: the arc's points at horizon k / 4
+    (k = 1..4) reach x = v t (w = 0) or (v / w) sin(w t), less the radius."""
+    t = horizon * np.arange(1, 5) / 4
+    x = [v * t if w == 0 else v / w * np.sin(w * t) for v, w in ENV.action_table()]
+    return distance - np.max(x, axis=1) - ENV.robot.radius
+
+
+def test_the_shield_turns_the_robot_away_from_a_wall_straight_ahead():
+    clearance = hand_clearance_of_a_wall_ahead(0.2)
+    assert np.abs(clearance - SHIELD_MARGIN).min() > 1e-3  # no action near the limit
+    admissible = clearance > SHIELD_MARGIN
+    assert not admissible[FAST_AHEAD] and admissible.any()
+    expected = int(np.argmax(np.where(admissible, SCORES, -np.inf)))
+    d = shielded_decider(line_ranges(360, 0.0, 0.2))
+    decision = d.decide(0.0)
+    assert (decision.action, decision.shielded, decision.reason) == (expected, True, "policy")
+    assert decision.w != 0 and decision.v < 0.22  # slower, and turning
+    assert (decision.v, decision.w) == ENV.action_table()[expected]
+    # without the shield (the override, or a policy trained without) it drives into the wall
+    for unshielded in (shielded_decider(line_ranges(360, 0.0, 0.2), shield=False),
+                       ready(meta=env_metadata(), goal=(2.0, 0.0))):
+        unshielded.policy = preferring(SCORES)
+        unshielded.on_scan(lds_scan(line_ranges(360, 0.0, 0.2)), 0.0)
+        assert (unshielded.decide(0.0).action, unshielded.decide(0.0).shielded) == (FAST_AHEAD,
+                                                                                    False)
+
+
+def test_a_wall_off_to_the_side_lets_the_greedy_action_pass():
+    decision = shielded_decider(line_ranges(360, math.pi / 2, 0.25)).decide(0.0)
+    assert (decision.action, decision.shielded) == (FAST_AHEAD, False)
+
+
+def test_the_shield_sees_every_sample_of_the_real_scan():
+    """A pole 0.3 m away at 7 degrees, between the policy's beams at 0 and 15: the policy's
+    observation misses it, the shield on the 360 samples does not."""
+    ranges = np.full(360, np.inf)
+    ranges[7] = 0.3
+    d = shielded_decider(ranges)
+    decision = d.decide(0.0)
+    assert (decision.observation[:24] == 1.0).all()
+    assert decision.shielded and decision.action != FAST_AHEAD
+
+
+@pytest.mark.parametrize("scan_yaw", [0.0, math.pi])
+def test_the_robot_shield_agrees_with_the_simulators_on_the_same_scan(scan_yaw):
+    """24 samples at the simulator's beam angles (from a scanner turned by scan_yaw): the
+    Decider's admissible actions and choice are those of agent.shield.Shield on its
+    observation."""
+    sim = Shield(ENV, horizon=1.0)
+    rng = np.random.default_rng(5)
+    sizes = []
+    for _ in range(40):
+        ranges = rng.uniform(0.15, 0.6, 24)
+        ranges[rng.random(24) < 0.5] = np.inf
+        d = shielded_decider(ranges, scan_yaw)
+        decision = d.decide(0.0)
+        obs = decision.observation[None]
+        np.testing.assert_allclose(obs[0, :24], np.minimum(ranges, 3.5) / 3.5, rtol=1e-6)
+        robot = d.shield_arcs.scan_clearance(*d.shield_scan()) > SHIELD_MARGIN
+        here = sim.arcs.clearance(obs) > SHIELD_MARGIN
+        np.testing.assert_array_equal(robot, here)
+        assert decision.action == sim.choose(SCORES[None], obs)[0]
+        sizes.append(robot.sum())
+    assert min(sizes) < 10 and max(sizes) == 10  # some scans veto actions, some none

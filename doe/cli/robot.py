@@ -129,6 +129,13 @@ def replay_command(
         help="Degrees from the robot's straight ahead to the scanner's x axis (180: mounted "
         "backwards, as the base_laser_link of the Neato bag's /tf_static).",
     ),
+    shield: bool | None = typer.Option(
+        None,
+        "--shield/--no-shield",
+        help="Put the collision shield between the policy and the commands: the policy's best "
+        "action whose arc keeps clear of the scan (default: the policy's nav.shield); the CSV "
+        "gets `shielded`, true where it replaced the policy's action.",
+    ),
 ) -> None:
     """Run a policy on every LaserScan of a bag; compare with the recorded /cmd_vel."""
     from robot.replay import replay
@@ -150,12 +157,16 @@ def replay_command(
             planner,
             map_png=map_png,
             scan_yaw=math.radians(scan_yaw),
+            shield=shield,
             **({} if map_margin is None else {"map_margin": map_margin}),
         )
     stops = int((res.rows.action < 0).sum())
+    overrides = (
+        f", {int(res.rows.shielded.sum())} shield overrides" if "shielded" in res.rows else ""
+    )
     console.print(
         f"wrote {out}: {len(res.rows)} scans of {res.scan_topic} "
-        f"(odometry {res.odom_topic or 'none: robot at the origin'}), {stops} stops"
+        f"(odometry {res.odom_topic or 'none: robot at the origin'}), {stops} stops{overrides}"
     )
     if res.agreement is not None:
         assert res.cmd_topic is not None  # an agreement is measured against recorded commands
