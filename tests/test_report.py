@@ -421,6 +421,35 @@ def test_trajectories_command_writes_the_chosen_scenarios_and_gifs(study, tmp_pa
     assert not (tmp_path / "bad").exists()
 
 
+def test_trajectories_under_the_map_planner_draw_the_maps_the_report_shows(study, tmp_path):
+    """A study job's policy set to `nav.planner: map`: `doe trajectories` draws the map beside
+    each scenario's figure (without the planner it draws none: the test above) and the report's
+    trajectories section shows it."""
+    from doe.report.build import _trajectories
+    from doe.report.document import Image as ImageBlock
+
+    policy = tmp_path / "mapped"
+    shutil.copytree(study / "jobs" / "p001-r1", policy)
+    config = (policy / "config.yaml").read_text()
+    assert config.count("  planner: none\n") == 1
+    (policy / "config.yaml").write_text(config.replace("  planner: none\n", "  planner: map\n"))
+    figures = tmp_path / "report" / "figures" / "trajectories"
+    code, out = run("trajectories", policy, "--out", figures, "--scenario", "E1-2",
+                    "--scenario", "lab")
+    assert code == 0 and "SCENARIO_map.png" in out, out
+    for scenario in ("E1-2", "lab"):
+        assert (figures / f"{scenario}_map.png").stat().st_size > 0
+        with Image.open(figures / f"{scenario}_map.png") as im:
+            pixels = np.asarray(im.convert("RGB")).reshape(-1, 3).astype(int)
+        assert im.format == "PNG"
+        assert (np.abs(pixels - [234, 154, 154]).sum(axis=1) < 40).mean() > 0.001  # the map
+    assert not [p for p in figures.iterdir() if p.stem.endswith("_map") and p.suffix != ".png"]
+    images = [b.path for b in _trajectories(policy, tmp_path / "report", False)
+              if isinstance(b, ImageBlock)]
+    assert images.index("figures/trajectories/E1-2_map.png") == \
+        images.index("figures/trajectories/E1-2.png") + 1
+
+
 def test_bad_input_exits_2_and_writes_nothing(study, tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()

@@ -97,17 +97,21 @@ def trajectories_command(
     """Draw a policy's paths in the test scenario and every maze (PNG, PDF, SVG; optionally GIF).
 
     Writes one multi-panel figure, a figure (and GIF) per scenario, and trajectories.csv with
-    each episode's outcome.
+    each episode's outcome; under a nav.planner (map) also SCENARIO_map.png per scenario: the
+    map the first episode built, its last plan, the waypoints and the trajectory (as `doe
+    rollout` draws it).
     """
-    from doe.report.figures import trajectory_figures
+    from doe.report.figures import MAP_SUFFIX, trajectory_figures
 
     console = Console(emoji=False)
     with progress_bar(console) as progress:
         written = trajectory_figures(policy, out, episodes, gif, scenarios or None,
                                      rich_progress(progress))
+    maps = any(p.stem.endswith(MAP_SUFFIX) for p in written)
     console.print(f"Wrote {len(written)} files to {out}: {written[0].stem} (PNG, PDF, SVG), the "
-                  "same per scenario" + (" and a GIF" if gif else "") + ", trajectories.csv",
-                  highlight=False)
+                  "same per scenario" + (" and a GIF" if gif else "") +
+                  (", a map per scenario (SCENARIO_map.png)" if maps else "") +
+                  ", trajectories.csv", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

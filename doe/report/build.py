@@ -46,6 +46,7 @@ from doe.report.document import (
 )
 from doe.report.figures import (
     CURVES,
+    MAP_SUFFIX,
     SUCCESS,
     TRAJECTORIES,
     TRAJECTORY_CSV,
@@ -328,6 +329,10 @@ def _trajectories(policy: Path, staging: Path, gif: bool) -> list[Block]:
         blocks.append(Heading(f"Scenario {scenario}", 3))
         blocks.append(Image(f"figures/trajectories/{scenario}.png", f"Trajectories in scenario "
                             f"`{scenario}`", VECTOR))
+        if (folder / f"{scenario}{MAP_SUFFIX}.png").is_file():
+            blocks.append(Image(f"figures/trajectories/{scenario}{MAP_SUFFIX}.png", "The map the "
+                                f"first episode in `{scenario}` built online, its last plan and "
+                                "the waypoints it followed"))
         if gif:
             blocks.append(Image(f"figures/trajectories/{scenario}.gif", f"The first episode in "
                                 f"scenario `{scenario}`, animated"))

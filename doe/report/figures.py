@@ -29,6 +29,7 @@ from sim.episode import Episode
 
 TRAJECTORIES = "trajectories"  # stem of the overview figure
 TRAJECTORY_CSV = "trajectories.csv"
+MAP_SUFFIX = "_map"  # <scenario>_map.png: the map a navigated episode built (nav.planner: map)
 CURVES = {"success_rate": ("learning_success", "training success (%)"),
           "mean_return": ("learning_return", "mean return")}
 """Learning-curve figures: the train_log.csv column, its figure stem and axis label."""
@@ -158,12 +159,13 @@ def trajectory_figures(
 ) -> list[Path]:
     """Roll the policy in ``policy_dir`` out on ``scenarios`` (names or YAML files; default
     ``trajectory_scenarios``) and write ``trajectories.png|pdf|svg`` (all panels),
-    ``<scenario>.png|pdf|svg`` (and ``<scenario>.gif`` of the first episode with ``gif``) and
-    ``trajectories.csv`` (scenario, episode, outcome, steps, path_length) into ``out``; return
-    the paths written (the overview's PNG first)."""
+    ``<scenario>.png|pdf|svg`` (and ``<scenario>.gif`` of the first episode with ``gif``; under
+    a ``nav.planner``, ``<scenario>_map.png``: the map the first episode built, its last plan and
+    waypoints, as `doe rollout` draws it) and ``trajectories.csv`` (scenario, episode, outcome,
+    steps, path_length) into ``out``; return the paths written (the overview's PNG first)."""
     from agent.evaluate import agent_policy
     from agent.policy import load_policy
-    from agent.rollout import rollout
+    from agent.rollout import navigation_rollout, rollout
 
     net, config = load_policy(policy_dir)
     act = agent_policy(net, config)
@@ -184,6 +186,10 @@ def trajectory_figures(
             render.episode_gif(load_scenario(scenario), out / f"{name}.gif", first.poses,
                                first.obstacle_positions, first.ranges)
             written.append(out / f"{name}.gif")
+        if config.nav.planner != "none":
+            navigation_rollout(act, config, scenario, out / f"{name}{MAP_SUFFIX}.png",
+                               title=f"{name}: map built online, last plan, waypoints")
+            written.append(out / f"{name}{MAP_SUFFIX}.png")
         if progress:
             progress("trajectories", k + 1, len(scenarios))
     written[:0] = save_figure(trajectory_panels(rollouts, title), out / TRAJECTORIES)
