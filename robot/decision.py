@@ -115,7 +115,8 @@ class Decider:
             except ImportError as err:
                 raise ImportError(
                     "the map planner and the collision shield need the navdoe package (nav/, "
-                    f"agent/) installed ({err})"
+                    "agent/) installed, not just an export's runtime/ (or turn them off: "
+                    f"planner none, shield false) ({err})"
                 ) from err
             self.nav_config = NavConfig.model_validate(
                 {**settings, "planner": self.planner, "shield": self.shield}
