@@ -1,6 +1,7 @@
-"""`doe compare`: the DoE route, TPE and random search at equal trainings on a trainer whose
+"""`doe compare`: the DoE route, TPE and random search at equal trainings on trainers whose
 optimum is known; every method's confirmed value is the known function at its settings (within
-the noise), and each approaches the optimum."""
+the noise), and each approaches the optimum. The sequential route (screen, face-centred axial
+points, second-order optimum) finds an interior maximum; a rerun trains nothing."""
 
 from __future__ import annotations
 
@@ -8,6 +9,12 @@ import numpy as np
 import pandas as pd
 from doe_cli import run
 from test_trainer import study
+
+from doe.design.spec import StudySpec
+from doe.run.folder import StudyFolder
+from doe.run.route import axial_block
+from doe.stats.analysis import analyze
+from doe.stats.dataset import load_dataset
 
 # score = 10 + 2 a - 1.5 b + N(0, 0.3), a and b coded from x in [1, 2] and y in [0, 5]: the
 # maximum, 13.5, is at the corner x = 2, y = 0; the center gives 10
@@ -31,10 +38,13 @@ def test_compare_confirms_each_method_near_the_known_optimum(tmp_path):
     spec_file = study(tmp_path / "spec", "known_optimum", KNOWN, FACTORS,
                       design={"replicates": 4})  # 16 trainings: each optimizer gets 16 trials
     out = tmp_path / "out"
-    code, text = run("compare", spec_file, "--out", out, "--seeds", "3", "--jobs", "2")
+    args = ("compare", spec_file, "--out", out, "--seeds", "3", "--jobs", "2",
+            "--doe-route", "screen")
+    code, text = run(*args)
     assert code == 0, text
     table = pd.read_csv(out / "compare" / "compare.csv").set_index("method")
     assert list(table.index) == ["doe", "tpe", "random"]
+    assert list(table.route) == ["screen 16", "tpe 16 trials", "random 16 trials"]
     assert (table.trainings == 16).all() and (table.agents == 3).all()
     assert table.response.eq("score").all()
     # the two-level model finds the corner exactly
@@ -59,7 +69,7 @@ def test_compare_confirms_each_method_near_the_known_optimum(tmp_path):
         assert table.loc["tpe", "confirmed_mean"] == table.loc["random", "confirmed_mean"]
     # rerun: everything is reused, the same table comes out
     before = (out / "compare" / "compare.csv").read_bytes()
-    code, text = run("compare", spec_file, "--out", out, "--seeds", "3", "--jobs", "2")
+    code, text = run(*args)
     assert code == 0 and "; 0 to run" in text, text
     assert (out / "compare" / "compare.csv").read_bytes() == before
 
@@ -69,3 +79,130 @@ def test_compare_refuses_too_few_confirmation_agents(tmp_path):
     code, text = run("compare", spec_file, "--out", tmp_path / "out", "--seeds", "1")
     assert code == 2 and "--seeds" in text and "at least 2" in text, text
     assert not (tmp_path / "out").exists()
+
+
+# score = 80 - 10 (a - 0.3)^2 - 8 (b + 0.2)^2 + N(0, 0.5), a, b, c coded from x in [0, 1],
+# y in [10, 20], z in [-1, 1] (z inert): the maximum, 80, is at a = 0.3, b = -0.2 (x = 0.65,
+# y = 14); every call leaves a line in calls.txt beside the module
+QUADRATIC = """
+from pathlib import Path
+
+import numpy as np
+
+
+def train(config, out_dir, seed):
+    with (Path(__file__).parent / "calls.txt").open("a") as f:
+        f.write(f"{seed}\\n")
+    a, b = (config["x"] - 0.5) / 0.5, (config["y"] - 15) / 5
+    noise = np.random.default_rng(seed).normal(0, 0.5)
+    return {"score": 80 - 10 * (a - 0.3) ** 2 - 8 * (b + 0.2) ** 2 + noise}
+"""
+THREE = {"x": {"low": 0, "high": 1, "path": "x"}, "y": {"low": 10, "high": 20, "path": "y"},
+         "z": {"low": -1, "high": 1, "path": "z"}}
+
+
+def quadratic_truth(x: float, y: float) -> float:
+    a, b = (x - 0.5) / 0.5, (y - 15) / 5
+    return 80 - 10 * (a - 0.3) ** 2 - 8 * (b + 0.2) ** 2
+
+
+def test_sequential_route_finds_the_interior_optimum_at_equal_trainings(tmp_path):
+    # the 2^3 screen (8 trainings) sees a (effect +12) and b (-6.4) and nothing of c; the axial
+    # block over a, b has 4 face points and 2 center runs: 14 trainings in all
+    spec_file = study(tmp_path / "spec", "interior_optimum", QUADRATIC, THREE)
+    calls = tmp_path / "spec" / "calls.txt"
+    out = tmp_path / "out"
+    args = ("compare", spec_file, "--out", out, "--seeds", "3", "--jobs", "2")
+    code, text = run(*args)
+    assert code == 0, text
+    table = pd.read_csv(out / "compare" / "compare.csv").set_index("method")
+    assert list(table.route) == ["screen 8 + axial 6 (2 center) over x,y", "tpe 14 trials",
+                                 "random 14 trials"]
+    assert (table.trainings == 14).all()
+    for sampler in ("tpe", "random"):
+        assert len(pd.read_csv(out / "tune" / sampler / "trials.csv")) == 14
+    # the augmented study is a face-centred CCD over x, y beside the user's untouched screen
+    design = pd.read_csv(out / "compare" / "doe" / "design.csv")
+    assert len(design) == 14 and len(pd.read_csv(out / "design.csv")) == 8
+    assert "augment" not in (out / "study.yaml").read_text()
+    axial = design[design.block == 2][["x_coded", "y_coded", "z_coded"]]
+    assert sorted(map(tuple, axial.to_numpy().tolist())) == [
+        (-1, 0, 0), (0, -1, 0), (0, 0, 0), (0, 0, 0), (0, 1, 0), (1, 0, 0)]
+    # the optimum within 0.1 coded (x 0.05, y 0.5): the stationary point of the second-order
+    # fit on this design with noise 0.5 is off by 0.017 (SD of each coordinate over 20,000 noise
+    # draws; 99.9 % of them within 0.062), so 0.1 is about 6 SD; z, inert, stays at mid-range,
+    # the screen's recommendation
+    doe = table.loc["doe"]
+    assert abs(doe.x - 0.65) < 0.05 and abs(doe.y - 14) < 0.5 and doe.z == 0, doe
+    assert abs(doe.expected - 80) < 1
+    assert abs(doe.confirmed_mean - quadratic_truth(doe.x, doe.y)) < 3 * 0.5 / np.sqrt(3)
+    # every training counted once: screen 8 + axial 6 (the screen's jobs reused, not retrained),
+    # 14 trials per optimizer, 3 agents per distinct settings
+    distinct = len(table[["x", "y", "z"]].drop_duplicates())
+    trained = len(calls.read_text().splitlines())
+    assert trained == 8 + 6 + 14 + 14 + 3 * distinct
+    before = (out / "compare" / "compare.csv").read_bytes()
+    code, text = run(*args)
+    assert code == 0 and len(calls.read_text().splitlines()) == trained, text
+    assert (out / "compare" / "compare.csv").read_bytes() == before
+
+
+def test_compare_refuses_a_bad_route(tmp_path):
+    spec_file = study(tmp_path / "spec", "bad_route", KNOWN, FACTORS)
+    code, text = run("compare", spec_file, "--out", tmp_path / "out", "--doe-route", "fold")
+    assert code == 2 and "--doe-route" in text and "sequential, screen" in text, text
+    assert not (tmp_path / "out").exists()
+
+
+SCREEN = """
+name: {name}
+seed: 3
+factors:
+  a1: {{low: 0.01, high: 0.5, path: reward.a1}}
+  a2: {{low: 1, high: 20, path: reward.a2}}
+  a3: {{low: 0.01, high: 0.5, path: reward.a3}}
+  a4: {{low: 1, high: 2, path: reward.a4}}
+  a5: {{low: 0.1, high: 2, path: reward.a5}}
+design: {{type: fractional, generators: ["D = AB", "E = AC"]}}
+analysis: {{response: score}}
+"""
+
+
+def screened(tmp_path, name: str, score) -> tuple:
+    """The 2^(5-2) resolution III screen (I = ABD = ACE = BCDE) with results.csv holding
+    ``score(coded)`` per run, and its two-level analysis (no files written)."""
+    spec = StudySpec.from_yaml(SCREEN.format(name=name), tmp_path / f"{name}.yaml")
+    folder = StudyFolder(tmp_path / name)
+    runs = spec.runs
+    coded = runs[[f"a{i}_coded" for i in range(1, 6)]].to_numpy(float)
+    table = runs[["std_order", "run_order", *spec.factor_names]].assign(
+        seed=1, replicate=1, score=score(coded))
+    folder.path.mkdir()
+    folder.write_results(table)
+    return spec, analyze(load_dataset(folder.results_file, spec, response="score"),
+                         spec.analysis_settings)
+
+
+def test_axial_block_leaves_out_an_active_factor_the_fraction_aliases(tmp_path):
+    # a1, a2 and a4 active; I = ABD: with axial points on all three, the main effect of a4 would
+    # be aliased with a1:a2 in the combined design, so a4 is left out and named
+    noise = np.random.default_rng(0).normal(0, 0.05, 8)
+    spec, analysis = screened(tmp_path, "res3", lambda x: 10 + 3 * x[:, 0] + 2 * x[:, 1]
+                              + 1.5 * x[:, 3] + noise)
+    assert [analysis.factors[i] for i in analysis.active_factors()] == ["a1", "a2", "a4"]
+    entry, notes = axial_block(spec, analysis)
+    assert (entry.kind, entry.alpha, entry.factors, entry.centers) == ("axial", "face",
+                                                                      ["a1", "a2"], 2)
+    assert len(notes) == 1 and "a4 left out" in notes[0] and "I = ABD" in notes[0], notes
+
+
+def test_axial_block_without_active_factors_takes_the_two_largest_effects(tmp_path):
+    y = np.random.default_rng(1).normal(10, 1, 8)
+    spec, analysis = screened(tmp_path, "flat", lambda x: y)
+    assert analysis.active_factors() == []
+    effects = analysis.term_effects().set_index("term").effect
+    largest = list(effects[spec.factor_names].abs().sort_values(ascending=False).index[:2])
+    entry, notes = axial_block(spec, analysis)
+    assert entry.factors == largest
+    assert notes == [f"the screen found no factor active: the axial points go on the factors "
+                     f"of largest |effect|, {', '.join(largest)}"]

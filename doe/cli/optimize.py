@@ -92,7 +92,10 @@ def compare_command(
     out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>, "
                                     "or STUDY when it is a folder)."),
     trials: int | None = typer.Option(None, "--trials", help="Trainings of each optimizer "
-                                      "(default: as many as the study's design)."),
+                                      "(default: as many as the DoE route spent in all)."),
+    doe_route: str = typer.Option("sequential", "--doe-route", help="sequential (screen, axial "
+                                  "points over its active factors, second-order optimum) | "
+                                  "screen (the study's design and its recommendation)."),
     seeds: int = typer.Option(3, "--seeds", help="Confirmation agents per method."),
     batch: int = typer.Option(4, "--batch", help="Trials the optimizers ask together."),
     jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
@@ -100,8 +103,9 @@ def compare_command(
     backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask."),
     scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address."),
 ) -> None:
-    """The DoE route (design, analysis, recommendation) against Optuna's TPE and random search
-    at equal trainings, each recommendation confirmed on fresh seeds: DIR/compare/."""
+    """The DoE route (screen -> axial points -> second-order optimum) against Optuna's TPE and
+    random search at equal trainings, each recommendation confirmed on fresh seeds:
+    DIR/compare/."""
     from doe.run.backends import pool_spec
     from doe.run.compare import compare
     from doe.run.folder import StudyFolder
@@ -110,9 +114,10 @@ def compare_command(
     folder = StudyFolder(out) if out is not None else folder
     pool = pool_spec(backend, jobs, scheduler)
     console = Console(emoji=False)
-    result = compare(spec, folder, trials, seeds, batch, pool, console)
+    result = compare(spec, folder, trials, seeds, batch, pool, console, doe_route)
     for row in result.table.itertuples(index=False):
-        console.print(f"{row.method:>6}: {row.trainings} trainings, expected {row.expected:.4g}, "
+        console.print(f"{row.method:>6}: {row.trainings} trainings ({row.route}), expected "
+                      f"{row.expected:.4g}, "
                       f"confirmed {row.confirmed_mean:.4g} (95% CI {row.ci_low:.4g} to "
                       f"{row.ci_high:.4g}, {row.agents} agents)", highlight=False)
     console.print(f"Wrote {', '.join(str(p) for p in result.paths[:2])}", highlight=False)

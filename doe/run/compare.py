@@ -4,12 +4,19 @@ search, each method's final recommendation confirmed on fresh seeds.
     spec, folder = StudyFolder.open(Path("runs/paper"))
     result = compare(spec, folder, trials=None, agents=3, batch=4, pool=pool_spec("loky", 2, None))
 
-The methods, each spending ``trials`` trainings (default: as many as the study's design):
+The methods:
 
-    doe      the study's design (`doe run`, resumed), its analysis and the recommended settings
-             (analysis/recommended.csv, whatever model wrote it)
+    doe      the DoE route (``doe.run.route``): by default ``sequential``, the study's screen
+             (`doe run`, resumed) and its analysis, then the face-centred axial points over the
+             screen's active factors in ``<folder>/compare/doe/`` (the screen's jobs reused),
+             and the second-order model's optimum on the region; ``route="screen"`` stops after
+             the screen (its analysis/recommended.csv, whatever model wrote it)
     tpe      `doe tune --sampler tpe --trials N`, its best trial's settings
     random   `doe tune --sampler random --trials N`, its best trial's settings
+
+N (``trials``) defaults to the trainings the DoE route spent in all (screen + axial block with
+its center runs), so that the three spend the same; a given ``trials`` sets the optimizers'
+budget alone (the DoE route spends what its design holds).
 
 Each method's settings are confirmed by ``agents`` new trainings, in
 ``<folder>/compare/<method>/confirm/agent-<k>/`` (``doe.run.confirm``'s tasks and seeds: agent k
@@ -17,14 +24,16 @@ has the same seed for every method, so the methods are compared on common seeds,
 whose settings equal an earlier one's shares its agents); each agent's value is its mean
 response over its rows, as a trial's. ``compare/compare.csv`` has a row per
 method (trainings spent, settings, what the method expected there, the confirmed mean with its
-t confidence interval) and ``compare/compare.png`` (and .pdf, .svg) plots the confirmed
-response against trainings spent, beside the optimizers' best observed value so far.
+t confidence interval, and the route in words: ``screen 8 + axial 6 (2 center) over a2,a3``,
+``tpe 14 trials``) and ``compare/compare.png`` (and .pdf, .svg) plots the confirmed
+response against trainings spent, beside the optimizers' best observed value so far and the end
+of the DoE route's screen.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,12 +50,10 @@ from doe.run.confirm import confirmation_tasks
 from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder, State
 from doe.run.lock import study_lock
-from doe.run.runner import run_study
-from doe.run.study import analyze_study
+from doe.run.route import ROUTE_DIR, doe_route
 from doe.run.trainer import Trainer, study_trainer
 from doe.run.tune import tune
 from doe.run.worker import Task, run_pack
-from doe.stats.dataset import read_csv
 from doe.stats.style import save_figure, size, styled
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
@@ -67,7 +74,9 @@ class Method:
     settings: dict[str, float]
     expected: float
     confirmed: list[float]
+    route: str
     best_so_far: list[float] | None = None
+    stage_ends: tuple[int, ...] = ()
 
     def row(self, response: str) -> dict[str, Any]:
         """compare.csv's row of this method."""
@@ -78,7 +87,7 @@ class Method:
         return {"method": self.name, "trainings": self.trainings, **self.settings,
                 "response": response, "expected": self.expected, "agents": n,
                 "confirmed_mean": mean, "confirmed_sd": sd, "ci_low": mean - half,
-                "ci_high": mean + half}
+                "ci_high": mean + half, "route": self.route}
 
 
 @dataclass(frozen=True)
@@ -90,28 +99,28 @@ class Comparison:
 
 
 def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: int, batch: int,
-            pool: PoolSpec, console: Console | None = None) -> Comparison:
-    """Run the three methods (resuming what is done), confirm their recommendations and write
-    compare/compare.csv and the plot. InputError for bad counts; jobs that fail end it with an
-    InputError naming them."""
-    trials = spec.trainings if trials is None else trials
+            pool: PoolSpec, console: Console | None = None, route: str = "sequential"
+            ) -> Comparison:
+    """Run the three methods (resuming what is done; the DoE route per ``route``, one of
+    ``doe.run.route.ROUTES``), confirm their recommendations and write compare/compare.csv and
+    the plot. InputError for bad counts or route (before anything is written); jobs that fail
+    end it with an InputError naming them."""
     if agents < 2:
         raise InputError("--seeds", None, f"at least 2 confirmation agents, for an interval "
                          f"(got {agents})")
-    if trials < 1:
+    if trials is not None and trials < 1:
         raise InputError("--trials", None, f"a positive number (got {trials})")
     console = console or Console()
     trainer = study_trainer(spec)
-    report = run_study(spec, folder, pool, console=console)
-    if report.results is None:
-        raise InputError(folder.path, "jobs", f"a study whose jobs all finish ({len(report.failed)}"
-                         " failed: fix them and run `doe run --retry-failed`)")
-    analysis, _ = analyze_study(spec, folder)
-    prediction = analysis.predictions[0]
-    response = prediction.response
-    recommended = read_csv(folder.analysis_dir / "recommended.csv")
-    methods = [Method("doe", spec.trainings, dict(zip(recommended.factor, recommended.value)),
-                      prediction.fit, [])]
+    here = folder.path / COMPARE_DIR
+    doe = doe_route(spec, folder, route, pool, console, StudyFolder(here / ROUTE_DIR))
+    console.print(f"[bold]DoE route[/]: {doe.stages} = {doe.trainings} trainings", highlight=False)
+    for note in doe.notes:
+        console.print(f"  note: {note}", highlight=False)
+    trials = doe.trainings if trials is None else trials
+    response = doe.response
+    methods = [Method("doe", doe.trainings, doe.settings, doe.expected, [], doe.stages,
+                      stage_ends=doe.stage_ends)]
     sign = 1.0 if spec.analysis.goal == "maximize" else -1.0
     for sampler in OPTIMIZERS:
         tuning = tune(spec, folder, sampler, trials, batch, pool, console)
@@ -121,9 +130,8 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
             raise InputError(tuning.path, "state", f"at least one complete {sampler} trial")
         best = done.iloc[int(np.nanargmax(values))]
         methods.append(Method(sampler, trials, {k: float(best[k]) for k in spec.factor_names},
-                              float(best[tuning.response]), [],
+                              float(best[tuning.response]), [], f"{sampler} {trials} trials",
                               list(sign * np.fmax.accumulate(values))))
-    here = folder.path / COMPARE_DIR
     # settings -> the first method with them: later ones share its agents
     first: dict[tuple[tuple[str, float], ...], str] = {}
     for m in methods:
@@ -136,9 +144,8 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
                                                           for k, v in m.settings.items())
                                   for m in methods), highlight=False)
         _train(list(tasks.values()), trainer, n_jobs)
-    methods = [Method(m.name, m.trainings, m.settings, m.expected,
-                      [_value(JobFolder(Path(t.folder)), trainer, response)
-                       for t in tasks[first[tuple(m.settings.items())]]], m.best_so_far)
+    methods = [replace(m, confirmed=[_value(JobFolder(Path(t.folder)), trainer, response)
+                                     for t in tasks[first[tuple(m.settings.items())]]])
                for m in methods]
     table = pd.DataFrame([m.row(response) for m in methods])
     path = here / COMPARE_FILE
@@ -164,8 +171,8 @@ def _value(folder: JobFolder, trainer: Trainer, response: str) -> float:
 
 
 def compare_plot(methods: list[Method], response: str) -> Figure:
-    """The confirmed response (mean and its 95% t interval) against trainings spent, and the
-    optimizers' best observed value so far."""
+    """The confirmed response (mean and its 95% t interval) against trainings spent, the
+    optimizers' best observed value so far and where the DoE route's screen ended."""
     with styled():
         fig = Figure(figsize=size("one", 2.6), layout="constrained")
         ax = fig.add_subplot()
@@ -180,7 +187,9 @@ def compare_plot(methods: list[Method], response: str) -> Figure:
             low, high = float(row["ci_low"]), float(row["ci_high"])
             x = m.trainings + (i - 1) * 0.015 * span  # side by side at equal trainings
             ax.errorbar([x], [mean], yerr=[[mean - low], [high - mean]], fmt="o", color=color,
-                        capsize=2, label=f"{m.name}: confirmed")
+                        capsize=2, label=f"{m.name}: confirmed ({m.route})")
+            for end in m.stage_ends:
+                ax.axvline(end, color=color, ls=":", lw=0.8, label=f"{m.name}: end of screen")
         ax.set_xlabel("trainings spent")
         ax.set_ylabel(response)
         ax.legend(fontsize=6)
