@@ -1,7 +1,9 @@
 # A reduced budget of the default problem for `doe compare` (issue 12): paper-half's five
 # weights in a 2^(5-2) resolution III screen (8 trainings) of 100k steps each, evaluated
-# 2 x 200 episodes. TPE and random search then get 8 trainings each; every recommendation is
-# confirmed by 3 agents. About 35 trainings: under an hour on two shared cores.
+# 2 x 200 episodes. The sequential DoE route adds face-centred axial points over the screen's
+# active factors (2 per factor + 2 center runs: 6 with two factors); TPE and random search get
+# as many trainings as it spent (14); every recommendation is confirmed by 3 agents. About 51
+# trainings: some 1.5 hours on two shared cores (`--doe-route screen`: 33, under an hour).
 name: compare-small
 seed: 2024
 factors:

@@ -5,6 +5,9 @@ points, second-order optimum) finds an interior maximum; a rerun trains nothing.
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 from doe_cli import run
@@ -12,7 +15,7 @@ from test_trainer import study
 
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
-from doe.run.route import axial_block
+from doe.run.route import axial_block, link_jobs
 from doe.stats.analysis import analyze
 from doe.stats.dataset import load_dataset
 
@@ -206,3 +209,18 @@ def test_axial_block_without_active_factors_takes_the_two_largest_effects(tmp_pa
     assert entry.factors == largest
     assert notes == [f"the screen found no factor active: the axial points go on the factors "
                      f"of largest |effect|, {', '.join(largest)}"]
+
+
+def test_link_jobs_links_the_screen_jobs_and_drops_links_it_no_longer_has(tmp_path):
+    spec = StudySpec.from_yaml(SCREEN.format(name="links"), tmp_path / "links.yaml")
+    folder, target = StudyFolder(tmp_path / "study"), StudyFolder(tmp_path / "study" / "sub")
+    (target.path / "jobs").mkdir(parents=True)
+    (target.path / "jobs" / "p009-r1").symlink_to(folder.job("p009-r1").path)  # a stale link
+    (target.path / "jobs" / "p010-r1").mkdir()  # a job of the added block: kept
+    link_jobs(spec, folder, target)
+    names = sorted(p.name for p in (target.path / "jobs").iterdir())
+    assert names == [f"p00{i}-r1" for i in range(1, 9)] + ["p010-r1"]
+    for i in range(1, 9):
+        link = target.job(f"p00{i}-r1").path
+        assert link.is_symlink() and link.resolve() == folder.job(f"p00{i}-r1").path.resolve()
+        assert not Path(os.readlink(link)).is_absolute()

@@ -38,6 +38,7 @@ from doe.design.augment import Augment, augment_portion, with_entry
 from doe.design.spec import StudySpec
 from doe.run.backends import PoolSpec
 from doe.run.folder import StudyFolder
+from doe.run.jobs import JOBS_DIR
 from doe.run.runner import run_study
 from doe.run.study import analysis_options, analyze_study
 from doe.stats.analysis import Analysis
@@ -75,16 +76,17 @@ def doe_route(spec: StudySpec, folder: StudyFolder, route: str, pool: PoolSpec,
     analysis, _ = analyze_study(spec, folder)
     prediction = analysis.predictions[0]
     settings = _recommended(folder)
-    screen = Route(spec.trainings, settings, prediction.fit, prediction.response,
-                   f"screen {spec.trainings}")
-    if route == "screen":
-        return screen
-    if not isinstance(analysis, Analysis):
+    if route == "screen" or not isinstance(analysis, Analysis):
+        stage = "screen" if isinstance(analysis, Analysis) else "design"
+        notes = [] if stage == "screen" else [
+            "the study's analysis is second-order already (axial or three-level points, or "
+            "analysis.model: quadratic): the route has one stage"]
         return Route(spec.trainings, settings, prediction.fit, prediction.response,
-                     f"design {spec.trainings}", notes=["the study's design supports the "
-                     "second-order model already: the route has one stage"])
+                     f"{stage} {spec.trainings}", notes=notes)
     entry, notes = axial_block(spec, analysis)
     augmented = StudySpec.from_yaml(with_entry(spec.yaml_text(), entry), spec.source)
+    console.print(f"[bold]DoE route[/]: the screen augmented with face-centred axial points over "
+                  f"{', '.join(entry.factors or [])} in {target.path}", highlight=False)
     link_jobs(spec, folder, target)
     _run(augmented, target, pool, console)
     options = analysis_options(augmented, model="quadratic")
@@ -139,12 +141,18 @@ def axial_block(spec: StudySpec, analysis: Analysis) -> tuple[Augment, list[str]
 
 def link_jobs(spec: StudySpec, folder: StudyFolder, target: StudyFolder) -> None:
     """Link each of the study's job folders into ``target``'s jobs/ (relative symbolic links),
-    so that the augmented study reuses them."""
-    for job in spec.jobs():
-        link = target.job(job.job_id).path
+    so that the augmented study reuses them; drop links to jobs the study no longer has (their
+    ids may now be the added block's, which must not train into the study's folder)."""
+    ids = {job.job_id for job in spec.jobs()}
+    jobs_dir = target.path / JOBS_DIR
+    for old in jobs_dir.glob("*") if jobs_dir.is_dir() else ():
+        if old.is_symlink() and old.name not in ids:
+            old.unlink()
+    for job_id in ids:
+        link = target.job(job_id).path
         if not (link.is_symlink() or link.exists()):
             link.parent.mkdir(parents=True, exist_ok=True)
-            link.symlink_to(os.path.relpath(folder.job(job.job_id).path, link.parent),
+            link.symlink_to(os.path.relpath(folder.job(job_id).path, link.parent),
                             target_is_directory=True)
 
 
