@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 from doe_cli import run
 from test_trainer import study
 
@@ -77,10 +78,12 @@ def test_compare_confirms_each_method_near_the_known_optimum(tmp_path):
     assert (out / "compare" / "compare.csv").read_bytes() == before
 
 
-def test_compare_refuses_too_few_confirmation_agents(tmp_path):
-    spec_file = study(tmp_path / "spec", "known_optimum2", KNOWN, FACTORS)
-    code, text = run("compare", spec_file, "--out", tmp_path / "out", "--seeds", "1")
-    assert code == 2 and "--seeds" in text and "at least 2" in text, text
+@pytest.mark.parametrize(("flag", "value", "expected"), [
+    ("--seeds", "1", "at least 2"), ("--doe-route", "fold", "one of sequential, screen")])
+def test_compare_refuses_a_bad_flag(tmp_path, flag, value, expected):
+    spec_file = study(tmp_path / "spec", f"refused_{flag[2:].replace('-', '_')}", KNOWN, FACTORS)
+    code, text = run("compare", spec_file, "--out", tmp_path / "out", flag, value)
+    assert code == 2 and flag in text and expected in text, text
     assert not (tmp_path / "out").exists()
 
 
@@ -148,13 +151,6 @@ def test_sequential_route_finds_the_interior_optimum_at_equal_trainings(tmp_path
     code, text = run(*args)
     assert code == 0 and len(calls.read_text().splitlines()) == trained, text
     assert (out / "compare" / "compare.csv").read_bytes() == before
-
-
-def test_compare_refuses_a_bad_route(tmp_path):
-    spec_file = study(tmp_path / "spec", "bad_route", KNOWN, FACTORS)
-    code, text = run("compare", spec_file, "--out", tmp_path / "out", "--doe-route", "fold")
-    assert code == 2 and "--doe-route" in text and "sequential, screen" in text, text
-    assert not (tmp_path / "out").exists()
 
 
 SCREEN = """
