@@ -3,6 +3,7 @@
     .venv/bin/python bench/learning.py                          # every variant in VARIANTS
     .venv/bin/python bench/learning.py --only a10-best a10-mid  # a few of them
     .venv/bin/python bench/learning.py --out runs/learning      # keep the trained runs
+    .venv/bin/python bench/learning.py --only defaults te16 b128 --seeds 8   # 8 seeds each
 
 Variants that share their dqn/train settings and action/observation sizes are trained as one
 pack (``train_many``), the cheapest way to run several; a pack's wall time is shared by its
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -58,6 +60,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "a10-te4-best-r05": {**BEST, **TEN_ACTIONS, **TE4, **R05},
     "a10-te4-mid-r05": {**MIDPOINT, **TEN_ACTIONS, **TE4, **R05},
     "a10-te4-best-s1": {**FULL_RANGE, **BEST, **TEN_ACTIONS, **TE4, "seed": 1},
+    # cheaper updates under today's defaults (the midpoint weights): half the FLOPs each
+    "defaults": {},
+    "te16": {"dqn.train_every": 16},
+    "b128": {"dqn.batch_size": 128},
 }
 
 
@@ -68,9 +74,14 @@ def _pack_key(config: TrainConfig) -> str:
     return json.dumps([config.dqn.model_dump(), config.train.model_dump(), shape])
 
 
-def run(names: list[str], out: Path) -> list[dict[str, Any]]:
-    """Train every named variant (packed where possible) and return one table row per variant."""
-    configs = {n: resolve_config({}, VARIANTS[n], source="bench/learning.py") for n in names}
+def run(names: list[str], out: Path, seeds: int | None = None) -> list[dict[str, Any]]:
+    """Train every named variant (over seeds 0..``seeds``-1 if given; packed where possible) and
+    return one table row per trained agent."""
+    if seeds is None:
+        configs = {n: resolve_config({}, VARIANTS[n], source="bench/learning.py") for n in names}
+    else:
+        configs = {f"{n}-s{k}": resolve_config({}, {**VARIANTS[n], "seed": k}, "bench/learning.py")
+                   for n in names for k in range(seeds)}
     packs: dict[str, list[str]] = {}
     for n, c in configs.items():
         packs.setdefault(_pack_key(c), []).append(n)
@@ -85,7 +96,7 @@ def run(names: list[str], out: Path) -> list[dict[str, Any]]:
             c = configs[n]
             rows.append(
                 {
-                    "variant": n,
+                    "variant": n if seeds is None else n.rsplit("-s", 1)[0],
                     "seed": c.seed,
                     "a": tuple(c.reward.weights()),
                     "steps": c.train.total_steps,
@@ -104,9 +115,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     parser.add_argument("--out", type=Path, default=None, help="keep the runs here")
+    parser.add_argument("--seeds", type=int, default=None, help="train each variant at seeds "
+                        "0..N-1 (instead of its own seed) and print mean and spread")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        rows = run(args.only, args.out or Path(tmp))
+        rows = run(args.only, args.out or Path(tmp), args.seeds)
     print("\n| variant | seed | a | steps | success % (repeats) | pack | wall s (per agent) |")
     print("|---|---:|---|---:|---|---:|---:|")
     for r in rows:
@@ -115,6 +128,13 @@ def main() -> None:
             f"**{r['success']:.1f}** ({r['repeats']}) | {r['pack']} | "
             f"{r['pack_wall_s']:.0f} ({r['wall_per_agent_s']:.0f}) |"
         )
+    if args.seeds:
+        print("\n| variant | success % over seeds (mean +- sd) | per seed |\n|---|---:|---|")
+        for name in args.only:
+            rates = [r["success"] for r in rows if r["variant"] == name]
+            print(f"| {name} | **{statistics.mean(rates):.1f} +- "
+                  f"{statistics.stdev(rates) if len(rates) > 1 else float('nan'):.1f}** | "
+                  f"{', '.join(f'{x:.1f}' for x in rates)} |")
 
 
 if __name__ == "__main__":

@@ -160,7 +160,7 @@ def wrote(folder: Path, pattern: str, since: float) -> bool:
     return False
 
 
-def wait_for(proc: subprocess.Popen, pattern: str, folder: Path, timeout: float = 60) -> None:
+def wait_for(proc: subprocess.Popen, pattern: str, folder: Path, timeout: float = 300) -> None:
     """Wait until ``proc`` writes a file matching ``pattern`` in ``folder``."""
     started, deadline = time.time(), time.monotonic() + timeout
     while not wrote(folder, pattern, started):

@@ -86,8 +86,8 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
         workers = cpu_count()
         console.print("Estimated wall time: about "
                       f"{format_seconds(spec.wall_time_estimate(workers))} on {workers} workers "
-                      f"({format_seconds(spec.wall_time_estimate(1))} on one; "
-                      "conservative, without the packing gain)")
+                      f"({format_seconds(spec.wall_time_estimate(1))} on one), in packs of "
+                      f"up to {spec.run.pack}")
     console.print(f"Wrote {design_csv}")
 
 

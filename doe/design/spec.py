@@ -27,6 +27,7 @@ added, and differs between all trainings.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import re
 from dataclasses import dataclass
@@ -50,6 +51,16 @@ from pydantic import (
 from agent.config import TrainConfig, is_config_path, resolve_config
 from agent.seeding import derive_seed
 from doe.design.augment import Augment, augment_portion
+from doe.design.estimate import (
+    ANALYSIS_SECONDS,
+    PACK_AGENT_SHARE,
+    PACKED_SECTIONS,
+    START_SECONDS,
+    pack_seconds,
+    packs_of,
+    schedule_seconds,
+    training_seconds,
+)
 from doe.design.factorial import (
     DesignKind,
     TwoLevelDesign,
@@ -176,33 +187,6 @@ class RunSpec(StrictModel):
     pack: PositiveInt = Field(1, description="agents trained together in one process: "
                               "consecutive jobs in standard order that share their dqn, train "
                               "and env settings")
-
-
-# Throughput of one worker (one core), measured with the default dqn/train settings on the
-# 2-core reference machine (bench/bench_runner.py) and rounded down, so that estimates err long.
-TRAIN_STEPS_PER_SECOND = 3000
-EVAL_EPISODES_PER_SECOND = 1000
-JOB_OVERHEAD_SECONDS = 1.0
-# Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
-# and the simulator once, the workers in parallel) and the analysis with its plots at the end.
-# Their sum is the smoke study's measured 22 s minus its 3.4 s of jobs (issue 11, on the
-# reference machine); it is split as bench/bench_estimate.py measures start (command and worker
-# imports) against `doe analyze`, about 1 : 4.
-START_SECONDS = 4.0
-ANALYSIS_SECONDS = 15.0
-
-
-def training_seconds(config: TrainConfig) -> tuple[float, float]:
-    """Estimated (training, evaluation) seconds of one job with ``config`` on one worker."""
-    train = config.train.total_steps / TRAIN_STEPS_PER_SECOND + JOB_OVERHEAD_SECONDS
-    return train, config.eval.repeats * config.eval.episodes / EVAL_EPISODES_PER_SECOND
-
-
-def estimate_seconds(jobs: list[tuple[float, float]], workers: int) -> float:
-    """Estimated seconds to run jobs of these (training, evaluation) seconds on ``workers``
-    one-core workers (no packing gain)."""
-    seconds = [sum(job) for job in jobs]
-    return max(sum(seconds) / workers, max(seconds)) if seconds else 0.0
 
 
 class StudySpec(StrictModel):
@@ -575,10 +559,18 @@ class StudySpec(StrictModel):
 
     def wall_time_estimate(self, workers: int) -> float:
         """Estimated seconds of `doe run` of the whole study on ``workers`` one-core workers: the
-        jobs, the command's and its pool's start and the analysis."""
-        jobs = estimate_seconds([training_seconds(self.job_config(job)) for job in self.jobs()],
-                                workers)
-        return START_SECONDS + jobs + ANALYSIS_SECONDS
+        jobs in their packs (``run.pack``, as `doe run` forms them), the command's and its pool's
+        start and the analysis."""
+        jobs = self.jobs()
+        configs = {job.job_id: self.job_config(job).model_dump(mode="json") for job in jobs}
+
+        def key(job: Job) -> str:
+            return json.dumps({k: configs[job.job_id][k] for k in PACKED_SECTIONS}, sort_keys=True)
+
+        packs = packs_of(jobs, self.run.pack, key, lambda j: j.std_order, lambda j: j.run_order)
+        seconds = [pack_seconds([training_seconds(TrainConfig.model_validate(configs[j.job_id]))
+                                 for j in pack], PACK_AGENT_SHARE) for pack in packs]
+        return START_SECONDS + schedule_seconds(seconds, workers) + ANALYSIS_SECONDS
 
     def yaml_text(self) -> str:
         """The spec as YAML: the file's own text when it was loaded from one."""

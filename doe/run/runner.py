@@ -23,14 +23,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import pandas as pd
 from joblib import Parallel, delayed
 from rich.console import Console
 from rich.live import Live
 
-from doe.design.spec import Job, StudySpec, estimate_seconds
+from doe.design.estimate import pack_seconds, packs_of, schedule_seconds
+from doe.design.spec import Job, StudySpec
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress, format_seconds
 from doe.run.folder import StudyFolder
@@ -103,12 +104,8 @@ def job_packs(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer | Non
     in run order of their first job.
     """
     trainer = trainer or study_trainer(spec, check=False)
-    groups: dict[str, list[PlannedJob]] = {}
-    for p in sorted(planned, key=lambda p: p.job.std_order):
-        groups.setdefault(trainer.pack_key(p.config), []).append(p)
-    size = spec.run.pack
-    packs = [g[i:i + size] for g in groups.values() for i in range(0, len(g), size)]
-    return sorted(packs, key=lambda pack: min(p.job.run_order for p in pack))
+    return packs_of(planned, spec.run.pack, lambda p: trainer.pack_key(p.config),
+                    lambda p: p.job.std_order, lambda p: p.job.run_order)
 
 
 def job_statuses(planned: list[PlannedJob], run_started: float | None) -> dict[str, JobStatus]:
@@ -219,10 +216,12 @@ def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list
             elif s.checkpoint:
                 resumed.append(f"{p.job_id} at step {s.checkpoint:,}")
     estimate = ""
-    seconds = [trainer.seconds(p.config) for p in planned if p.job_id in todo]
-    known = [s for s in seconds if s is not None]
-    if seconds and len(known) == len(seconds) and n_jobs > 0:  # n_jobs -1: every cluster worker
-        estimate = f", about {format_seconds(estimate_seconds(known, n_jobs))}"
+    packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned, trainer)]
+    seconds = [[trainer.seconds(p.config) for p in pack] for pack in packs if pack]
+    if n_jobs > 0 and all(s is not None for pack in seconds for s in pack):  # -1: a cluster
+        known = [pack_seconds(cast(list[tuple[float, float]], pack), trainer.pack_share)
+                 for pack in seconds]
+        estimate = f", about {format_seconds(schedule_seconds(known, n_jobs))}"
     console.print(f"[bold]Study {spec.name}[/]: {len(planned)} jobs in packs of up to "
                   f"{spec.run.pack}; {len(todo)} to run on {pool.describe()}{estimate}",
                   highlight=False)

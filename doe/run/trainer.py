@@ -28,8 +28,9 @@ import pandas as pd
 from agent.config import TrainConfig, resolve_config
 from agent.evaluate import ProgressFn
 from agent.train import train_many
+from doe.design.estimate import PACK_AGENT_SHARE, PACKED_SECTIONS, training_seconds
 from doe.design.hook import TrainerFunction, load_function
-from doe.design.spec import RESERVED_COLUMNS, Job, StudySpec, set_paths, training_seconds
+from doe.design.spec import RESERVED_COLUMNS, Job, StudySpec, set_paths
 from doe.run.jobs import JobFolder, config_hash, config_json
 from navdoe.atomic import write_text
 from navdoe.errors import InputError
@@ -42,6 +43,7 @@ class Trainer(ABC):
     """What the runner needs to know about training one job."""
 
     key_column: str  # the column that tells a job's rows apart, besides std_order and seed
+    pack_share: float | None = None  # see doe.design.estimate.pack_seconds; None: one by one
 
     @abstractmethod
     def config(self, spec: StudySpec, overrides: dict[str, float | int], seed: int
@@ -75,13 +77,14 @@ class DQNTrainer(Trainer):
     """The built-in DQN navigator (``agent.train``): a row per evaluation repeat."""
 
     key_column: str = "repeat"
+    pack_share: float | None = PACK_AGENT_SHARE
 
     def config(self, spec: StudySpec, overrides: dict[str, float | int], seed: int
                ) -> dict[str, Any]:
         return config_json(resolve_config(spec.base, {**overrides, "seed": seed}, spec.source))
 
     def pack_key(self, config: dict[str, Any]) -> str:
-        return config_hash({k: config[k] for k in ("dqn", "train", "env")})
+        return config_hash({k: config[k] for k in PACKED_SECTIONS})
 
     def seconds(self, config: dict[str, Any]) -> tuple[float, float]:
         return training_seconds(TrainConfig.model_validate(config))

@@ -1,0 +1,70 @@
+"""Wall-time estimates of a study's jobs: one job on one worker, a pack of jobs trained together,
+and packs dispatched in run order to a pool of one-core workers.
+
+The constants were measured on the 2-core project machine with bench/bench_estimate.py on a slow
+day (1,660 steps/s alone, each further agent of a pack of 8 adding 0.29 of that, 383 evaluation
+episodes/s of a poorly trained agent) and rounded toward longer times, so that estimates err long.
+"""
+
+from __future__ import annotations
+
+import heapq
+from collections.abc import Callable, Hashable, Sequence
+from typing import TypeVar
+
+from agent.config import TrainConfig
+
+T = TypeVar("T")
+
+PACKED_SECTIONS = ("dqn", "train", "env")
+"""The config sections that agents trained in one pack share (what ``agent.train_many`` needs)."""
+
+# Throughput of one agent trained alone on one worker (default dqn/train settings).
+TRAIN_STEPS_PER_SECOND = 1500
+# Each further agent of a pack adds this share of one agent's training time alone (a pack of 8
+# costs 1 + 7 x 0.35 = 3.45 trainings: the updates are one batched call, the worlds one env).
+PACK_AGENT_SHARE = 0.35
+EVAL_EPISODES_PER_SECOND = 350
+JOB_OVERHEAD_SECONDS = 1.0
+# Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
+# and the simulator once, the workers in parallel) and the analysis with its plots at the end.
+START_SECONDS = 6.0
+ANALYSIS_SECONDS = 20.0
+
+
+def training_seconds(config: TrainConfig) -> tuple[float, float]:
+    """Estimated (training, evaluation) seconds of one job with ``config`` alone on one worker."""
+    train = config.train.total_steps / TRAIN_STEPS_PER_SECOND + JOB_OVERHEAD_SECONDS
+    return train, config.eval.repeats * config.eval.episodes / EVAL_EPISODES_PER_SECOND
+
+
+def pack_seconds(jobs: Sequence[tuple[float, float]], share: float | None) -> float:
+    """Estimated seconds of one pack of jobs ((training, evaluation) seconds each) on one worker.
+
+    With ``share`` the trainings run together: the longest once, each other at ``share`` of its
+    own time; without, one after another. Evaluations run one after another."""
+    if not jobs:
+        return 0.0
+    trains = sorted((t for t, _ in jobs), reverse=True)
+    train = trains[0] + share * sum(trains[1:]) if share is not None else sum(trains)
+    return train + sum(e for _, e in jobs)
+
+
+def schedule_seconds(packs: Sequence[float], workers: int) -> float:
+    """When the last of ``packs`` (seconds each, in dispatch order) ends on ``workers`` workers
+    that each take the next pack as soon as they are free."""
+    free = [0.0] * max(1, min(workers, len(packs)))
+    for seconds in packs:
+        heapq.heappush(free, heapq.heappop(free) + seconds)
+    return max(free) if packs else 0.0
+
+
+def packs_of(items: Sequence[T], size: int, key: Callable[[T], Hashable],
+             std_order: Callable[[T], int], run_order: Callable[[T], int]) -> list[list[T]]:
+    """Packs of up to ``size`` items, consecutive in standard order among the items of the same
+    ``key``, in run order of their first item (how `doe run` packs its jobs)."""
+    groups: dict[Hashable, list[T]] = {}
+    for item in sorted(items, key=std_order):
+        groups.setdefault(key(item), []).append(item)
+    packs = [g[i:i + size] for g in groups.values() for i in range(0, len(g), size)]
+    return sorted(packs, key=lambda pack: min(run_order(item) for item in pack))

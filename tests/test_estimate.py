@@ -1,0 +1,69 @@
+"""The wall-time estimate (doe/design/estimate.py) against hand computation and a brute-force
+schedule."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from doe.design import estimate
+from doe.design.estimate import pack_seconds, packs_of, schedule_seconds
+from doe.design.spec import StudySpec
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_pack_seconds_by_hand() -> None:
+    jobs = [(100.0, 3.0), (80.0, 2.0), (100.0, 3.0)]
+    assert pack_seconds(jobs, 0.35) == pytest.approx(100 + 0.35 * (100 + 80) + 8)
+    assert pack_seconds(jobs, None) == pytest.approx(288)
+    assert pack_seconds(jobs[:1], 0.35) == pytest.approx(103)
+    assert pack_seconds([], 0.35) == 0.0
+
+
+def _brute_force(packs: list[float], workers: int) -> float:
+    """Simulate second by second... no: event by event, the lowest-numbered free worker first."""
+    ends = [0.0] * workers
+    for seconds in packs:
+        w = int(np.argmin(ends))
+        ends[w] += seconds
+    return max(ends)
+
+
+def test_schedule_matches_a_simulation() -> None:
+    assert schedule_seconds([5, 3, 3, 3], 2) == 8  # A: 5, B: 3 + 3, then A: 5 + 3
+    assert schedule_seconds([5, 3, 3, 3], 1) == 14
+    assert schedule_seconds([5, 3], 8) == 5
+    assert schedule_seconds([], 2) == 0.0
+    rng = np.random.default_rng(0)
+    for n, workers in itertools.product((1, 2, 5, 13), (1, 2, 3, 16)):
+        packs = list(rng.uniform(1, 100, n))
+        assert schedule_seconds(packs, workers) == pytest.approx(_brute_force(packs, workers))
+
+
+def test_packs_of_groups_consecutive_standard_order_by_key() -> None:
+    # (name, key, std_order, run_order)
+    items = [("a", 0, 1, 4), ("b", 1, 2, 1), ("c", 0, 3, 2), ("d", 0, 4, 3), ("e", 1, 5, 5)]
+    packs = packs_of(items, 2, lambda i: i[1], lambda i: i[2], lambda i: i[3])
+    names = [[i[0] for i in p] for p in packs]
+    assert names == [["b", "e"], ["a", "c"], ["d"]]  # ordered by the run order of their first
+
+
+def test_default_study_estimate_by_hand() -> None:
+    """studies/paper.yaml: 102 trainings of 300k steps in packs of 8 (12 of 8 and one of 6, all
+    with the same settings) on 2 workers."""
+    spec = StudySpec.load(ROOT / "studies" / "paper.yaml")
+    train = 300_000 / estimate.TRAIN_STEPS_PER_SECOND + estimate.JOB_OVERHEAD_SECONDS
+    ev = 3 * 1000 / estimate.EVAL_EPISODES_PER_SECOND
+    share = estimate.PACK_AGENT_SHARE
+    full, last = train * (1 + 7 * share) + 8 * ev, train * (1 + 5 * share) + 6 * ev
+    order = [p for p in packs_of(spec.jobs(), 8, lambda j: 0, lambda j: j.std_order,
+                                 lambda j: j.run_order)]
+    assert [len(p) for p in sorted(order, key=len)] == [6] + [8] * 12
+    packs = [last if len(p) == 6 else full for p in order]
+    fixed = estimate.START_SECONDS + estimate.ANALYSIS_SECONDS
+    assert spec.wall_time_estimate(2) == pytest.approx(fixed + _brute_force(packs, 2))
+    assert spec.wall_time_estimate(1) == pytest.approx(fixed + 12 * full + last)
