@@ -20,8 +20,9 @@ import pandas as pd
 import pytest
 
 from doe.design.spec import AnalysisSpec
+from doe.design.surface import supports_quadratic
 from doe.stats.dataset import from_table
-from doe.stats.quadratic import QuadraticFit, analyze_quadratic, supports_quadratic
+from doe.stats.quadratic import QuadraticFit, analyze_quadratic
 from tests.doe_cli import run
 
 CHEMICAL = pd.DataFrame({

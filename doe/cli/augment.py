@@ -29,8 +29,9 @@ def augment_command(
 ) -> None:
     """Add a block of runs to a planned study and print the new design's properties."""
     from doe.cli.stats import names
-    from doe.cli.surface import describe, print_design
+    from doe.cli.surface import print_design
     from doe.design.augment import AUGMENT_KINDS, Augment, augment_portion, with_entry
+    from doe.design.properties import describe
     from doe.design.spec import StudySpec
     from doe.design.surface import ALPHA_RULES
     from doe.run.folder import StudyFolder

@@ -33,7 +33,7 @@ def plan(
     from doe.run.folder import StudyFolder
     from doe.run.study import measured_sigma
     from doe.run.trainer import study_trainer
-    from doe.stats.power import design_power
+    from doe.stats.power import design_power, surface_power
 
     for flag, value in (("--sigma", sigma), ("--target-effect", target_effect)):
         if value is not None and not value > 0:
@@ -47,12 +47,12 @@ def plan(
         sigma, source = measured_sigma(StudyFolder(sigma_from))
     sigma = sigma if sigma is not None else spec.analysis.sigma
     target = target_effect if target_effect is not None else spec.analysis.target_effect
-    power = design_power(spec, sigma, target) if sigma is not None and spec.is_factorial else None
+    power = (None if sigma is None else design_power(spec, sigma, target) if spec.is_factorial
+             else surface_power(spec, sigma))  # a two-level design's effects, else the terms
     design_csv = StudyFolder.of(spec, out).write_plan(spec)
     console = Console(emoji=False)
     print_plan(console, spec, design_csv)
-    if spec.is_factorial:  # the power of a two-level design's effects
-        print_power(console, power, source)
+    print_power(console, power, source)
 
 
 def names(value: str | None, flag: str) -> list[str] | None:

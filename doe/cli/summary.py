@@ -21,7 +21,7 @@ from doe.design.spec import StudySpec
 from doe.design.terms import letter
 from doe.run.display import format_seconds
 from doe.stats.analysis import Analysis
-from doe.stats.power import DesignPower, detectable_effect
+from doe.stats.power import DesignPower, SurfacePower, detectable_effect
 from doe.stats.quadratic import SurfaceAnalysis
 
 
@@ -39,7 +39,8 @@ def _pct(x: float) -> str:
 
 def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
-    from doe.cli.surface import describe, print_design
+    from doe.cli.surface import print_design
+    from doe.design.properties import describe
 
     design = spec.two_level_design if spec.is_factorial else None
     console.print(f"[bold]Study {spec.name}[/]: {describe(spec)}")
@@ -91,12 +92,19 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     console.print(f"Wrote {design_csv}")
 
 
-def print_power(console: Console, power: DesignPower | None, source: str) -> None:
-    """The smallest effect the design detects with 80% power, and replicates for a target."""
+def print_power(console: Console, power: DesignPower | SurfacePower | None, source: str
+                ) -> None:
+    """The smallest effect the design detects with 80% power, and replicates for a target (or
+    the smallest coefficient of each term class of a second-order model, ``doe.cli.surface``)."""
     if power is None:
         console.print("Power: give a seed-to-seed standard deviation (analysis.sigma, --sigma or "
                       "--sigma-from an analysed study) to see the effects this design detects",
                       style="dim")
+        return
+    if isinstance(power, SurfacePower):
+        from doe.cli.surface import print_surface_power
+
+        print_surface_power(console, power, source)
         return
     p = power
     model = ("its full model" if p.order == p.full_order else

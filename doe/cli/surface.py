@@ -8,94 +8,31 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from doe.design.augment import combined_cube, main_effects_clear
-from doe.design.factorial import roman
+from doe.design.augment import combined_cube
+from doe.design.properties import block_counts, design_properties
 from doe.design.spec import StudySpec
-from doe.design.surface import blocks_orthogonal, rotatable, second_order_columns
-from doe.stats.quadratic import SurfaceAnalysis, supports_quadratic
+from doe.stats.power import SurfacePower
+from doe.stats.quadratic import SurfaceAnalysis
 
 
 def _num(x: float, digits: int = 4) -> str:
     return "*" if x is None or np.isnan(x) else f"{x:.{digits}g}"
 
 
-def describe(spec: StudySpec) -> str:
-    """A one-line name of the study's design and the blocks added to it."""
-    d, k = spec.design, len(spec.factors)
-    if d.type == "box-behnken":
-        name = f"Box-Behnken design, {k} factors, {d.center_points} center run(s)"
-    elif d.type == "ccd":
-        name = (f"central composite design: {spec.two_level_design.describe()} cube, {2 * k} "
-                f"axial points (alpha {d.alpha or 'rotatable'}), "
-                f"{d.center_points + d.axial_center_points} center run(s)")
-    else:
-        name = spec.two_level_design.describe()
-    added = [e.kind + (f" ({', '.join(e.factors)})" if e.factors else "")
-             + (f" alpha {e.alpha}" if e.alpha is not None else "") for e in spec.augment]
-    return name + (f"; augmented with {', then '.join(added)}" if added else "")
-
-
 def block_table(spec: StudySpec) -> Table:
     """Per block: its factorial, axial, edge (Box-Behnken) and center runs of one replicate."""
-    runs = spec.runs
-    coded = runs[[f"{n}_coded" for n in spec.factor_names]].to_numpy(float)
-    one = runs.replicate.to_numpy() == 1
     table = Table(title=f"Blocks (runs per replicate; {spec.design.replicates} replicate(s))",
                   title_justify="left")
-    for col in ("block", "factorial", "axial", "edge", "center"):
-        table.add_column(col, justify="right")
-    nonzero = (coded != 0).sum(axis=1)
-    factorial = np.all(np.abs(coded) == 1, axis=1)
-    for block in dict.fromkeys(runs.block):
-        rows = one & (runs.block.to_numpy() == block)
-        counts = [factorial & rows, (nonzero == 1) & ~factorial & rows,
-                  (nonzero > 1) & ~factorial & rows, (nonzero == 0) & rows]
-        table.add_row(str(block), *(str(int(c.sum())) for c in counts))
+    counts = block_counts(spec)
+    for col in counts.columns:
+        table.add_column(str(col), justify="right")
+    for row in counts.itertuples(index=False):
+        table.add_row(*(str(v) for v in row))
     return table
-
-
-def design_properties(spec: StudySpec) -> list[str]:
-    """The design's properties in words: its factorial part (resolution and defining relation
-    after fold-overs), the axial distance, rotatability, orthogonal blocking and whether the
-    second-order model is estimable."""
-    runs = spec.runs
-    coded = runs[[f"{n}_coded" for n in spec.factor_names]].to_numpy(float)
-    one = coded[runs.replicate.to_numpy() == 1]
-    lines = []
-    if spec.base_design is not None:
-        cube = combined_cube(spec.base_design, runs)
-        lines.append(f"Factorial points: {cube.describe()}")
-        if cube.kind == "fractional" and cube.defining_relation:
-            lines.append(f"Defining relation: {cube.relation_text()} (resolution "
-                         f"{roman(cube.resolution)})")
-        elif cube.kind == "plackett_burman":
-            clear = main_effects_clear(cube.matrix)
-            lines.append("Main effects are " + ("clear of" if clear else "partially aliased "
-                         "with") + " two-factor interactions")
-    axial = (np.count_nonzero(one, axis=1) == 1) & ~np.all(np.abs(one) == 1, axis=1)
-    if axial.any():
-        alpha = float(np.abs(one[axial]).max())
-        lines.append(f"Axial distance alpha = {alpha:.6g} (coded)")
-    if supports_quadratic(one):
-        lines.append(f"Rotatable: {'yes' if rotatable(one) else 'no'}")
-        model = np.column_stack([np.ones(len(coded)), second_order_columns(coded)])
-        full = np.linalg.matrix_rank(model) == model.shape[1]
-        lines.append("Full second-order model estimable: " + ("yes" if full else "no"))
-    center = np.all(coded == 0, axis=1)
-    by_block = pd.Series(center).groupby(runs.block.to_numpy()).all()
-    if center.any() and by_block[runs.block.to_numpy()[center]].all():
-        lines.append("Curvature is confounded with the block(s) of center runs alone: put "
-                     "center runs into a block with other points (--center-points) to test it")
-    if runs.block.nunique() > 1:
-        orthogonal = blocks_orthogonal(coded, runs.block.to_numpy())
-        lines.append(f"Blocks orthogonal to the second-order model: "
-                     f"{'yes' if orthogonal else 'no'}")
-    return lines
 
 
 def print_design(console: Console, spec: StudySpec) -> None:
@@ -114,6 +51,26 @@ def print_design(console: Console, spec: StudySpec) -> None:
             for row in cube.alias_table(3).itertuples(index=False):
                 aliases.add_row(row.effect, row.aliases or "-")
             console.print(aliases)
+
+
+def print_surface_power(console: Console, p: SurfacePower, source: str) -> None:
+    """Per term class of the second-order model, the smallest coefficient detected with 80%
+    power and the change it makes over the design region (or why there is none)."""
+    console.print(f"Power of the second-order model (sigma {p.sigma:.4g} from {escape(source)}; "
+                  f"{p.runs} runs, {p.parameters} parameters, {p.df} residual df, alpha "
+                  f"{p.alpha:g}):", highlight=False)
+    if p.df == 0:
+        console.print("  no residual degrees of freedom: the model is saturated, so its terms "
+                      "cannot be tested; add center points or replicates", highlight=False)
+        return
+    table = Table(title=f"Smallest coefficient detected with 80% power (response units per "
+                  f"coded unit; the change is over {p.region.describe()})", title_justify="left")
+    for col in ("terms", "estimable", "coefficient", "change over the region"):
+        table.add_column(col, justify="right" if col != "terms" else "left")
+    for c in p.classes:
+        estimable = f"{c.terms}" + (f" ({c.missing} not)" if c.missing else "")
+        table.add_row(c.group, estimable, _num(c.coefficient), _num(c.change))
+    console.print(table)
 
 
 def print_surface_analysis(console: Console, a: SurfaceAnalysis, written: Sequence[Path]) -> None:

@@ -165,3 +165,11 @@ def blocks_orthogonal(coded: np.ndarray, block: np.ndarray) -> bool:
     overall = columns.mean(axis=0)
     return all(np.allclose(columns[block == b].mean(axis=0), overall, atol=1e-9)
                for b in np.unique(block))
+
+
+def supports_quadratic(coded: np.ndarray) -> bool:
+    """Whether a design has axial or three-level points (a level other than -1, 0, +1, or a
+    point with some factors at 0 and others not): the square terms can be told apart."""
+    off = ~np.isin(np.round(coded, 9), (-1, 0, 1))
+    partial = (coded == 0).any(axis=1) & ~(coded == 0).all(axis=1)
+    return bool(off.any() or partial.any())

@@ -56,9 +56,10 @@ def write_analysis(data: Dataset, options: AnalysisSpec,
     ``options.model``), write the tables and plots into a new ``target`` folder (whole: a
     Ctrl-C leaves the previous one, or none, and says which); return the analysis and the
     files."""
+    from doe.design.surface import supports_quadratic
     from doe.stats.analysis import analyze
     from doe.stats.plots import draw_plots, save_plots
-    from doe.stats.quadratic import SurfaceAnalysis, analyze_quadratic, supports_quadratic
+    from doe.stats.quadratic import SurfaceAnalysis, analyze_quadratic
     from doe.stats.surface_plots import draw_surface_plots
 
     k = len(data.factors)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -59,14 +59,25 @@ def quadratic_terms(k: int) -> list[Term]:
             + [frozenset(p) for p in itertools.combinations(range(k), 2)])
 
 
+def term_group(term: Term, k: int) -> str:
+    """Linear, Square or 2-Way Interaction: the ANOVA group of a term of ``quadratic_terms(k)``."""
+    return GROUPS[2] if len(term) == 2 else GROUPS[0] if min(term) < k else GROUPS[1]
+
+
+def quadratic_frame(coded: np.ndarray, factors: Sequence[str],
+                    block: np.ndarray | None = None) -> Frame:
+    """The units of a second-order model: columns x_1..x_k, then x_1^2..x_k^2."""
+    names = (*factors, *(f"{f}^2" for f in factors))
+    return _SquareFrame(np.column_stack([coded, coded**2]), names, block)
+
+
 class QuadraticFit(Fit):
     """OLS of the second-order model (the estimable part of it) at coded points ``coded``."""
 
     def __init__(self, coded: np.ndarray, factors: tuple[str, ...], y: np.ndarray,
                  block: np.ndarray | None = None, terms: list[Term] | None = None) -> None:
         self.k = len(factors)
-        names = (*factors, *(f"{f}^2" for f in factors))
-        frame = _SquareFrame(np.column_stack([coded, coded**2]), names, block)
+        frame = quadratic_frame(coded, factors, block)
         self.dropped: dict[Term, Term | None] = {}
         if terms is None:
             terms, self.dropped = frame.estimable(quadratic_terms(self.k))
@@ -78,7 +89,7 @@ class QuadraticFit(Fit):
 
     def group(self, term: Term) -> str:
         """Linear, Square or 2-Way Interaction."""
-        return GROUPS[2] if len(term) == 2 else GROUPS[0] if min(term) < self.k else GROUPS[1]
+        return term_group(term, self.k)
 
     def sources(self) -> list[tuple[str, list[int], bool]]:
         rows: list[tuple[str, list[int], bool]] = []
@@ -334,14 +345,6 @@ class SurfaceAnalysis:
         if canonical is not None:
             tables["canonical.csv"] = canonical
         return write_tables(folder, tables, self.notes)
-
-
-def supports_quadratic(coded: np.ndarray) -> bool:
-    """Whether a design has axial or three-level points (a level other than -1, 0, +1, or a
-    point with some factors at 0 and others not): the square terms can be told apart."""
-    off = ~np.isin(np.round(coded, 9), (-1, 0, 1))
-    partial = (coded == 0).any(axis=1) & ~(coded == 0).all(axis=1)
-    return bool(off.any() or partial.any())
 
 
 def analyze_quadratic(data: Dataset, options: Options) -> SurfaceAnalysis:
