@@ -21,6 +21,7 @@ an earlier report stays behind.
 
 from __future__ import annotations
 
+import itertools
 import math
 import shutil
 import time
@@ -31,7 +32,9 @@ import pandas as pd
 
 from agent.evaluate import ProgressFn
 from agent.policy import POLICY_FILE
+from doe.design.properties import block_counts, describe, design_properties
 from doe.design.spec import StudySpec
+from doe.design.surface import supports_quadratic
 from doe.report.baselines import BASELINES_FILE, study_baselines
 from doe.report.document import (
     Block,
@@ -63,15 +66,16 @@ from doe.report.tables import (
     trainer_results_table,
 )
 from doe.run.folder import ANALYSIS_DIR, CONFIRM_FILE, REPORT_DIR, StudyFolder
-from doe.run.study import ensure_analysis, study_response, training_logs
+from doe.run.study import analysis_model, ensure_analysis, study_response, training_logs
 from doe.stats.dataset import load_dataset
-from doe.stats.plots import PLOT_NAMES, constant_response
+from doe.stats.plots import constant_response
+from doe.stats.quadratic import OPTIMUM, STATIONARY, nature
 from doe.stats.style import FORMATS, save_figure
 from doe.stats.verdict import verdict_of
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
 
-PLOTS = {  # captions of the analysis plots, in PLOT_NAMES' order
+PLOTS = {  # captions of the two-level analysis plots, in PLOT_NAMES' order
     "pareto": "Pareto chart of the effects with the critical line",
     "normal": "Normal probability plot of the effects (significant ones labelled)",
     "half_normal": "Half-normal probability plot of the effects (significant ones labelled)",
@@ -154,21 +158,41 @@ def _training(spec: StudySpec, folder: StudyFolder) -> tuple[str, ...]:
             "episodes that reach the goal without collision within the step limit.")
 
 
+def _design_text(spec: StudySpec) -> str:
+    """The design bullet: the two-level design and its run plan, or (a response-surface design
+    or an augmented study) the design with its added blocks, as `doe plan` names it."""
+    if spec.is_factorial:
+        plan = spec.run_plan
+        return (f"Design: {spec.two_level_design.describe()}; {plan.describe()}; "
+                f"{plan.order_text()}.")
+    d = spec.design
+    order = (f"run order randomized within each block with the study seed {spec.seed}"
+             if d.randomize else "run order not randomized")
+    return (f"Design: {describe(spec)}; {d.replicates} replicate(s), {spec.trainings} trainings "
+            f"in all; {order}.")
+
+
 def _study(spec: StudySpec, folder: StudyFolder) -> list[Block]:
-    design, plan = spec.two_level_design, spec.run_plan
-    runs = (plan.describe() if spec.is_factorial else
-            f"{plan.describe()}, and the added blocks: {spec.trainings} trainings in all")
     blocks: list[Block] = [
         Heading("1. Study"),
         Bullets((
-            f"Design: {design.describe()}; {runs}; {plan.order_text()}.",
+            _design_text(spec),
             *_training(spec, folder),
             f"Analysis: alpha = {spec.analysis.alpha}, transform {spec.analysis.transform}"
             + (", hierarchical backward elimination" if spec.analysis.reduce else "") + ".",
         )),
         TableBlock(factors_table(spec)),
     ]
-    if design.kind == "fractional":
+    if not spec.is_factorial:
+        blocks += [TableBlock(Table("blocks", f"Runs of each block in one replicate "
+                                    f"({spec.design.replicates} replicate(s)): factorial, "
+                                    "axial, edge (Box-Behnken) and center runs",
+                                    block_counts(spec),
+                                    {"block": "Block", "factorial": "Factorial",
+                                     "axial": "Axial", "edge": "Edge", "center": "Center"})),
+                   Bullets(tuple(f"{line}." for line in design_properties(spec)))]
+    elif spec.two_level_design.kind == "fractional":
+        design = spec.two_level_design
         blocks.append(Text(f"Generators: {design.generators_text()}; defining relation: "
                            f"{design.relation_text()}."))
         aliases = aliases_table(spec)
@@ -228,16 +252,95 @@ def _summary_gaps(frame: pd.DataFrame) -> str | None:
     return None
 
 
+def _current_model(spec: StudySpec, folder: StudyFolder) -> str:
+    """Which analysis the report shows, in words, and what it leaves out."""
+    model = analysis_model(folder)
+    coded = spec.runs[[f"{n}_coded" for n in spec.factor_names]].to_numpy(float)
+    if model == "quadratic":
+        text = ("The current analysis is the second-order (response-surface) model in coded "
+                "units, fitted to every block of results.csv (`coefficients.csv`, "
+                "`stationary.csv`)")
+        if (folder.analysis_dir / "effects.csv").is_file():
+            text += ("; `effects.csv` is left from an earlier two-level analysis and is not "
+                     "shown")
+        return text + "."
+    text = ("The current analysis is the two-level factorial model in coded units "
+            "(`effects.csv`)")
+    if supports_quadratic(coded):
+        text += (": the design has axial or three-level points, but this analysis is of the "
+                 "two-level part (the results at hand); `doe run` and `doe analyze --model "
+                 "quadratic` give the second-order model")
+    return text + "."
+
+
+def _surface(folder: StudyFolder, response: str) -> list[Block]:
+    """The stationary point, the canonical analysis and the optimum on the design region."""
+    table = folder.read_analysis("stationary")
+    assert table is not None  # a second-order analysis writes it
+    blocks: list[Block] = []
+
+    def point(name: str) -> str:
+        rows = table[table.point == name]
+        first = rows.iloc[0]
+        coded = ", ".join(f"{r.factor} = {r.coded:+.4g}" for r in rows.itertuples())
+        actual = ", ".join(f"{r.factor} = {r.actual:.4g}" for r in rows.itertuples())
+        return (f"coded ({coded}), actual ({actual}); predicted {response} {first.fit:.4g}, "
+                f"95% CI [{first.ci_low:.4g}, {first.ci_high:.4g}], 95% PI "
+                f"[{first.pi_low:.4g}, {first.pi_high:.4g}]")
+
+    stationary = table[table.point == STATIONARY]
+    canonical = folder.read_analysis("canonical")
+    if stationary.empty:
+        blocks.append(Text("No stationary point or canonical analysis: the design does not "
+                           "estimate every square term."))
+    else:
+        row = stationary.iloc[0]
+        where = "inside" if row.inside_region else "outside"
+        blocks.append(Text(f"Stationary point: a {row.kind} at {point(STATIONARY)}; it lies "
+                           f"{where} the design region."))
+    if canonical is not None:
+        values = ", ".join(f"{v:.4g}" for v in canonical.eigenvalue)
+        signs = ("all negative" if (canonical.eigenvalue < 0).all() else "all positive"
+                 if (canonical.eigenvalue > 0).all() else "of mixed signs")
+        blocks += [Text(f"Canonical analysis: the eigenvalues of B are {values}, {signs}: the "
+                        f"stationary point is a {nature(canonical.eigenvalue.to_numpy())}."),
+                   TableBlock(analysis_table("canonical", canonical))]
+    optimum = table[table.point == OPTIMUM].iloc[0]
+    if optimum.kind != "the stationary point":
+        blocks.append(Text(f"Constrained optimum: the {optimum.kind} at {point(OPTIMUM)}; this "
+                           "is the recommendation."))
+    return blocks + [TableBlock(analysis_table("stationary", table))]
+
+
+def _figures(spec: StudySpec, folder: StudyFolder) -> dict[str, str]:
+    """The analysis plots analysis/ holds, by file stem, with their captions."""
+    captions: dict[str, str] = {}
+    for x, y in itertools.combinations(spec.factor_names, 2):
+        captions[f"contour_{x}_{y}"] = (f"Contour plot of the fitted second-order surface over "
+                                        f"{x} and {y}, the other factors at the recommendation: "
+                                        "design points, the stationary point, the "
+                                        "recommendation and the design region's boundary")
+        captions[f"surface_{x}_{y}"] = (f"The fitted second-order surface over {x} and {y}, "
+                                        "the other factors at the recommendation")
+    captions |= PLOTS
+    return {stem: text for stem, text in captions.items()
+            if (folder.analysis_dir / f"{stem}.png").is_file()}
+
+
 def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: bool
               ) -> list[Block]:
     source = f"`{ANALYSIS_DIR}/`" + (" (analysed now with the study's settings)" if analysed
                                      else " (as `doe analyze` wrote it)")
-    blocks: list[Block] = [Heading("4. Analysis"), Text(f"From {source}.")]
+    quadratic = analysis_model(folder) == "quadratic"
+    blocks: list[Block] = [Heading("4. Analysis"),
+                           Text(f"From {source}. {_current_model(spec, folder)}")]
     notes = folder.analysis_dir / "notes.txt"
     if notes.is_file():
         lines = [ln.strip() for ln in notes.read_text(encoding="utf-8").splitlines() if ln.strip()]
         blocks.append(Bullets(tuple(f"Note: {ln}" for ln in lines)))
-    for name in ("effects", "anova", "model_summary", "lenth", "variance", "glm"):
+    tables = (("coefficients", "anova", "model_summary") if quadratic else
+              ("effects", "anova", "model_summary", "lenth", "variance", "glm"))
+    for name in tables:
         frame = folder.read_analysis(name)
         if frame is None:
             continue
@@ -248,19 +351,20 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
             blocks.append(Text(gaps))
     prediction = folder.read_analysis("prediction")
     assert prediction is not None  # ensure_analysis wrote it
-    data = load_dataset(folder.results_file, spec, response=prediction.response.iloc[0])
+    response = str(prediction.response.iloc[0])
+    if quadratic:
+        blocks += _surface(folder, response)
+    data = load_dataset(folder.results_file, spec, response=response, surface=quadratic)
     constant = constant_response(data.y, data.response)
     if constant:
         return blocks + [Text(f"No analysis plots: {constant}")]
-    for stem in PLOT_NAMES:
-        if not (folder.analysis_dir / f"{stem}.png").is_file():
-            continue
+    for stem, caption in _figures(spec, folder).items():
         for fmt in FORMATS:
             src = folder.analysis_dir / f"{stem}.{fmt}"
             if src.is_file():
                 write_with(staging / "figures" / src.name, partial(shutil.copyfile, src))
         formats = tuple(f for f in VECTOR if (folder.analysis_dir / f"{stem}.{f}").is_file())
-        blocks.append(Image(f"figures/{stem}.png", PLOTS[stem], formats))
+        blocks.append(Image(f"figures/{stem}.png", caption, formats))
     return blocks
 
 
@@ -270,9 +374,17 @@ def _recommendation(folder: StudyFolder) -> list[Block]:
     assert recommended is not None and prediction is not None  # ensure_analysis wrote them
     p = prediction.iloc[0]
     level = f"{100 * p.level:g}%"
+    table = analysis_table("recommended", recommended)
+    if analysis_model(folder) == "quadratic":  # every factor is in the second-order model
+        table = analysis_table("recommended", recommended.drop(columns=["active",
+                                                                        "aliased_with"]),
+                               "Recommended settings: the optimum of the fitted second-order "
+                               "surface on the design region (the stationary point when it is "
+                               "the optimum sought and lies inside); beside them the best "
+                               "observed design point and its observed mean")
     return [
         Heading("5. Recommendation"),
-        TableBlock(analysis_table("recommended", recommended)),
+        TableBlock(table),
         Text(f"Predicted {p.response} at the recommended settings: {p.fit:.4g}, {level} CI "
              f"[{p.ci_low:.4g}, {p.ci_high:.4g}], {level} PI [{p.pi_low:.4g}, {p.pi_high:.4g}] "
              f"(model: {p.terms})."),

@@ -249,6 +249,20 @@ ANALYSIS_TABLES: dict[str, tuple[str, dict[str, str]]] = {
     "model_summary": ("Model summary",
                       {"s": "S", "r_sq": "R-sq", "r_sq_adj": "R-sq(adj)",
                        "r_sq_pred": "R-sq(pred)"}),
+    "coefficients": ("Coded coefficients of the second-order model with their standard errors "
+                     "(SE), t statistics and p-values",
+                     {"term": "Term", "coef": "Coef", "se_coef": "SE Coef", "t_value": "T",
+                      "p_value": "P"}),
+    "stationary": ("The stationary point of the fitted surface and the optimum on the design "
+                   "region, coded and actual, with the predicted response and its 95% "
+                   "confidence (CI) and prediction (PI) intervals",
+                   {"point": "Point", "factor": "Factor", "coded": "Coded", "actual": "Actual",
+                    "kind": "Kind", "inside_region": "In region", "fit": "Fit",
+                    "ci_low": "CI low", "ci_high": "CI high", "pi_low": "PI low",
+                    "pi_high": "PI high"}),
+    "canonical": ("Canonical analysis: the eigenvalues of the second-order part B and their "
+                  "eigenvectors (the canonical axes, one coded component per factor)",
+                  {"eigenvalue": "Eigenvalue"}),
     "lenth": ("Lenth's pseudo standard error (PSE), margin of error (ME) and simultaneous "
               "margin of error (SME)", {"pse": "PSE", "me": "ME", "sme": "SME", "alpha": "alpha"}),
     "variance": ("Variance components of the response",
@@ -277,9 +291,10 @@ PREDICTION_COLUMNS = ("point", "response", "method", "fit", "ci_low", "ci_high",
                       "pi_high", "level", "df", "terms")
 
 
-def analysis_table(name: str, frame: pd.DataFrame) -> Table:
-    """An analysis/<name>.csv file as a report table (prediction.csv: its response-scale part)."""
-    caption, labels = ANALYSIS_TABLES[name]
+def analysis_table(name: str, frame: pd.DataFrame, caption: str | None = None) -> Table:
+    """An analysis/<name>.csv file as a report table (prediction.csv: its response-scale part),
+    with its caption (or ``caption``)."""
+    default, labels = ANALYSIS_TABLES[name]
     if name == "prediction":
         frame = frame[[c for c in PREDICTION_COLUMNS if c in frame.columns]]
-    return Table(name, caption, frame, labels)
+    return Table(name, caption or default, frame, labels)

@@ -28,10 +28,10 @@ if TYPE_CHECKING:
     from doe.stats.analysis import Analysis
     from doe.stats.quadratic import SurfaceAnalysis
 
-# what `doe report` and `doe confirm` read; an analysis missing one (or older than results.csv)
-# is made again
-ANALYSIS_FILES = ("effects.csv", "anova.csv", "model_summary.csv", "recommended.csv",
-                  "prediction.csv")
+# what `doe report` and `doe confirm` read (the common files and those of the analysis' model);
+# an analysis missing one (or older than results.csv) is made again
+ANALYSIS_FILES = ("anova.csv", "model_summary.csv", "recommended.csv", "prediction.csv")
+MODEL_FILES = {"factorial": ("effects.csv",), "quadratic": ("coefficients.csv", "stationary.csv")}
 RESPONSES_DIR = "responses"  # analysis/responses/<name>/: each of analysis.responses
 DESIRABILITY_FILE = "desirability.csv"
 # results.csv columns that are no response
@@ -180,12 +180,23 @@ def measured_sigma(folder: StudyFolder) -> tuple[float, str]:
                      "`doe analyze` on it)")
 
 
+def analysis_model(folder: StudyFolder) -> str | None:
+    """The model of the study's analysis/: ``quadratic`` (coefficients.csv, the second-order
+    model) or ``factorial`` (effects.csv, the two-level one); where both files are there (one
+    left by an earlier analysis), the newer one's; None for neither."""
+    found = {model: (folder.analysis_dir / files[0]).stat().st_mtime
+             for model, files in MODEL_FILES.items() if (folder.analysis_dir / files[0]).is_file()}
+    return max(found, key=lambda m: found[m]) if found else None
+
+
 def ensure_analysis(spec: StudySpec, folder: StudyFolder) -> bool:
     """Analyse the study with the spec's settings if its analysis/ lacks a file that reports and
     confirmations read, or is older than results.csv; True when it was analysed now."""
     newest = folder.results_file.stat().st_mtime if folder.results_file.is_file() else None
-    files = [folder.analysis_dir / n for n in ANALYSIS_FILES]
-    if newest is not None and all(f.is_file() and f.stat().st_mtime >= newest for f in files):
+    model = analysis_model(folder)
+    files = [folder.analysis_dir / n for n in (*ANALYSIS_FILES, *MODEL_FILES.get(model or "", ()))]
+    if newest is not None and model is not None and all(
+            f.is_file() and f.stat().st_mtime >= newest for f in files):
         return False
     analyze_study(spec, folder)
     return True
