@@ -10,13 +10,19 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+import numpy as np
 import pandas as pd
 import yaml
 from typer.testing import CliRunner
 
 from doe.cli import app
 from navdoe.errors import InputError
+
+if TYPE_CHECKING:
+    from doe.design.spec import Job, StudySpec
+    from doe.run.folder import StudyFolder
 
 
 def run(*args: object) -> tuple[int, str]:
@@ -51,6 +57,21 @@ RATES = {(1, 1): 20, (1, 2): 24, (2, 1): 70, (2, 2): 62, (3, 1): 30, (3, 2): 36,
          (4, 2): 84}
 
 
+def handmade_results(spec: StudySpec, folder: StudyFolder, rate: Callable[[Job], float]
+                     ) -> None:
+    """Write the results.csv of ``spec`` into ``folder`` without training: each job's agent has
+    mean success rate ``rate(job)`` (an integer % of 100 episodes), its two evaluation repeats
+    that mean - 1 and + 1."""
+    rows = []
+    for job in spec.jobs():
+        y = rate(job)
+        for repeat, r in ((1, y - 1), (2, y + 1)):
+            rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,
+                         "seed": job.seed, "repeat": repeat, "episodes": 100, "successes": r,
+                         "collisions": 100 - r, "timeouts": 0, "success_rate": float(r)})
+    folder.write_results(pd.DataFrame(rows))
+
+
 def handmade_study(root: Path) -> tuple[Path, pd.DataFrame]:
     """The tiny study in 2 replicates planned in ``root/tiny`` with a results.csv made from
     RATES (no training); and its agents: std_order, seed, coded levels and mean rate ``y``."""
@@ -62,18 +83,35 @@ def handmade_study(root: Path) -> tuple[Path, pd.DataFrame]:
     spec = StudySpec.load(root / "tiny.yaml")
     folder = StudyFolder(root / "tiny")
     folder.write_plan(spec)
-    rows, agents = [], []
-    for job in spec.jobs():
-        y = RATES[job.point, job.replicate]
-        for repeat, rate in ((1, y - 1), (2, y + 1)):
-            rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,
-                         "seed": job.seed, "repeat": repeat, "episodes": 100, "successes": rate,
-                         "collisions": 100 - rate, "timeouts": 0, "success_rate": float(rate)})
-        agents.append({"std_order": job.std_order, "seed": job.seed, "y": y,
-                       **{n: -1 if job.levels[n] == f.low else 1
-                          for n, f in spec.factors.items()}})
-    folder.write_results(pd.DataFrame(rows))
+    handmade_results(spec, folder, lambda job: RATES[job.point, job.replicate])
+    agents = [{"std_order": job.std_order, "seed": job.seed, "y": RATES[job.point, job.replicate],
+               **{n: -1 if job.levels[n] == f.low else 1 for n, f in spec.factors.items()}}
+              for job in spec.jobs()]
     return folder.path, pd.DataFrame(agents)
+
+
+def handmade_surface_study(root: Path, design: dict, truth: Callable[[np.ndarray], float],
+                           noise: float = 1.5) -> tuple[Path, pd.DataFrame]:
+    """TINY's factors in the response-surface ``design``, planned in ``root/surface`` with a
+    results.csv made from ``truth`` (of the coded levels) plus N(0, noise^2) rounded to a
+    whole %; and its agents: std_order, coded levels (one column per factor) and mean rate y."""
+    from doe.design.spec import StudySpec
+    from doe.run.folder import StudyFolder
+
+    (root / "surface.yaml").write_text(yaml.safe_dump(
+        {**TINY, "name": "surface", "design": design}, sort_keys=False))
+    spec = StudySpec.load(root / "surface.yaml")
+    folder = StudyFolder(root / "surface")
+    folder.write_plan(spec)
+    coded = spec.runs.set_index("std_order")[[f"{n}_coded" for n in spec.factor_names]]
+    rng = np.random.default_rng(2)
+    rates = {job.std_order: float(np.clip(round(truth(coded.loc[job.std_order].to_numpy(float))
+                                                + rng.normal(0, noise)), 2, 98))
+             for job in spec.jobs()}
+    handmade_results(spec, folder, lambda job: rates[job.std_order])
+    agents = pd.DataFrame([{"std_order": s, **dict(zip(spec.factor_names, coded.loc[s])),
+                            "y": y} for s, y in rates.items()]).sort_values("std_order")
+    return folder.path, agents.reset_index(drop=True)
 
 
 def kill_9_when(args: list[str], log: Path, ready: Callable[[], bool]) -> None:

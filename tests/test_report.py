@@ -9,7 +9,9 @@ for every test scenario. Table rendering is also checked on hand-made tables.
 from __future__ import annotations
 
 import base64
+import itertools
 import math
+import os
 import re
 import shutil
 import subprocess
@@ -21,7 +23,7 @@ import pandas as pd
 import pytest
 import yaml
 from browser import find_browser, open_page
-from doe_cli import TINY, handmade_study, run
+from doe_cli import TINY, handmade_study, handmade_surface_study, run
 from PIL import Image
 
 from doe.report.tables import Table, format_value, latex_escape, to_latex, to_markdown
@@ -124,12 +126,12 @@ def test_report_md_links_files_in_the_report_folder(study, handmade):
             assert f"figures/{name}.{fmt}" in links
 
 
-@pytest.mark.parametrize("which", ["study", "handmade"])
+@pytest.mark.parametrize("which", ["study", "handmade", "surface"])
 def test_report_html_embeds_every_file_it_shows_or_links(which, request):
     """No relative (or any non-data) src/href: each is the data: URI of the file that the
     Markdown links at the same place."""
     found = request.getfixturevalue(which)
-    report = (found if which == "study" else found[0].parents[1]) / "report"
+    report = (found[0].parents[1] if which == "handmade" else found) / "report"
     md, page = (report / "report.md").read_text(), (report / "report.html").read_text()
     targets = re.findall(r'(?:src|href)="([^"]+)"', page)
     assert targets and all(t.startswith("data:") for t in targets)
@@ -566,3 +568,115 @@ def test_baselines_are_evaluated_once_per_study_on_its_protocol(tmp_path, monkey
     table = study_baselines(changed, folder)
     assert calls == ["dwa", "oracle"] and list(table.baseline) == ["DWA", "oracle"]
     assert list(pd.read_csv(folder.path / "baselines.csv").episodes) == [3, 3]
+
+
+# -- the report of a response-surface study with hand-made results ----------------------------
+
+def surface_truth(x: np.ndarray) -> float:
+    """A maximum inside the region: 60 + 8 x1 - 5 x2 + 3 x1 x2 - 6 x1^2 - 4 x2^2 - 2 x3^2."""
+    return (60 + 8 * x[0] - 5 * x[1] + 3 * x[0] * x[1] - 6 * x[0] ** 2 - 4 * x[1] ** 2
+            - 2 * x[2] ** 2)
+
+
+@pytest.fixture(scope="module")
+def surface(tmp_path_factory) -> Path:
+    """A rotatable CCD of TINY's factors (4 center runs) with hand-made results, reported."""
+    folder, _ = handmade_surface_study(tmp_path_factory.mktemp("surface"),
+                                       {"type": "ccd", "center_points": 4}, surface_truth)
+    code, out = run("report", folder)
+    assert code == 0, out
+    return folder
+
+
+def second_order_fit(agents: pd.DataFrame, factors: list[str]) -> tuple[dict, np.ndarray,
+                                                                         np.ndarray]:
+    """numpy's least squares of the full second-order model on the agents' means: coefficients
+    by term name, b and B."""
+    x = agents[factors].to_numpy(float)
+    k = len(factors)
+    pairs = list(itertools.combinations(range(k), 2))
+    X = np.column_stack([np.ones(len(x)), x, x**2, *(x[:, i] * x[:, j] for i, j in pairs)])
+    coef = np.linalg.lstsq(X, agents.y.to_numpy(float), rcond=None)[0]
+    names = ["Constant", *factors, *(f"{f}^2" for f in factors),
+             *(f"{factors[i]}:{factors[j]}" for i, j in pairs)]
+    B = np.diag(coef[1 + k:1 + 2 * k])
+    for (i, j), c in zip(pairs, coef[1 + 2 * k:]):
+        B[i, j] = B[j, i] = c / 2
+    return dict(zip(names, coef)), coef[1:1 + k], B
+
+
+def test_surface_report_holds_the_coefficients_stationary_point_and_canonical_analysis(surface):
+    from doe.design.spec import StudySpec
+
+    spec = StudySpec.load(surface / "study.yaml")
+    results = pd.read_csv(surface / "results.csv")
+    agents = results.groupby("std_order").success_rate.mean().rename("y").reset_index()
+    coded = spec.runs.set_index("std_order")[[f"{n}_coded" for n in spec.factor_names]]
+    agents[spec.factor_names] = coded.loc[agents.std_order].to_numpy(float)
+    expected, b, B = second_order_fit(agents, spec.factor_names)
+    tables = surface / "report" / "tables"
+    coefficients = pd.read_csv(tables / "coefficients.csv").set_index("term")
+    assert set(coefficients.index) == set(expected)
+    for term, value in expected.items():
+        assert coefficients.coef[term] == pytest.approx(value, abs=1e-9)
+    assert {"se_coef", "t_value", "p_value"} <= set(coefficients.columns)
+    anova = set(pd.read_csv(tables / "anova.csv").source)
+    assert {"Linear", "Square", "2-Way Interaction", "Lack-of-Fit", "Pure Error"} <= anova
+    xs = np.linalg.solve(B, -b / 2)  # the stationary point by its formula
+    stationary = pd.read_csv(tables / "stationary.csv")
+    rows = stationary[stationary.point == "stationary"]
+    assert rows.coded.to_numpy() == pytest.approx(xs)
+    for row, f in zip(rows.itertuples(), spec.factors.values()):
+        assert row.actual == pytest.approx((f.low + f.high) / 2 + row.coded * (f.high - f.low) / 2)
+    eigen = np.linalg.eigvalsh(B)
+    assert pd.read_csv(tables / "canonical.csv").eigenvalue.to_numpy() == pytest.approx(eigen)
+    assert (eigen < 0).all()  # the truth is a maximum and the noise small
+    md = (surface / "report" / "report.md").read_text()
+    coded_text = ", ".join(f"{n} = {v:+.4g}" for n, v in zip(spec.factor_names, xs))
+    assert f"Stationary point: a maximum at coded ({coded_text})" in md
+    assert "it lies inside the design region" in md
+    assert ("Canonical analysis: the eigenvalues of B are " + ", ".join(f"{v:.4g}" for v in eigen)
+            + ", all negative: the stationary point is a maximum") in md
+    assert "Constrained optimum" not in md and "effects.csv" not in md
+    assert "central composite design" in md and "Axial distance alpha = 1.68179" in md
+    assert "Rotatable: yes" in md and (tables / "blocks.csv").is_file()
+    assert "The current analysis is the second-order (response-surface) model" in md
+    figures = surface / "report" / "figures"
+    for x, y in itertools.combinations(spec.factor_names, 2):
+        stem = f"contour_{x}_{y}"
+        assert f"](figures/{stem}.png)" in md
+        for fmt in ("png", "pdf", "svg"):
+            assert ((figures / f"{stem}.{fmt}").read_bytes()
+                    == (surface / "analysis" / f"{stem}.{fmt}").read_bytes())
+    check_figure_files(figures / f"contour_{spec.factor_names[0]}_{spec.factor_names[1]}")
+    assert (figures / "success.png").is_file()  # the agents and the baselines
+
+
+def test_surface_report_gives_the_constrained_optimum_and_names_the_current_analysis(tmp_path):
+    """The stationary point of 40 + 12 x1 + 6 x2 - 1.5 x1^2 - x2^2 - 3 x3^2 is (4, 3, 0), outside
+    the CCD's sphere: the report gives the maximum on the region. An effects.csv left beside the
+    second-order analysis (older) is named and not shown."""
+    folder, _ = handmade_surface_study(
+        tmp_path, {"type": "ccd", "center_points": 4},
+        lambda x: 40 + 12 * x[0] + 6 * x[1] - 1.5 * x[0] ** 2 - x[1] ** 2 - 3 * x[2] ** 2)
+    assert run("analyze", folder)[0] == 0
+    analysis = folder / "analysis"
+    stale = analysis / "effects.csv"
+    stale.write_text("term,effect\nA,1\n")
+    then = (analysis / "coefficients.csv").stat().st_mtime - 1
+    os.utime(stale, (then, then))
+    code, out = run("report", folder)
+    assert code == 0, out
+    md = (folder / "report" / "report.md").read_text()
+    assert "(as `doe analyze` wrote it)" in md
+    assert "`effects.csv` is left from an earlier two-level analysis and is not shown" in md
+    assert not (folder / "report" / "tables" / "effects.csv").exists()
+    table = pd.read_csv(folder / "report" / "tables" / "stationary.csv")
+    stationary, optimum = (table[table.point == p] for p in ("stationary", "optimum"))
+    assert not stationary.inside_region.any() and "it lies outside the design region" in md
+    radius = math.sqrt(3)  # the sphere through the cube's corners (alpha 1.68 < sqrt 3)
+    assert np.linalg.norm(optimum.coded) == pytest.approx(radius, rel=1e-6)
+    coded_text = ", ".join(f"{r.factor} = {r.coded:+.4g}" for r in optimum.itertuples())
+    assert f"Constrained optimum: the maximum on the region at coded ({coded_text})" in md
+    recommended = pd.read_csv(folder / "report" / "tables" / "recommended.csv")
+    assert recommended.coded.to_numpy() == pytest.approx(optimum.coded.to_numpy())

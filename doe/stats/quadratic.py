@@ -306,7 +306,8 @@ class SurfaceAnalysis:
             (ci_low, ci_high), (pi_low, pi_high) = p.ci, p.pi
             kind = (self.kind if name == STATIONARY else "the stationary point"
                     if self.stationary is not None and np.allclose(x, self.stationary)
-                    else f"{self.options.goal[:-1]}um on the region")
+                    else f"{'maximum' if self.options.goal == 'maximize' else 'minimum'} "
+                    "on the region")
             for j, f in enumerate(self.factors):
                 rows.append({"point": name, "factor": f, "coded": float(x[j]) + 0.0,
                              "actual": self.actual(x)[j], "kind": kind,
