@@ -10,7 +10,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -36,7 +36,7 @@ def run(*args: object) -> tuple[int, str]:
 
 
 # A 2^(3-1) study that trains 4 agents in seconds.
-TINY = {
+TINY: dict[str, Any] = {
     "name": "tiny",
     "seed": 3,  # its agents' success rates differ (all 0% would leave nothing to analyse)
     "factors": {"a2": {"low": 1, "high": 20, "path": "reward.a2"},

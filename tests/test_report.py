@@ -626,8 +626,9 @@ def test_surface_report_holds_the_coefficients_stationary_point_and_canonical_an
     stationary = pd.read_csv(tables / "stationary.csv")
     rows = stationary[stationary.point == "stationary"]
     assert rows.coded.to_numpy() == pytest.approx(xs)
-    for row, f in zip(rows.itertuples(), spec.factors.values()):
-        assert row.actual == pytest.approx((f.low + f.high) / 2 + row.coded * (f.high - f.low) / 2)
+    center = np.array([(f.low + f.high) / 2 for f in spec.factors.values()])
+    half = np.array([(f.high - f.low) / 2 for f in spec.factors.values()])
+    assert rows.actual.to_numpy() == pytest.approx(center + xs * half)
     eigen = np.linalg.eigvalsh(B)
     assert pd.read_csv(tables / "canonical.csv").eigenvalue.to_numpy() == pytest.approx(eigen)
     assert (eigen < 0).all()  # the truth is a maximum and the noise small
@@ -680,3 +681,28 @@ def test_surface_report_gives_the_constrained_optimum_and_names_the_current_anal
     assert f"Constrained optimum: the maximum on the region at coded ({coded_text})" in md
     recommended = pd.read_csv(folder / "report" / "tables" / "recommended.csv")
     assert recommended.coded.to_numpy() == pytest.approx(optimum.coded.to_numpy())
+
+
+def test_a_screen_augmented_with_axial_points_not_yet_run_reports_its_two_level_analysis(
+        tmp_path):
+    from doe_cli import handmade_results
+
+    from doe.design.spec import StudySpec
+    from doe.run.folder import StudyFolder
+
+    (tmp_path / "full.yaml").write_text(yaml.safe_dump(
+        {**TINY, "name": "full", "design": {"type": "full", "center_points": 2}}, sort_keys=False))
+    spec = StudySpec.load(tmp_path / "full.yaml")
+    folder = StudyFolder(tmp_path / "full")
+    folder.write_plan(spec)
+    handmade_results(spec, folder, lambda job: 20 + 7 * job.std_order)
+    assert run("analyze", folder.path)[0] == 0
+    assert run("augment", folder.path, "--with", "axial")[0] == 0
+    code, out = run("report", folder.path)
+    assert code == 0, out
+    md = (folder.path / "report" / "report.md").read_text()
+    assert ("The current analysis is the two-level factorial model in coded units "
+            "(`effects.csv`): the design has axial or three-level points, but results.csv holds "
+            "only its two-level part so far") in md
+    assert "Axial distance alpha = 1.68179" in md and "Stationary point" not in md
+    assert (folder.path / "report" / "tables" / "effects.csv").is_file()

@@ -267,9 +267,9 @@ def _current_model(spec: StudySpec, folder: StudyFolder) -> str:
     text = ("The current analysis is the two-level factorial model in coded units "
             "(`effects.csv`)")
     if supports_quadratic(coded):
-        text += (": the design has axial or three-level points, but this analysis is of the "
-                 "two-level part (the results at hand); `doe run` and `doe analyze --model "
-                 "quadratic` give the second-order model")
+        text += (": the design has axial or three-level points, but results.csv holds only "
+                 "its two-level part so far; `doe run` trains the added points, and its "
+                 "analysis fits the second-order model")
     return text + "."
 
 
