@@ -400,9 +400,9 @@ class Worlds:
             p = sc.moving.positions(prm, 0.0)
             if m:
                 ok &= (self._moving_gap2(px, py, p, margin) >= 0).all(axis=0)
-            ok = ok.reshape(len(tries), len(pending))
-            found = ok.any(axis=0)
-            pick = ok.argmax(axis=0)[found] * len(pending) + np.flatnonzero(found)
+            clear = ok.reshape(len(tries), len(pending))
+            found = clear.any(axis=0)
+            pick = clear.argmax(axis=0)[found] * len(pending) + np.flatnonzero(found)
             done = pending[found]
             x[done], y[done], theta[done] = px[pick], py[pick], pth[pick]
             params[:, :, done], pos[:, :, done] = prm[:, :, pick], p[:, :, pick]
