@@ -25,7 +25,8 @@ def test_pack_seconds_by_hand() -> None:
 
 
 def _brute_force(packs: list[float], workers: int) -> float:
-    """Simulate second by second... no: event by event, the lowest-numbered free worker first."""
+    """The dispatch rule written directly: each pack to the worker that is free first (the
+    lowest-numbered on ties), without a heap."""
     ends = [0.0] * workers
     for seconds in packs:
         w = int(np.argmin(ends))
