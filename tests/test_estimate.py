@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from doe.design import estimate
-from doe.design.estimate import pack_seconds, packs_of, schedule_seconds
+from doe.design.estimate import pack_seconds, packs_of, schedule_seconds, spread_packs
 from doe.design.spec import StudySpec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,3 +68,16 @@ def test_default_study_estimate_by_hand() -> None:
     fixed = estimate.START_SECONDS + estimate.ANALYSIS_SECONDS
     assert spec.wall_time_estimate(2) == pytest.approx(fixed + _brute_force(packs, 2))
     assert spec.wall_time_estimate(1) == pytest.approx(fixed + 12 * full + last)
+
+
+def test_spread_packs_fills_idle_workers() -> None:
+    assert spread_packs([list(range(6))], 2) == [[0, 1, 2], [3, 4, 5]]
+    assert spread_packs([["a", "b"]], 4) == [["a"], ["b"]]  # never below one job a pack
+    assert spread_packs([[1], [2], [3]], 2) == [[1], [2], [3]]  # enough packs already
+    assert spread_packs([list(range(8)), [8]], 3) == [[0, 1, 2, 3], [4, 5, 6, 7], [8]]
+    assert spread_packs([[1, 2]], -1) == [[1, 2]]  # -1: a cluster's workers, unknown
+    assert spread_packs([], 2) == []
+    jobs = [(100.0, 5.0)] * 6  # the split is what makes the estimate shorter on 2 workers
+    whole = schedule_seconds([pack_seconds(jobs, 0.35)], 2)
+    split = schedule_seconds([pack_seconds(p, 0.35) for p in spread_packs([jobs], 2)], 2)
+    assert split == pytest.approx(100 * 1.7 + 15) and whole == pytest.approx(100 * 2.75 + 30)

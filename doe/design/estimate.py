@@ -68,3 +68,17 @@ def packs_of(items: Sequence[T], size: int, key: Callable[[T], Hashable],
         groups.setdefault(key(item), []).append(item)
     packs = [g[i:i + size] for g in groups.values() for i in range(0, len(g), size)]
     return sorted(packs, key=lambda pack: min(run_order(item) for item in pack))
+
+
+def spread_packs(packs: Sequence[list[T]], workers: int) -> list[list[T]]:
+    """``packs`` with the largest split in two until there is one per worker (or one job in
+    each): fewer packs than workers leave workers idle, and packing never changes results."""
+    out = list(packs)
+    while 0 < len(out) < workers:
+        i = max(range(len(out)), key=lambda k: len(out[k]))
+        if len(out[i]) < 2:
+            break
+        big = out.pop(i)
+        half = (len(big) + 1) // 2
+        out[i:i] = [big[:half], big[half:]]
+    return out

@@ -59,6 +59,7 @@ from doe.design.estimate import (
     pack_seconds,
     packs_of,
     schedule_seconds,
+    spread_packs,
     training_seconds,
 )
 from doe.design.factorial import (
@@ -567,7 +568,8 @@ class StudySpec(StrictModel):
         def key(job: Job) -> str:
             return json.dumps({k: configs[job.job_id][k] for k in PACKED_SECTIONS}, sort_keys=True)
 
-        packs = packs_of(jobs, self.run.pack, key, lambda j: j.std_order, lambda j: j.run_order)
+        packs = spread_packs(packs_of(jobs, self.run.pack, key, lambda j: j.std_order,
+                                      lambda j: j.run_order), workers)
         seconds = [pack_seconds([training_seconds(TrainConfig.model_validate(configs[j.job_id]))
                                  for j in pack], PACK_AGENT_SHARE) for pack in packs]
         return START_SECONDS + schedule_seconds(seconds, workers) + ANALYSIS_SECONDS

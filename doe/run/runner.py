@@ -13,9 +13,10 @@ changed rerun from scratch, failed ones stay failed unless retried. When every j
 writes ``<folder>/results.csv``: the trainer's rows of every job, whose response columns every
 job must have (a job that lacks one is marked failed, naming it).
 
-Jobs are trained in packs (``run.pack`` agents per process, see ``job_packs``); which jobs share
-a pack depends on the spec alone, and an agent's results do not depend on its pack mates, so
-every way of running a study (workers, backend, interruptions) gives the same results.csv.
+Jobs are trained in packs (``run.pack`` agents per process, see ``job_packs``; with fewer packs
+to run than workers the largest are split, ``spread_packs``); an agent's results do not depend on
+its pack mates, so every way of running a study (workers, backend, interruptions) gives the same
+results.csv.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from joblib import Parallel, delayed
 from rich.console import Console
 from rich.live import Live
 
-from doe.design.estimate import pack_seconds, packs_of, schedule_seconds
+from doe.design.estimate import pack_seconds, packs_of, schedule_seconds, spread_packs
 from doe.design.spec import Job, StudySpec
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress, format_seconds
@@ -106,6 +107,14 @@ def job_packs(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer | Non
     trainer = trainer or study_trainer(spec, check=False)
     return packs_of(planned, spec.run.pack, lambda p: trainer.pack_key(p.config),
                     lambda p: p.job.std_order, lambda p: p.job.run_order)
+
+
+def todo_packs(spec: StudySpec, trainer: Trainer, planned: list[PlannedJob], todo: set[str],
+               n_jobs: int) -> list[list[PlannedJob]]:
+    """The packs of the ``todo`` jobs, split so that ``n_jobs`` workers (-1: a cluster's) each
+    get one where there are fewer."""
+    packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned, trainer)]
+    return spread_packs([pack for pack in packs if pack], n_jobs)
 
 
 def job_statuses(planned: list[PlannedJob], run_started: float | None) -> dict[str, JobStatus]:
@@ -216,8 +225,8 @@ def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list
             elif s.checkpoint:
                 resumed.append(f"{p.job_id} at step {s.checkpoint:,}")
     estimate = ""
-    packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned, trainer)]
-    seconds = [[trainer.seconds(p.config) for p in pack] for pack in packs if pack]
+    seconds = [[trainer.seconds(p.config) for p in pack]
+               for pack in todo_packs(spec, trainer, planned, todo, n_jobs)]
     if n_jobs > 0 and all(s is not None for pack in seconds for s in pack):  # -1: a cluster
         known = [pack_seconds(cast(list[tuple[float, float]], pack), trainer.pack_share)
                  for pack in seconds]
@@ -244,8 +253,7 @@ def _announce(console: Console, spec: StudySpec, trainer: Trainer, planned: list
 def run_packs(console: Console, spec: StudySpec, trainer: Trainer, planned: list[PlannedJob],
               todo: set[str], n_jobs: int, started: float) -> None:
     """Train the ``todo`` jobs of ``planned`` in packs on the open pool, showing progress."""
-    packs = [[p for p in pack if p.job_id in todo] for pack in job_packs(spec, planned, trainer)]
-    packs = [pack for pack in packs if pack]
+    packs = todo_packs(spec, trainer, planned, todo, n_jobs)
     display = StudyProgress({p.job_id: p.folder for p in planned if p.job_id in todo},
                             {p.job_id: trainer.seconds(p.config) or UNKNOWN_COST
                              for p in planned}, started)

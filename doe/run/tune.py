@@ -106,7 +106,6 @@ def tune(spec: StudySpec, folder: StudyFolder, sampler: str, trials: int, batch:
                       f"{trials} trials in batches of {batch} on {pool.describe()} "
                       f"({folder.path / TUNE_DIR / STORAGE_FILE})", highlight=False)
         response = spec.analysis.response or (DEFAULT_RESPONSE if spec.trainer is None else None)
-        packed = _spread_packs(spec, batch, n_jobs)
         failed: dict[str, str] = {}
         for start in range(0, trials, batch):
             numbers = range(start, min(start + batch, trials))
@@ -120,7 +119,7 @@ def tune(spec: StudySpec, folder: StudyFolder, sampler: str, trials: int, batch:
             statuses = job_statuses(list(planned.values()), None)
             run = {i for i in todo if statuses[i].state is not State.DONE}
             if run:
-                run_packs(console, packed, trainer, list(planned.values()), run, n_jobs, started)
+                run_packs(console, spec, trainer, list(planned.values()), run, n_jobs, started)
             statuses = job_statuses(list(planned.values()), None)
             for n, p in planned.items():
                 if p.job_id not in todo:
@@ -140,15 +139,6 @@ def tune(spec: StudySpec, folder: StudyFolder, sampler: str, trials: int, batch:
     return Tuning(table, path, response or "value",
                   None if best is None else {k: best.params[k] for k in spec.factor_names},
                   None if best is None else best.number, failed)
-
-
-def _spread_packs(spec: StudySpec, batch: int, n_jobs: int) -> StudySpec:
-    """The spec with packs small enough that a batch's trials keep every worker busy (packing
-    never changes results); unchanged for a cluster's workers (``n_jobs`` -1)."""
-    if n_jobs < 1:
-        return spec
-    pack = max(1, min(spec.run.pack, -(-batch // n_jobs)))
-    return spec.model_copy(update={"run": spec.run.model_copy(update={"pack": pack})})
 
 
 def _open_study(spec: StudySpec, folder: StudyFolder, sampler: str, batch: int
