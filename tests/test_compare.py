@@ -143,10 +143,18 @@ def test_sequential_route_finds_the_interior_optimum_at_equal_trainings(tmp_path
     assert abs(doe.expected - 80) < 1
     assert abs(doe.confirmed_mean - quadratic_truth(doe.x, doe.y)) < 3 * 0.5 / np.sqrt(3)
     # every training counted once: screen 8 + axial 6 (the screen's jobs reused, not retrained),
-    # 14 trials per optimizer, 3 agents per distinct settings
+    # 14 trials per optimizer, but the random search's trials that are TPE's (TPE samples at
+    # random while fewer than 10 trials are told: trials 0-11 in batches of 4; same seeds) are
+    # linked, not retrained; 3 agents per distinct settings
+    tpe, rnd = (pd.read_csv(out / "tune" / s / "trials.csv") for s in ("tpe", "random"))
+    same = (tpe[["x", "y", "z", "seed"]] == rnd[["x", "y", "z", "seed"]]).all(axis=1).tolist()
+    assert same == [True] * 12 + [False] * 2
+    assert tpe.score[:12].tolist() == rnd.score[:12].tolist()
+    jobs = out / "tune" / "random" / "jobs"
+    assert [(jobs / f"t{n:04d}").is_symlink() for n in range(14)] == same
     distinct = len(table[["x", "y", "z"]].drop_duplicates())
     trained = len(calls.read_text().splitlines())
-    assert trained == 8 + 6 + 14 + 14 + 3 * distinct
+    assert trained == 8 + 6 + 14 + 2 + 3 * distinct
     before = (out / "compare" / "compare.csv").read_bytes()
     code, text = run(*args)
     assert code == 0 and len(calls.read_text().splitlines()) == trained, text

@@ -24,6 +24,7 @@ pool. ``<folder>/tune/<sampler>/trials.csv`` lists them.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -116,6 +117,7 @@ def tune(spec: StudySpec, folder: StudyFolder, sampler: str, trials: int, batch:
                        for n in numbers}
             todo = {p.job_id for n, p in planned.items()
                     if not (n in stored and stored[n].state.is_finished())}
+            share_trials(folder, sampler, [p for p in planned.values() if p.job_id in todo])
             statuses = job_statuses(list(planned.values()), None)
             run = {i for i in todo if statuses[i].state is not State.DONE}
             if run:
@@ -164,6 +166,24 @@ def _open_study(spec: StudySpec, folder: StudyFolder, sampler: str, batch: int
                          f"study's factors, goal, seed and --batch (they were made with {what}); "
                          "rerun with those, or remove the tune folder to start again")
     return study
+
+
+def share_trials(folder: StudyFolder, sampler: str, planned: list[PlannedJob]) -> None:
+    """Link each planned trial that has no job folder yet to another sampler's finished job of
+    the same config (same settings and seed: samplers that start at random draw the same first
+    trials), so it is not trained twice."""
+    for p in planned:
+        if p.folder.path.exists() or p.folder.path.is_symlink():
+            continue
+        for other in SAMPLERS:
+            done = JobFolder(tune_dir(folder, other) / "jobs" / p.job_id)
+            state = done.state() if other != sampler and done.path.is_dir() else None
+            if state and state.get("state") == State.DONE.value \
+                    and state.get("config_hash") == p.config_hash:
+                p.folder.path.parent.mkdir(parents=True, exist_ok=True)
+                p.folder.path.symlink_to(os.path.relpath(done.path, p.folder.path.parent),
+                                         target_is_directory=True)
+                break
 
 
 def _plan_trial(spec: StudySpec, trainer: Trainer, study: optuna.Study, sampler: str,
