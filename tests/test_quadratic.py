@@ -136,3 +136,31 @@ def test_model_flag_is_checked(tmp_path):
     code, out = run("analyze", csv, "--factors", "time,temp", "--response", "y")
     assert code == 2 and "exactly two levels" in out  # a plain CSV needs --model quadratic
     assert not (tmp_path / "analysis").exists()
+
+
+def test_rate_predictions_of_the_second_order_model_stay_inside_0_100():
+    """Success counts on a face-centred CCD whose raw second-order OLS overshoots 100 % at the
+    corner (1, 1): the predictions come from the binomial GLM of the same terms (statsmodels,
+    computed here independently) and every interval lies inside 0-100 %."""
+    import statsmodels.api as sm
+
+    points = [(-1, -1), (1, -1), (-1, 1), (1, 1), (-1, 0), (1, 0), (0, -1), (0, 1), (0, 0),
+              (0, 0), (0, 0)]
+    table = pd.DataFrame(points, columns=["x1", "x2"])
+    table["successes"] = [500, 850, 840, 1000, 700, 985, 720, 980, 930, 925, 935]
+    table["episodes"] = 1000
+    table["success_rate"] = table.successes / 10
+    x1, x2 = table.x1.to_numpy(float), table.x2.to_numpy(float)
+    X = np.column_stack([np.ones(11), x1, x2, x1**2, x2**2, x1 * x2])
+    raw = X @ np.linalg.lstsq(X, table.success_rate, rcond=None)[0]
+    assert raw[3] > 100  # what an unbounded fit would predict at the corner
+    data = from_table(table, "t.csv", ["x1", "x2"], "success_rate", surface=True)
+    result = analyze_quadratic(data, AnalysisSpec())
+    glm = sm.GLM(np.column_stack([table.successes, 1000 - table.successes]), X,
+                 family=sm.families.Binomial()).fit()
+    for p, point in zip(result.predictions, (result.recommended, result.best_observed()[0])):
+        a, b = point
+        x = np.array([1, a, b, a * a, b * b, a * b])
+        assert p.fit == pytest.approx(100 / (1 + np.exp(-x @ glm.params)), rel=1e-6)
+        assert 0 <= p.ci[0] <= p.fit <= p.ci[1] <= 100 and 0 <= p.pi[0] and p.pi[1] <= 100
+        assert "binomial GLM" in p.method

@@ -133,7 +133,7 @@ class Analysis:
     @cached_property
     def predictor(self) -> Callable[[np.ndarray], Prediction]:
         """The final model's prediction, with its intervals, at a coded point."""
-        predict = _predictor(self.data, self.final, self.options)
+        predict = bounded_predictor(self.data, self.final, self.options)
         return lambda point: predict(np.asarray(point, float), RECOMMENDED)
 
     def active_factors(self) -> list[int]:
@@ -285,7 +285,7 @@ def _recommend(data: Dataset, final: Fit, options: Options
         "best_observed_mean": float(means[top]),
         "best_observed_units": int(np.sum(setting == top)),
     })
-    predict = _predictor(data, final, options)
+    predict = bounded_predictor(data, final, options)
     return recommended, [predict(best, RECOMMENDED), predict(observed, BEST_OBSERVED)]
 
 
@@ -303,15 +303,16 @@ def _aliased_factors(data: Dataset) -> dict[int, tuple[int, float]]:
     return out
 
 
-def _predictor(data: Dataset, final: Fit, options: Options
+def bounded_predictor(data: Dataset, final: Fit, options: Options
                ) -> Callable[[np.ndarray, str], Prediction]:
-    """Predictions of the final model at coded points, bounded for rates.
+    """Predictions of the final model (any ``Fit``: two-level or second-order) at coded points,
+    bounded for rates.
 
     Rates (success counts known, no transform): the quasi-binomial GLM (logit link) of the final
     model's terms, or, where the GLM separates, OLS of the empirical logits. A success_rate
     without counts: OLS of arcsin(sqrt(p)). Otherwise OLS on the analysed scale.
     """
-    terms = " + ".join(term_label(t, data.factors) for t in final.terms) or "(constant)"
+    terms = " + ".join(term_label(t, final.design.factors) for t in final.terms) or "(constant)"
     common: dict[str, Any] = {"response": data.response, "percent": data.percent,
                               "level": PREDICTION_LEVEL, "terms": terms}
     if np.ptp(data.y) == 0:
@@ -345,7 +346,7 @@ def _predictor(data: Dataset, final: Fit, options: Options
         how = "arcsine"
     if how != options.transform:
         y, _ = transform_response(data, how)
-        fit = Fit(final.design, final.terms, y)
+        fit = final.refit(y)
     method = (f"OLS of {how}({data.response}), t on {fit.df_resid} df" if how != "none"
               else f"OLS, t on {fit.df_resid} df")
     if how == "logit" and options.transform == "none":

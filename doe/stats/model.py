@@ -14,6 +14,7 @@ matrix with blocks and curvature, estimability (aliased terms), and Minitab's AN
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -136,6 +137,14 @@ class Fit:
         # Lenth's method on an exact fit would read as active.
         self.result: RegressionResults = OLS(y, self.X).fit(method="qr")
         self._effect_columns = [self.column(term_label(t, design.factors)) for t in self.terms]
+
+    def refit(self, y: np.ndarray) -> Fit:
+        """The same model (design, terms, columns, class) fitted to another response."""
+        new = copy.copy(self)
+        new.__dict__ = {k: v for k, v in self.__dict__.items()
+                        if not isinstance(getattr(type(self), k, None), cached_property)}
+        new.y, new.result = y, OLS(y, self.X).fit(method="qr")
+        return new
 
     @property
     def coef(self) -> np.ndarray:

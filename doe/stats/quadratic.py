@@ -34,12 +34,11 @@ from scipy import optimize
 
 from doe.design.spec import AnalysisSpec as Options
 from doe.design.terms import Term, term_label
-from doe.stats.analysis import transform_response, write_tables
+from doe.stats.analysis import bounded_predictor, transform_response, write_tables
 from doe.stats.dataset import Dataset
 from doe.stats.model import Fit, Frame
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
 
-LEVEL = 0.95
 STATIONARY, OPTIMUM = "stationary", "optimum"
 GROUPS = ("Linear", "Square", "2-Way Interaction")
 
@@ -252,14 +251,15 @@ class SurfaceAnalysis:
         """Actual levels of a coded point."""
         return [float(self.data.actual(j, float(c))) for j, c in enumerate(coded)]
 
+    @cached_property
+    def _predict(self) -> Callable[[np.ndarray, str], Prediction]:
+        return bounded_predictor(self.data, self.fit, self.options)
+
     def prediction(self, coded: np.ndarray, name: str) -> Prediction:
-        """The fitted response at a coded point, with its intervals (``doe.stats.prediction``)."""
-        mean, se = self.fit.predict(coded)
-        terms = " + ".join(term_label(t, self.fit.design.factors) for t in self.fit.terms)
-        scale = self.data.response if self.link == "none" else f"{self.link}({self.data.response})"
-        return Prediction(name, self.data.response, scale, f"OLS of the second-order model, t on "
-                          f"{self.fit.df_resid} df", self.link, self.data.percent, mean, se,
-                          self.fit.mse, self.fit.df_resid, LEVEL, bool(np.ptp(self.y) == 0), terms)
+        """The fitted response at a coded point, with its intervals (``doe.stats.prediction``);
+        for rates from the quasi-binomial GLM of the same second-order terms, as the two-level
+        analysis predicts, so they stay inside 0-100 %."""
+        return self._predict(np.asarray(coded, float), name)
 
     @property
     def predictor(self) -> Callable[[np.ndarray], Prediction]:
