@@ -20,7 +20,7 @@ from scipy import stats
 
 from doe.design.spec import StudySpec
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
-from doe.stats.verdict import judge, read_predictions
+from doe.stats.verdict import judge, mean_interval, read_predictions
 
 
 @pytest.fixture(scope="module")
@@ -97,6 +97,26 @@ def test_a_logit_scale_interval_is_computed_there_and_stays_inside_0_100():
     half = t * math.sqrt(se**2 + v / 3)
     assert pred.mean_interval(3) == pytest.approx((expit(3 - half), expit(3 + half)))
     assert pred.fit == pytest.approx(expit(3)) and 0 < pred.pi[0] < pred.pi[1] < 100
+
+
+def test_the_agents_mean_interval_of_a_rate_is_the_logit_t_interval_inside_0_100():
+    values = [97.4, 97.1, 94.2]  # TPE's agents in BENCHMARKS: the plain t interval ends at 100.6
+    m, sem, t = np.mean(values) / 100, stats.sem(values) / 100, stats.t.ppf(0.975, 2)
+    assert m * 100 + t * sem * 100 > 100
+    # quasi-binomial: Pearson dispersion sum((p - m)^2 / (m (1 - m))) / (n - 1), so the logit's
+    # standard error is sem / (m (1 - m)) whatever the (common) episode count
+    half = t * sem / (m * (1 - m))
+    eta = math.log(m / (1 - m))
+    expected = (100 / (1 + math.exp(-(eta - half))), 100 / (1 + math.exp(-(eta + half))))
+    assert mean_interval(values, 0.95, rate=True) == pytest.approx(expected, rel=1e-9)
+    assert 0 < expected[0] < m * 100 < expected[1] < 100
+    assert mean_interval(values, 0.95, rate=False) == pytest.approx(
+        (m * 100 - t * sem * 100, m * 100 + t * sem * 100))
+    assert mean_interval([100.0, 100.0], 0.95, rate=True) == (100.0, 100.0)
+    assert all(math.isnan(x) for x in mean_interval([80.0], 0.95, rate=True))
+    v = judge(values, ols_prediction(95.0, 2.0, 6.0, link="none"))
+    assert v.spread == pytest.approx(expected)
+    assert "95% logit t interval over the 3 seeds [88.39, 98.85]" in v.message()
 
 
 def test_no_interval_or_a_constant_response_means_no_verdict():

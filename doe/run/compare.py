@@ -24,7 +24,8 @@ has the same seed for every method, so the methods are compared on common seeds,
 whose settings equal an earlier one's shares its agents); each agent's value is its mean
 response over its rows, as a trial's. ``compare/compare.csv`` has a row per
 method (trainings spent, settings, what the method expected there, the confirmed mean with its
-t confidence interval, and the route in words: ``screen 8 + axial 6 (2 center) over a2,a3``,
+confidence interval (``doe.stats.verdict.mean_interval``: for a success rate on the
+logit scale, inside 0-100 %), and the route in words: ``screen 8 + axial 6 (2 center) over a2,a3``,
 ``tpe 14 trials``) and ``compare/compare.png`` (and .pdf, .svg) plots the confirmed
 response against trainings spent, beside the optimizers' best observed value so far and the end
 of the DoE route's screen.
@@ -42,7 +43,6 @@ import pandas as pd
 from joblib import Parallel, delayed
 from matplotlib.figure import Figure
 from rich.console import Console
-from scipy import stats
 
 from doe.design.spec import StudySpec
 from doe.run.backends import PoolSpec, open_pool
@@ -54,7 +54,9 @@ from doe.run.route import ROUTE_DIR, doe_route
 from doe.run.trainer import Trainer, study_trainer
 from doe.run.tune import tune
 from doe.run.worker import Task, run_pack
+from doe.stats.dataset import DEFAULT_RESPONSE
 from doe.stats.style import save_figure, size, styled
+from doe.stats.verdict import mean_interval
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 
@@ -83,11 +85,11 @@ class Method:
         y = np.asarray(self.confirmed, float)
         n, mean = len(y), float(y.mean())
         sd = float(y.std(ddof=1)) if n > 1 else float("nan")
-        half = stats.t.ppf((1 + LEVEL) / 2, n - 1) * sd / np.sqrt(n) if n > 1 else float("nan")
+        low, high = mean_interval(self.confirmed, LEVEL, response == DEFAULT_RESPONSE)
         return {"method": self.name, "trainings": self.trainings, **self.settings,
                 "response": response, "expected": self.expected, "agents": n,
-                "confirmed_mean": mean, "confirmed_sd": sd, "ci_low": mean - half,
-                "ci_high": mean + half, "route": self.route}
+                "confirmed_mean": mean, "confirmed_sd": sd, "ci_low": low,
+                "ci_high": high, "route": self.route}
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import socket
 import time
@@ -91,6 +92,12 @@ class JobFolder:
 
     def job(self) -> dict[str, Any] | None:
         return read_json(self.path / JOB_FILE)
+
+    def link_to(self, done: JobFolder) -> None:
+        """Make this folder a relative symbolic link to the job folder ``done`` (a finished job
+        reused instead of retrained); the link moves with the study folder."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path.symlink_to(os.path.relpath(done.path, self.path.parent), target_is_directory=True)
 
     def state(self) -> dict[str, Any] | None:
         return read_json(self.path / STATE_FILE)

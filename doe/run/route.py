@@ -29,7 +29,6 @@ design already supports the second-order model (axial or three-level points) tak
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 from rich.console import Console
@@ -149,11 +148,9 @@ def link_jobs(spec: StudySpec, folder: StudyFolder, target: StudyFolder) -> None
         if old.is_symlink() and old.name not in ids:
             old.unlink()
     for job_id in ids:
-        link = target.job(job_id).path
-        if not (link.is_symlink() or link.exists()):
-            link.parent.mkdir(parents=True, exist_ok=True)
-            link.symlink_to(os.path.relpath(folder.job(job_id).path, link.parent),
-                            target_is_directory=True)
+        link = target.job(job_id)
+        if not (link.path.is_symlink() or link.path.exists()):
+            link.link_to(folder.job(job_id))
 
 
 def _run(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, console: Console) -> None:

@@ -24,7 +24,6 @@ pool. ``<folder>/tune/<sampler>/trials.csv`` lists them.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -180,9 +179,7 @@ def share_trials(folder: StudyFolder, sampler: str, planned: list[PlannedJob]) -
             state = done.state() if other != sampler and done.path.is_dir() else None
             if state and state.get("state") == State.DONE.value \
                     and state.get("config_hash") == p.config_hash:
-                p.folder.path.parent.mkdir(parents=True, exist_ok=True)
-                p.folder.path.symlink_to(os.path.relpath(done.path, p.folder.path.parent),
-                                         target_is_directory=True)
+                p.folder.link_to(done)
                 break
 
 

@@ -5,10 +5,11 @@ run's value (a built-in agent: its mean success rate over its evaluation repeats
 study: the response its function returned) against the prediction interval for one new run, the
 mean of the N runs against the interval for a mean of N new runs. The confirmation holds when
 the mean lies inside its interval; a mean outside is better or worse than predicted according to
-the analysis goal. The mean comes with its own t interval over the N confirmation seeds
-(``mean +- t(N - 1) s / sqrt(N)``, N >= 2). There is no verdict without a prediction interval
-(no error degrees of freedom) or when the study's response was constant (every run alike: the
-model predicts nothing a confirmation could test).
+the analysis goal. The mean comes with its own interval over the N confirmation seeds
+(``mean_interval``, N >= 2): for a success rate the t interval on the logit scale, so it stays
+inside 0-100 %, otherwise ``mean +- t(N - 1) s / sqrt(N)``. There is no verdict without a
+prediction interval (no error degrees of freedom) or when the study's response was constant
+(every run alike: the model predicts nothing a confirmation could test).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import statsmodels.api as sm
 from scipy import stats
 
 from doe.stats.dataset import DEFAULT_RESPONSE
@@ -36,6 +38,30 @@ def read_predictions(path: Path, response: str = DEFAULT_RESPONSE) -> dict[str, 
                          f"measures (got {predicted!r}; run `doe analyze` on the study folder "
                          "without --response)")
     return predictions
+
+
+def mean_interval(values: list[float] | tuple[float, ...], level: float, rate: bool
+                  ) -> tuple[float, float]:
+    """The ``level`` interval of the mean of ``values`` (NaN for fewer than 2).
+
+    ``rate``: values are percentages (each a success rate over equal episode counts); the interval
+    is that of the quasi-binomial GLM of the mean (logit link, Pearson dispersion, t on N - 1
+    df), back-transformed, so it lies inside 0-100 % (equal values: the mean itself). Otherwise
+    the t interval ``mean +- t(N - 1) s / sqrt(N)``.
+    """
+    y = np.asarray(values, float)
+    n, mean = len(y), float(np.mean(y)) if len(y) else math.nan
+    if n < 2:
+        return math.nan, math.nan
+    if np.ptp(y) == 0:
+        return mean, mean
+    if not rate:
+        half = float(stats.t.ppf((1 + level) / 2, n - 1) * stats.sem(y))
+        return mean - half, mean + half
+    glm = sm.GLM(y / 100, np.ones((n, 1)), family=sm.families.Binomial())
+    eta = np.asarray(glm.fit(scale="X2", use_t=True).conf_int(1 - level))[0]
+    low, high = 100 / (1 + np.exp(-eta))
+    return float(low), float(high)
 
 
 @dataclass(frozen=True)
@@ -58,12 +84,8 @@ class Verdict:
 
     @property
     def spread(self) -> tuple[float, float]:
-        """The t interval of the mean over the runs (NaN for fewer than 2)."""
-        n = len(self.values)
-        if n < 2:
-            return math.nan, math.nan
-        half = stats.t.ppf((1 + self.level) / 2, n - 1) * stats.sem(self.values)
-        return self.mean - half, self.mean + half
+        """The interval of the mean over the runs (``mean_interval``; NaN for fewer than 2)."""
+        return mean_interval(self.values, self.level, self.response == DEFAULT_RESPONSE)
 
     @property
     def inside(self) -> list[bool]:
@@ -85,7 +107,8 @@ class Verdict:
         what, unit, noun = ("success rate", "%", "agent") if rate else (self.response, "", "run")
         nouns = f"{noun}{'s' * (n > 1)}"
         at = "recommended settings" if self.point == RECOMMENDED else f"{self.point} design point"
-        spread = "" if n < 2 else (f" ({pct} t interval over the {n} seeds "
+        how = "logit t interval" if rate else "t interval"
+        spread = "" if n < 2 else (f" ({pct} {how} over the {n} seeds "
                                    f"[{self.spread[0]:.4g}, {self.spread[1]:.4g}])")
         observed = (f"the mean {what} of the {n} confirmation {nouns} at the {at}, "
                     f"{self.mean:.4g}{unit}{spread},")
