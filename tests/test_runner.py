@@ -26,7 +26,7 @@ from agent.train import train
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder
-from doe.run.lock import study_lock
+from doe.run.lock import job_lock, study_lock
 from doe.run.runner import job_packs, plan_jobs
 
 TINY = {
@@ -208,6 +208,21 @@ def test_kill_9_and_ctrl_c_at_several_moments_then_rerun_gives_identical_results
     # line out: the job is done, and the rerun does not train it again)
     assert logs.count("done in") <= 4
     assert not list((folder / "jobs").rglob(".*.tmp*"))  # temporary files of killed writers
+
+
+def test_a_rerun_removes_what_killed_writers_left_in_finished_jobs_but_a_held_job(study,
+                                                                                  reference,
+                                                                                  tmp_path):
+    folder = tmp_path / "tiny"
+    shutil.copytree(reference, folder)
+    left = [folder / "jobs" / j / ".job.log.x1y2.tmp.log" for j in JOB_IDS[:2]]
+    for path in left:  # a kill -9 between a finished job's state.json and its log line
+        path.write_text("partial")
+    with job_lock(folder / "jobs" / JOB_IDS[1], lambda: None):  # still held by a live worker
+        code, out = run("run", study, "--out", folder, "--jobs", "1", "--no-analyze")
+    assert code == 0 and "Reusing 4 finished" in out, out
+    assert [path.exists() for path in left] == [False, True]
+    assert results(folder) == results(reference)
 
 
 def test_second_run_on_a_locked_study_is_refused(study, tmp_path):

@@ -148,11 +148,17 @@ class JobFolder:
                 elif child.name != LOCK_FILE:
                     child.unlink()
         self.path.mkdir(parents=True, exist_ok=True)
-        for tmp in self.path.rglob(".*.tmp*"):  # left by a process killed while writing
-            tmp.unlink(missing_ok=True)
+        self.remove_temporary_files()
         if old != job:
             write_json(self.path / JOB_FILE, job)
         return changes
+
+    def remove_temporary_files(self) -> None:
+        """Remove the temporary files of atomic writes that a process killed while writing left
+        behind. Call it holding the job's lock."""
+        for tmp in self.path.rglob(".*.tmp*"):
+            if tmp.is_file():
+                tmp.unlink(missing_ok=True)
 
     def log(self, message: str) -> None:
         """Append a timestamped line to job.log (the whole file is rewritten atomically)."""

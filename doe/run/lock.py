@@ -88,3 +88,16 @@ def job_lock(path: Path, on_wait: Callable[[], None]) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+@contextmanager
+def job_lock_if_free(path: Path) -> Iterator[bool]:
+    """Hold the lock of an existing job folder if no other process holds it; yield whether it
+    was taken (a worker of a killed `doe run` may still be finishing the job)."""
+    with open(path / LOCK_FILE, "a", encoding="utf-8") as fh:
+        taken = _try_lock(fh, fcntl.LOCK_EX, wait=0.0)
+        try:
+            yield taken
+        finally:
+            if taken:
+                fcntl.flock(fh, fcntl.LOCK_UN)

@@ -44,7 +44,7 @@ from doe.run.jobs import (
     config_hash,
     job_status,
 )
-from doe.run.lock import lock_holder, study_lock
+from doe.run.lock import job_lock_if_free, lock_holder, study_lock
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Outcome, Task, run_pack
 from navdoe.errors import InputError
@@ -180,6 +180,10 @@ def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed
         statuses = job_statuses(planned, None)
         if not all(s.state is State.DONE for s in statuses.values()):
             return RunReport(folder, statuses, None)
+        for p in planned:  # a job finished before a kill -9 is never prepared again
+            with job_lock_if_free(p.folder.path) as free:
+                if free:
+                    p.folder.remove_temporary_files()
         table, lacking = collect_results(spec, planned, trainer)
         if lacking:
             for p in planned:
