@@ -64,7 +64,9 @@ class DWA:
             + self.speed_weight * self.speed
         )
         score = np.where(to_goal.min(-1) < cfg.goal_radius, score + 10.0, score)
-        return best_admissible(score, clearance, self.margin)
+        # boxed in, the clearest arc: with DWA's 2 s arcs that beats turning in place (E2-2
+        # under the map planner: 89.5 % against 44.5 %, BENCHMARKS.md)
+        return best_admissible(score, clearance, self.margin, clearance.argmax(-1))
 
 
 class GridMap:

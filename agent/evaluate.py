@@ -124,7 +124,7 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
     path = np.zeros(num_envs, np.float64)
     world = isinstance(env, WorldsEnv)
     if world:
-        turn_rate = env.action_table[:, 1]
+        turn_rate = env.step_table[:, 1]
         last_turn, turn_change = np.zeros(num_envs), np.zeros(num_envs)
         min_clear = clearance(env)
         start = env.robot_pose

@@ -1,7 +1,10 @@
 """A collision shield between a learned policy and the robot (what Nav2 calls a collision
 monitor): of the discrete actions, the one the policy ranks highest among those whose arc, held
-for ``horizon`` seconds, stays ``margin`` clear of every point of the current scan; the clearest
-action where none does. DWA (agent/baselines.py) scores the same arcs.
+for ``horizon`` seconds, stays ``margin`` clear of every point of the current scan; where none
+does, a turn in place (``sim.kinematics.turns_in_place``: indices A and A + 1 of a step, which a
+disc robot can always make among static obstacles) toward the turn of the policy's best action,
+or, if that one goes straight, toward the more open side of the scan. DWA (agent/baselines.py)
+scores the same arcs (and, boxed in, takes the clearest).
 
 :class:`ScanArcs` and :func:`shielded` work on any scan (ranges at their own angles: the robot's
 real scanner, robot/decision.py); :class:`ArcCheck` and :class:`Shield` on the simulator's
@@ -18,7 +21,7 @@ from sim import kinematics
 from sim.config import EnvConfig
 from sim.lidar import beam_angles
 
-SHIELD_MARGIN = 0.01  # m beyond the robot's radius an admissible arc keeps from every scan point
+SHIELD_MARGIN = 0.02  # m beyond the robot's radius an admissible arc keeps from every scan point
 SHIELD_SAMPLES = 4  # points along each arc the shield checks
 
 
@@ -37,6 +40,7 @@ class ScanArcs:
     ) -> None:
         self.radius, self.range_max = radius, range_max
         table = np.asarray(actions, dtype=np.float64)
+        self.rates = table[:, 1]
         times = horizon * np.arange(1, samples + 1) / samples
         inc = [kinematics.increments(table, t) for t in times]
         self.arc_x = np.stack([i.chord * np.cos(i.half_turn) for i in inc], 1)  # (A, K)
@@ -61,6 +65,18 @@ class ScanArcs:
         return dist - self.radius if actions is None else dist[:, 0] - self.radius
 
 
+    def turn(self, scores: np.ndarray, ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """(N,) the turn in place to take where no arc is admissible: step index A (clockwise)
+        or A + 1 (counterclockwise), toward the turn rate of the best of ``scores`` (N, A), or,
+        where that is 0, toward the side (left: angles in (0, pi)) whose ranges of the scans
+        ``ranges`` (N, P) at ``angles`` sum larger (misses at ``range_max``)."""
+        rate = self.rates[np.asarray(scores).argmax(-1)]
+        seen = np.minimum(np.nan_to_num(np.asarray(ranges, np.float64), posinf=self.range_max),
+                          self.range_max)
+        side = np.where(rate != 0, rate, seen @ np.sign(np.sin(angles)))
+        return len(self.rates) + (side > 0).astype(np.intp)
+
+
 class ArcCheck(ScanArcs):
     """The arcs of ``config``'s actions against the scan of the simulator's observations."""
 
@@ -80,27 +96,31 @@ class ArcCheck(ScanArcs):
         return self.scan_clearance(self.ranges(obs), self.beams, actions)
 
 
-def best_admissible(scores: np.ndarray, clearance: np.ndarray, margin: float) -> np.ndarray:
+def best_admissible(
+    scores: np.ndarray, clearance: np.ndarray, margin: float, fallback: np.ndarray
+) -> np.ndarray:
     """Actions (N,): the highest of ``scores`` (N, A) among the actions whose ``clearance``
-    (N, A) exceeds ``margin``, or the clearest action where none does."""
+    (N, A) exceeds ``margin``, or ``fallback`` (N,) where none does."""
     admissible = clearance > margin
     best = np.where(admissible, scores, -np.inf).argmax(-1)
     stuck = ~admissible.any(-1)
-    best[stuck] = clearance[stuck].argmax(-1)
+    best[stuck] = fallback[stuck]
     return best
 
 
 def shielded(
     arcs: ScanArcs, scores: np.ndarray, ranges: np.ndarray, angles: np.ndarray
 ) -> np.ndarray:
-    """Actions (N,): the best of ``scores`` (N, A) among the actions whose arc keeps
-    :data:`SHIELD_MARGIN` from the scans ``ranges`` (N, P) at ``angles`` (P,) (the other
-    actions are checked only where the best one is not admissible)."""
+    """Actions (N,), indices of a step: the best of ``scores`` (N, A) among the actions whose
+    arc keeps :data:`SHIELD_MARGIN` from the scans ``ranges`` (N, P) at ``angles`` (P,), else
+    :meth:`ScanArcs.turn` (the other actions are checked only where the best one is not
+    admissible)."""
     best = scores.argmax(-1)
     vetoed = np.flatnonzero(arcs.scan_clearance(ranges, angles, best) <= SHIELD_MARGIN)
     if len(vetoed):
         clearance = arcs.scan_clearance(ranges[vetoed], angles)
-        best[vetoed] = best_admissible(scores[vetoed], clearance, SHIELD_MARGIN)
+        turn = arcs.turn(scores[vetoed], ranges[vetoed], angles)
+        best[vetoed] = best_admissible(scores[vetoed], clearance, SHIELD_MARGIN, turn)
     return best
 
 

@@ -36,7 +36,7 @@ class NavConfig(StrictModel):
     shield: bool = Field(
         False,
         description="the agent's actions pass a collision shield: its best action among those "
-        "whose arc stays clear of the scan (agent/shield.py)",
+        "whose arc stays clear of the scan, else a turn in place (agent/shield.py)",
     )
     shield_horizon: PositiveFloat = Field(
         1.0, description="seconds each action's arc is held for the shield's check"

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pydantic import Field, PositiveFloat, PositiveInt, model_validator
 
 from navdoe.config import StrictModel
+from sim import kinematics
 
 
 class RewardConfig(StrictModel):
@@ -111,3 +112,10 @@ class EnvConfig(StrictModel):
     def action_table(self) -> list[tuple[float, float]]:
         """The discrete actions as (v, w) pairs: every linear speed with every angular rate."""
         return [(v, w) for v in self.linear_speeds for w in self.angular_rates]
+
+    def step_table(self) -> list[tuple[float, float]]:
+        """Every (v, w) a step executes: the actions of :meth:`action_table` (an agent's action
+        space), then the two turns in place (``sim.kinematics.turns_in_place``) that only the
+        collision shield takes (agent/shield.py)."""
+        turns = kinematics.turns_in_place(self.action_table())
+        return self.action_table() + [(float(v), float(w)) for v, w in turns]

@@ -63,6 +63,11 @@ class WorldsEnv:
     action_table = property(
         lambda self: self.worlds.action_table, doc="(n_actions, 2) ``v, w`` of each action."
     )
+    step_table = property(
+        lambda self: self.worlds.step_table,
+        doc="(n_actions + 2, 2) ``v, w`` of every action a step takes: the agent's, then the "
+        "shield's two turns in place.",
+    )
     robot_pose = property(
         lambda self: self.worlds.robot_pose, doc="(N, 3) ``x, y, theta`` (a copy)."
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,14 @@ def increments(action_table: np.ndarray, dt: float) -> ActionIncrements:
         turn=w * dt,
         arc=np.abs(v) * dt,
     )
+
+
+def turns_in_place(actions: ArrayLike) -> np.ndarray:
+    """The two turns in place (2, 2), ``(0, -w)`` then ``(0, w)``, at the largest turn rate ``w``
+    of ``actions`` (A, 2) ``(v, w)``: the motions that a disc robot can always make among static
+    obstacles, which the collision shield takes when every action's arc is blocked."""
+    w = float(np.abs(np.asarray(actions, dtype=np.float64).reshape(-1, 2)[:, 1]).max())
+    return np.array([[0.0, -w], [0.0, w]])
 
 
 def wrap_angle(theta: np.ndarray) -> np.ndarray:

@@ -124,7 +124,8 @@ class Worlds:
             self.scenario = load_scenario(scenario, robot_radius=radius)
         self.num_envs = num_envs
         self.action_table = np.asarray(self.config.action_table(), dtype=np.float64).reshape(-1, 2)
-        self._inc = kinematics.increments(self.action_table, self.config.dt)
+        self.step_table = np.asarray(self.config.step_table(), dtype=np.float64)
+        self._inc = kinematics.increments(self.step_table, self.config.dt)
         lid = self.config.lidar
         self._work = lidar.Workspace()
         self._weights, self._penalty, self._scale, self._detect = self._reward_arrays()
@@ -211,7 +212,8 @@ class Worlds:
         return self._observe(readings, dist, bearing)
 
     def step(self, actions: np.ndarray, autoreset: bool = False) -> StepResult:
-        """Advance every world by one control period under ``actions`` (N,).
+        """Advance every world by one control period under ``actions`` (N,), indices into
+        :attr:`step_table` (the agent's actions, then the shield's two turns in place).
 
         With ``autoreset`` the worlds whose episode ended begin a new one at once (their first
         observations are ``reset_obs``), sensed in the same LiDAR pass as the step.
@@ -219,9 +221,9 @@ class Worlds:
         a = np.asarray(actions).astype(np.intp, copy=False).reshape(-1)
         if a.shape != (self.num_envs,):
             raise ValueError(f"expected {self.num_envs} actions, got shape {np.shape(actions)}")
-        if a.min() < 0 or a.max() >= len(self.action_table):
+        if a.min() < 0 or a.max() >= len(self.step_table):
             raise ValueError(
-                f"actions must be in [0, {len(self.action_table)}) (got {a.min()}..{a.max()})"
+                f"actions must be in [0, {len(self.step_table)}) (got {a.min()}..{a.max()})"
             )
         cfg = self.config
         x, y, theta = kinematics.advance(self.x, self.y, self.theta, self._inc, a)

@@ -18,6 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from agent.config import TrainConfig
 from agent.network import QNetwork
 from agent.policy import save_policy
+from agent.shield import SHIELD_MARGIN
 from navdoe.errors import InputError
 from robot import bags
 from robot.decision import STOP
@@ -450,8 +451,8 @@ def test_replay_refuses_a_bad_planner_with_one_message(root, tmp_path):
 def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
     """The hokuyo bag (robot fixed at the origin, goal (1, 0)), `--shield` on a policy trained
     without it (``nav.shield_horizon`` 2 s): where the shield overrides the goal seeker, by brute
-    force the seeker's arc comes within the radius + 1 cm of a return and the chosen one's does
-    not."""
+    force the seeker's arc comes within the radius + SHIELD_MARGIN of a return and the chosen
+    one's does not (or, where every arc does, it turns in place)."""
     nav = {"shield": False, "shield_horizon": 2.0}
     guarded = TrainConfig.model_validate({"env": {"linear_speeds": [0.15]}, "nav": nav})
     save_policy(root / "guarded", goal_seeker_state(), guarded)
@@ -481,5 +482,10 @@ def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
     scans = read_bag(bag, ("/scan",))["/scan"]
     for i in np.flatnonzero(override):
         assert rows.action[i] != plain.rows.action[i]
-        assert clearance(plain.rows.action[i], scans[i][1]) <= 0.01
-        assert clearance(rows.action[i], scans[i][1]) > 0.01
+        scan = scans[i][1]
+        assert clearance(plain.rows.action[i], scan) <= SHIELD_MARGIN
+        if rows.action[i] < len(TURNS):
+            assert clearance(rows.action[i], scan) > SHIELD_MARGIN
+        else:  # no arc clear: one of the turns in place after the 5 actions
+            assert all(clearance(a, scan) <= SHIELD_MARGIN for a in range(len(TURNS)))
+            assert (rows.v[i], abs(rows.w[i])) == (0.0, 1.5)

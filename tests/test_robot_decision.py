@@ -326,6 +326,20 @@ def test_the_shield_turns_the_robot_away_from_a_wall_straight_ahead():
                                                                                     False)
 
 
+def test_boxed_in_the_shielded_robot_turns_in_place_toward_the_open_side():
+    # every sample 0.13 m away (the disc 2.5 cm off) but the left half a little farther: no arc
+    # is admissible, and the policy's favourite goes straight ahead, so the turn is to the left
+    angles = np.arange(360) * 2 * math.pi / 360
+    ranges = np.where(np.sin(angles) > 0, 0.16, 0.13)
+    decision = shielded_decider(ranges).decide(0.0)
+    n = len(ENV.action_table())
+    assert (decision.action, decision.v, decision.w) == (n + 1, 0.0, 1.5)
+    assert decision.shielded and ENV.step_table()[decision.action] == (0.0, 1.5)
+    # the right side open instead: the clockwise turn
+    decision = shielded_decider(np.where(np.sin(angles) < 0, 0.16, 0.13)).decide(0.0)
+    assert (decision.action, decision.v, decision.w) == (n, 0.0, -1.5)
+
+
 def test_a_wall_off_to_the_side_lets_the_greedy_action_pass():
     decision = shielded_decider(line_ranges(360, math.pi / 2, 0.25)).decide(0.0)
     assert (decision.action, decision.shielded) == (FAST_AHEAD, False)

@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode
 
 import sim
 from sim.config import EnvConfig
+from sim.kinematics import wrap_angle
 from sim.scenario import parse_scenario
 
 STRAIGHT = 2  # index of w = 0 in the action table of FIVE
@@ -335,3 +336,21 @@ def test_action_set_must_respect_the_robot_limits():
     assert table == [(0.1, -1.0), (0.1, 1.0), (0.2, -1.0), (0.2, 1.0)]
     env = sim.NavEnv("lab", config={"linear_speeds": [0.1, 0.2], "angular_rates": [-1.0, 1.0]})
     assert env.action_space.n == 4
+
+
+def test_the_shields_two_turns_in_place_follow_the_agents_actions_in_a_step():
+    config = EnvConfig(linear_speeds=[0.1, 0.2], angular_rates=[-1.0, 0.5])
+    assert config.step_table() == config.action_table() + [(0.0, -1.0), (0.0, 1.0)]
+    env = sim.BatchedNavEnv("lab", 3, config.model_copy(update={"random_start": False}))
+    assert env.single_action_space.n == 4  # no agent chooses them
+    env.reset(seed=1)
+    before = env.robot_pose
+    _, _, _, _, info = env.step(np.array([4, 5, 1]))
+    after = env.robot_pose
+    np.testing.assert_allclose(after[:2, :2], before[:2, :2], atol=1e-12)  # in place
+    turned = wrap_angle(after[:2, 2] - before[:2, 2])
+    np.testing.assert_allclose(turned, [-1.0 * config.dt, 1.0 * config.dt], atol=1e-12)
+    np.testing.assert_allclose(info["episode_path_length"][:2], 0.0, atol=0)  # nothing driven
+    assert np.hypot(*(after[2, :2] - before[2, :2])) > 0.04  # action 1 drives 0.05 m
+    with pytest.raises(ValueError, match=r"actions must be in \[0, 6\)"):
+        env.step(np.array([6, 0, 0]))
