@@ -55,7 +55,7 @@ def greedy_policy(net: QNetwork, shield: Shield | None = None) -> Policy:
     @torch.no_grad()
     def act(obs: np.ndarray, env: Any) -> np.ndarray:
         q = net(torch.from_numpy(obs))
-        return q.argmax(dim=-1).numpy() if shield is None else shield.choose(q.numpy(), obs)
+        return q.argmax(dim=-1).numpy() if shield is None else shield.choose(q.numpy(), obs, env)
 
     return act
 
@@ -64,7 +64,8 @@ def agent_policy(net: QNetwork, config: TrainConfig) -> Policy:
     """The trained agent as ``config`` runs it: greedy, behind a collision shield if
     ``nav.shield``."""
     nav = config.nav
-    return greedy_policy(net, Shield(config.env, nav.shield_horizon) if nav.shield else None)
+    shield = Shield(config.env, nav.shield_horizon, nav.shield_beams) if nav.shield else None
+    return greedy_policy(net, shield)
 
 
 @dataclass

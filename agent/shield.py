@@ -1,19 +1,24 @@
 """A collision shield between a learned policy and the robot (what Nav2 calls a collision
 monitor): of the discrete actions, the one the policy ranks highest among those whose arc, held
 for ``horizon`` seconds, stays ``margin`` clear of every point of the current scan; where none
-does, a turn in place (``sim.kinematics.turns_in_place``: indices A and A + 1 of a step, which a
-disc robot can always make among static obstacles) toward the turn of the policy's best action,
-or, if that one goes straight, toward the more open side of the scan. DWA (agent/baselines.py)
-scores the same arcs (and, boxed in, takes the clearest).
+does, the same among the arcs held half as long (one control period at the defaults); where
+none of those does either, a turn in place (``sim.kinematics.turns_in_place``: indices A and
+A + 1 of a step, which a disc robot can always make among static obstacles) toward the turn of
+the policy's best action, or, if that one goes straight, toward the more open side of the scan.
+DWA (agent/baselines.py) scores the same arcs (and, boxed in, takes the clearest).
 
 :class:`ScanArcs` and :func:`shielded` work on any scan (ranges at their own angles: the robot's
 real scanner, robot/decision.py); :class:`ArcCheck` and :class:`Shield` on the simulator's
-observations (its beams at ``sim.lidar.beam_angles``).
+observations (its beams at ``sim.lidar.beam_angles``). In the simulator the shield, like the
+robot's, checks every sample of a real scanner (``nav.shield_beams``, 360 like the LDS-01's)
+where the policy's 24 beams leave its arc less than :data:`DENSE_CHECK` clear: a corner between
+two beams 15 degrees apart goes unseen by the policy's scan.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +28,7 @@ from sim.lidar import beam_angles
 
 SHIELD_MARGIN = 0.02  # m beyond the robot's radius an admissible arc keeps from every scan point
 SHIELD_SAMPLES = 4  # points along each arc the shield checks
+DENSE_CHECK = 0.1  # m: closer than this by the policy's beams, the simulator's shield rescans
 
 
 class ScanArcs:
@@ -48,19 +54,25 @@ class ScanArcs:
         self.end_theta = inc[-1].turn
 
     def scan_clearance(
-        self, ranges: np.ndarray, angles: np.ndarray, actions: np.ndarray | None = None
+        self,
+        ranges: np.ndarray,
+        angles: np.ndarray,
+        actions: np.ndarray | None = None,
+        points: int | None = None,
     ) -> np.ndarray:
         """(N, A): the least distance (m) from each action's arc to a point of the scans
         ``ranges`` (N, P) (m) at ``angles`` (P,) (rad counterclockwise from straight ahead),
-        less the robot's radius; with ``actions`` (N,), (N,) for those actions alone."""
+        less the robot's radius; with ``actions`` (N,), (N,) for those actions alone; with
+        ``points``, over the arcs' first ``points`` samples alone (a shorter hold)."""
         ranges = np.asarray(ranges, dtype=np.float64)
         hit = ranges < self.range_max * 0.999
         r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
         px = np.where(hit, r * np.cos(angles), 1e3)[:, None, None, :]
         py = np.where(hit, r * np.sin(angles), 1e3)[:, None, None, :]
-        ax, ay = self.arc_x[None], self.arc_y[None]  # (1, A, K)
+        arc_x, arc_y = self.arc_x[:, :points], self.arc_y[:, :points]
+        ax, ay = arc_x[None], arc_y[None]  # (1, A, K)
         if actions is not None:
-            ax, ay = self.arc_x[actions, None], self.arc_y[actions, None]  # (N, 1, K)
+            ax, ay = arc_x[actions, None], arc_y[actions, None]  # (N, 1, K)
         dist = np.hypot(ax[..., None] - px, ay[..., None] - py).min(-1).min(-1)
         return dist - self.radius if actions is None else dist[:, 0] - self.radius
 
@@ -113,23 +125,41 @@ def shielded(
 ) -> np.ndarray:
     """Actions (N,), indices of a step: the best of ``scores`` (N, A) among the actions whose
     arc keeps :data:`SHIELD_MARGIN` from the scans ``ranges`` (N, P) at ``angles`` (P,), else
-    :meth:`ScanArcs.turn` (the other actions are checked only where the best one is not
-    admissible)."""
+    the best among those whose arc held half as long does, else :meth:`ScanArcs.turn` (the
+    other actions are checked only where the best one is not admissible)."""
     best = scores.argmax(-1)
     vetoed = np.flatnonzero(arcs.scan_clearance(ranges, angles, best) <= SHIELD_MARGIN)
     if len(vetoed):
-        clearance = arcs.scan_clearance(ranges[vetoed], angles)
-        turn = arcs.turn(scores[vetoed], ranges[vetoed], angles)
-        best[vetoed] = best_admissible(scores[vetoed], clearance, SHIELD_MARGIN, turn)
+        r, s = ranges[vetoed], scores[vetoed]
+        held = arcs.scan_clearance(r, angles)
+        brief = arcs.scan_clearance(r, angles, points=arcs.arc_x.shape[1] // 2)
+        fallback = best_admissible(s, brief, SHIELD_MARGIN, arcs.turn(s, r, angles))
+        best[vetoed] = best_admissible(s, held, SHIELD_MARGIN, fallback)
     return best
 
 
 class Shield:
-    """Masks the actions whose arc comes within :data:`SHIELD_MARGIN` of the observed scan."""
+    """Masks the actions whose arc comes within :data:`SHIELD_MARGIN` of the scan: the
+    observation's beams, and a scan of ``beams`` samples (``Worlds.dense_scan``) where those
+    leave the policy's choice less than :data:`DENSE_CHECK` clear (``beams`` 0: the observation's
+    beams alone)."""
 
-    def __init__(self, config: EnvConfig, horizon: float, samples: int = SHIELD_SAMPLES) -> None:
+    def __init__(
+        self, config: EnvConfig, horizon: float, beams: int = 0, samples: int = SHIELD_SAMPLES
+    ) -> None:
         self.arcs = ArcCheck(config, horizon, samples)
+        self.beams = beams
+        self.dense_angles = beam_angles(beams) if beams else None
 
-    def choose(self, scores: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """Actions (N,): the policy's best admissible action for each row of ``scores``."""
-        return shielded(self.arcs, scores, self.arcs.ranges(obs), self.arcs.beams)
+    def choose(self, scores: np.ndarray, obs: np.ndarray, env: Any = None) -> np.ndarray:
+        """Actions (N,), indices of a step: the policy's best admissible action for each row of
+        ``scores`` (the dense scans come from ``env``, a simulator env, when given)."""
+        ranges, angles = self.arcs.ranges(obs), self.arcs.beams
+        if env is None or self.dense_angles is None:
+            return shielded(self.arcs, scores, ranges, angles)
+        best = scores.argmax(-1)
+        near = np.flatnonzero(self.arcs.scan_clearance(ranges, angles, best) <= DENSE_CHECK)
+        if len(near):
+            dense = env.worlds.dense_scan(near, self.beams)
+            best[near] = shielded(self.arcs, scores[near], dense, self.dense_angles)
+        return best

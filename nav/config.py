@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, PositiveFloat, PositiveInt
+from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt
 
 from sim.config import StrictModel
 
@@ -36,8 +36,15 @@ class NavConfig(StrictModel):
     shield: bool = Field(
         False,
         description="the agent's actions pass a collision shield: its best action among those "
-        "whose arc stays clear of the scan, else a turn in place (agent/shield.py)",
+        "whose arc stays clear of the scan, else of those held half as long, else a turn in "
+        "place (agent/shield.py)",
     )
     shield_horizon: PositiveFloat = Field(
         1.0, description="seconds each action's arc is held for the shield's check"
+    )
+    shield_beams: NonNegativeInt = Field(
+        360,
+        description="samples of the scan the simulator's shield checks where the policy's beams "
+        "show an obstacle near (a real scanner's: the LDS-01 gives 360; 0: the policy's beams "
+        "alone); on the robot the shield checks every sample of /scan",
     )

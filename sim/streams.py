@@ -20,6 +20,7 @@ _M1, _M2 = U64(0xBF58476D1CE4E5B9), U64(0x94D049BB133111EB)
 
 START = 1  # purpose: draws of a new episode (counter: the rejection-sampling attempt)
 NOISE = 2  # purpose: LiDAR noise (counter: the step of the episode that is sensed)
+DENSE_NOISE = 3  # purpose: the noise of a dense scan (``Worlds.dense_scan``; counter: the step)
 
 
 def _mix(z: np.ndarray) -> np.ndarray:

@@ -313,6 +313,30 @@ class Worlds:
             moving=self.scenario.moving,
         )
 
+    def dense_scan(self, idx: np.ndarray, n_beams: int) -> np.ndarray:
+        """(k, n_beams) readings (m) of a scan with ``n_beams`` evenly spaced beams (the first
+        straight ahead, counterclockwise) from the robots of worlds ``idx`` where they stand:
+        every sample of a real scanner, as the collision shield of a robot sees it. With the
+        observation's noise model and clipping; the noise comes from a stream of its own, so the
+        observations are the same whether or not dense scans are taken."""
+        cfg, sc = self.config.lidar, self.scenario
+        idx = np.asarray(idx, dtype=np.intp)
+        raw = lidar.scan(
+            np.stack([self.x[idx], self.y[idx]], axis=1),
+            self.theta[idx],
+            n_beams,
+            sc.geometry,
+            self._pos[:, :, idx].transpose(2, 1, 0),
+            sc.moving.radii,
+            cfg.range_max,
+        )
+        if cfg.noise_std > 0:
+            roots = streams.counters(
+                self.keys[idx], self.episodes[idx] - 1, streams.DENSE_NOISE, self.steps[idx]
+            )
+            raw += streams.normal(roots, n_beams).T * (raw < cfg.range_max) * F32(cfg.noise_std)
+        return observation.clip_ranges(raw, cfg.range_min, cfg.range_max)
+
     def predict_obstacles(self, horizon: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and velocities (N, M, 2) of the moving discs ``horizon`` seconds from now."""
         pos, vel = self.scenario.moving.at(self.params, self.time + horizon)

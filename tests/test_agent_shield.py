@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from agent.shield import SHIELD_MARGIN, ArcCheck, Shield, best_admissible
+from agent.shield import DENSE_CHECK, SHIELD_MARGIN, ArcCheck, Shield, best_admissible
 from sim import BatchedNavEnv
 from sim.config import EnvConfig
 from sim.scenario import parse_scenario
@@ -61,6 +62,31 @@ def test_with_no_safe_action_the_given_turn_in_place_is_taken():
     assert best_admissible(scores, np.array([[0.2, 0.3, 0.4]]), 0.01, turn)[0] == 0
 
 
+def test_when_no_arc_held_1_s_is_clear_the_best_held_half_as_long_is_taken():
+    # a wall 0.19 m ahead: every 1 s arc reaches at least 0.073 m forward ((0.11, +-1.5)), so
+    # none keeps 2 cm; held 0.5 s they reach x = v t or (v / w) sin(w t) at t = 0.125 .. 0.5
+    cfg, d = CONFIG.lidar, 0.19
+    angles = ArcCheck(CONFIG, 1.0, 4).beams
+    cos = np.cos(angles)
+    obs = np.ones((1, cfg.n_beams + 3), dtype=np.float32)
+    obs[0, : cfg.n_beams] = np.where(cos > 0.05, d / np.maximum(cos, 1e-9) / cfg.range_max, 1.0)
+
+    def reach(t: np.ndarray) -> np.ndarray:
+        return np.array([[v * x if w == 0 else v / w * np.sin(w * x) for x in t]
+                         for v, w in CONFIG.action_table()]).max(axis=1)
+
+    assert (d - reach(np.arange(1, 5) / 4) - CONFIG.robot.radius < SHIELD_MARGIN).all()
+    brief = d - reach(np.arange(1, 3) / 4) - CONFIG.robot.radius
+    q = np.arange(len(CONFIG.action_table()), dtype=float)[None]  # the later, the better
+    assert np.abs(brief - SHIELD_MARGIN).min() > 1e-3  # no action near the limit
+    ok = brief > SHIELD_MARGIN
+    assert ok.any() and not ok.all()
+    shield = Shield(CONFIG, horizon=1.0)
+    chosen = shield.choose(q, obs)[0]
+    assert chosen == np.flatnonzero(ok).max()
+    assert chosen < len(CONFIG.action_table())  # it drives, slowly, rather than turning
+
+
 def test_the_turn_follows_the_policys_best_turn_else_the_open_side():
     arcs = ArcCheck(CONFIG, 1.0, 4)
     n_actions, b = len(CONFIG.action_table()), CONFIG.lidar.n_beams
@@ -109,3 +135,30 @@ def test_a_robot_boxed_in_turns_in_place_without_collision_then_drives_out():
         turned += 1
         assert np.isclose(np.mod(pose[2] - start[2], 2 * np.pi), 1.5 * CONFIG.dt * turned)
     assert 1 <= turned < 8 and q[0, action] > 0  # it drives out once an arc is clear
+
+
+def test_the_simulators_shield_rescans_densely_and_sees_a_corner_between_two_beams():
+    # a box whose corner, 0.33 m ahead and 3 cm to the left, pokes between beams 0 and 1 (15
+    # degrees apart); beam 1 hits its near face at (0.33, 0.088). By those beams the straight fast
+    # arc (to 0.22 m ahead) keeps hypot(0.11, 0.088) - 0.105 = 0.036 m: admissible, but under
+    # DENSE_CHECK; the corner itself leaves hypot(0.11, 0.03) - 0.105 = 0.009 m < the margin
+    box = {"type": "rect", "min": [0.5 + 0.33, 1.03], "max": [1.2, 1.6]}
+    scenario = parse_scenario({"arena": {"width": 3.0, "height": 2.0}, "start": [0.5, 1.0],
+                               "start_heading": 0.0, "goal": [2.5, 1.0], "static": [box]})
+    env = BatchedNavEnv(scenario, 1, CONFIG.model_copy(update={"random_start": False}))
+    obs, _ = env.reset(seed=0)
+    q = np.zeros((1, len(CONFIG.action_table())))
+    q[0, STRAIGHT_FAST] = 1.0
+    blind, seeing = Shield(CONFIG, horizon=1.0), Shield(CONFIG, horizon=1.0, beams=360)
+    by_beams = blind.arcs.clearance(obs)[0, STRAIGHT_FAST]
+    assert by_beams == pytest.approx(np.hypot(0.11, 0.33 * np.tan(np.radians(15))) - 0.105,
+                                     abs=1e-4)
+    assert SHIELD_MARGIN < by_beams < DENSE_CHECK
+    assert blind.choose(q, obs, env)[0] == STRAIGHT_FAST
+    dense = env.worlds.dense_scan(np.array([0]), 360)
+    clearance = seeing.arcs.scan_clearance(dense, seeing.dense_angles)[0]
+    assert clearance[STRAIGHT_FAST] == pytest.approx(np.hypot(0.11, 0.03) - 0.105, abs=3e-3)
+    chosen = seeing.choose(q, obs, env)[0]
+    assert chosen != STRAIGHT_FAST and clearance[chosen] > SHIELD_MARGIN
+    # without an env (the robot's case: it passes its own scan) the policy's beams alone
+    assert seeing.choose(q, obs)[0] == STRAIGHT_FAST

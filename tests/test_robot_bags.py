@@ -452,7 +452,8 @@ def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
     """The hokuyo bag (robot fixed at the origin, goal (1, 0)), `--shield` on a policy trained
     without it (``nav.shield_horizon`` 2 s): where the shield overrides the goal seeker, by brute
     force the seeker's arc comes within the radius + SHIELD_MARGIN of a return and the chosen
-    one's does not (or, where every arc does, it turns in place)."""
+    one's does not (or, where every arc does, the chosen one held half as long does not; where
+    those all do too, it turns in place)."""
     nav = {"shield": False, "shield_horizon": 2.0}
     guarded = TrainConfig.model_validate({"env": {"linear_speeds": [0.15]}, "nav": nav})
     save_policy(root / "guarded", goal_seeker_state(), guarded)
@@ -467,9 +468,9 @@ def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
     assert 0 < override.sum() < len(rows)
     assert f"{override.sum()} shield overrides" in " ".join(res.stdout.split())
     np.testing.assert_array_equal(rows.action[~override], plain.rows.action[~override])
-    t = 2.0 * np.arange(1, 5) / 4
 
-    def clearance(action: int, scan) -> float:
+    def clearance(action: int, scan, points: int = 4) -> float:
+        t = 2.0 * np.arange(1, points + 1) / 4  # the arc's samples, the first `points` of them
         w = TURNS[action]
         x, y = (0.15 * t, 0 * t) if w == 0 else (0.15 / w * np.sin(w * t),
                                                  0.15 / w * (1 - np.cos(w * t)))
@@ -484,8 +485,11 @@ def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
         assert rows.action[i] != plain.rows.action[i]
         scan = scans[i][1]
         assert clearance(plain.rows.action[i], scan) <= SHIELD_MARGIN
-        if rows.action[i] < len(TURNS):
-            assert clearance(rows.action[i], scan) > SHIELD_MARGIN
+        held = [clearance(a, scan) > SHIELD_MARGIN for a in range(len(TURNS))]
+        brief = [clearance(a, scan, points=2) > SHIELD_MARGIN for a in range(len(TURNS))]
+        if any(held):  # the best arc held 2 s that is clear (the seeker prefers straight)
+            assert held[rows.action[i]]
+        elif any(brief):  # none: the best held half as long
+            assert brief[rows.action[i]]
         else:  # no arc clear: one of the turns in place after the 5 actions
-            assert all(clearance(a, scan) <= SHIELD_MARGIN for a in range(len(TURNS)))
-            assert (rows.v[i], abs(rows.w[i])) == (0.0, 1.5)
+            assert rows.action[i] >= len(TURNS) and (rows.v[i], abs(rows.w[i])) == (0.0, 1.5)

@@ -354,3 +354,24 @@ def test_the_shields_two_turns_in_place_follow_the_agents_actions_in_a_step():
     assert np.hypot(*(after[2, :2] - before[2, :2])) > 0.04  # action 1 drives 0.05 m
     with pytest.raises(ValueError, match=r"actions must be in \[0, 6\)"):
         env.step(np.array([6, 0, 0]))
+
+
+def test_a_dense_scan_at_the_observations_beams_reads_as_they_do_and_its_noise_is_its_own():
+    exact = EnvConfig(lidar={"noise_std": 0.0})
+    env = sim.BatchedNavEnv("E2-4", 6, exact)
+    env.reset(seed=3)
+    for _ in range(5):
+        env.step(np.random.default_rng(0).integers(0, 10, 6))
+    idx = np.array([4, 1])
+    np.testing.assert_array_equal(env.worlds.dense_scan(idx, 24), env.ranges[idx])
+    noisy = EnvConfig(lidar={"noise_std": 0.01})
+    envs = [sim.BatchedNavEnv("E2-4", 6, noisy) for _ in range(2)]
+    obs = [e.reset(seed=3)[0] for e in envs]
+    for step in range(5):
+        actions = np.random.default_rng(step).integers(0, 10, 6)
+        scans = [envs[0].worlds.dense_scan(idx, 24) for _ in range(2)]
+        np.testing.assert_array_equal(scans[0], scans[1])  # a pure function of the state
+        assert not np.array_equal(scans[0], envs[0].ranges[idx])  # not the observation's draws
+        assert np.abs(scans[0] - envs[0].ranges[idx]).max() < 0.1
+        obs = [e.step(actions)[0] for e in envs]
+        np.testing.assert_array_equal(obs[0], obs[1])  # the observations never see the scans
