@@ -60,11 +60,20 @@ def write_study(path: Path, **changes) -> Path:
 
 
 
+def _sigint_as_from_a_shell() -> None:
+    """In the child before exec: SIGINT with its default action and not blocked, as a shell
+    starts a command, whatever the test process left (an ignored or blocked SIGINT is
+    inherited, and a `doe run` started so never sees the Ctrl-C: exit 0 after a full run)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def doe_process(*args) -> subprocess.Popen:
     """`doe ...` as its own process group (output to a file: killed workers keep pipes open)."""
     with open(Path(str(args[args.index("--out") + 1])).with_suffix(".log"), "a") as log:
         return subprocess.Popen([sys.executable, "-m", "doe.cli", *map(str, args)],
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_sigint_as_from_a_shell)
 
 
 def results(folder: Path) -> bytes:
@@ -184,8 +193,11 @@ def test_kill_9_and_ctrl_c_at_several_moments_then_rerun_gives_identical_results
             started.append(proc)
             wait_for(proc, pattern, folder)
             if how == "ctrl-c":
+                status = Path(f"/proc/{proc.pid}/status").read_text()
+                masks = [line for line in status.splitlines() if line.startswith("Sig")]
                 os.killpg(proc.pid, signal.SIGINT)
-                assert proc.wait(timeout=60) == 130
+                code = proc.wait(timeout=60)
+                assert code == 130, (code, masks, folder.with_suffix(".log").read_text())
             else:
                 (os.kill if how == "parent" else os.killpg)(proc.pid, signal.SIGKILL)
                 proc.wait(timeout=60)
