@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from agent.config import TrainConfig
-from agent.evaluate import EvalResult, ProgressFn, evaluate
+from agent.evaluate import EvalResult, ProgressFn, Stateless, evaluate
 from agent.shield import ArcCheck, best_admissible
 from nav.planner import free_space_cost
 from navdoe.errors import InputError
@@ -29,7 +29,7 @@ from sim.config import EnvConfig
 
 
 @dataclass
-class DWA:
+class DWA(Stateless):
     """Dynamic Window Approach over the env's discrete actions, from the observation alone."""
 
     config: EnvConfig
@@ -87,7 +87,7 @@ class GridMap:
 
 
 @dataclass
-class Oracle:
+class Oracle(Stateless):
     """Privileged look-ahead planner: every sequence of ``len(segments)`` actions, the k-th held
     for ``segments[k]`` control periods, checked against the static map and the obstacles' exact
     future; the safe sequence that ends nearest the goal through free space wins."""

@@ -28,7 +28,11 @@ from sim.env_base import WorldsEnv
 from sim.outcome import OUTCOMES, outcome_codes
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
-"""``(obs (N, D), env) -> actions (N,)``; the env is there for privileged planners."""
+"""``(obs (N, D), env) -> actions (N,)``; the env is there for privileged planners.
+
+An evaluation stops stepping the worlds whose episode has ended (``BatchedNavEnv.keep``) if the
+policy follows: it defines ``keep(rows)``, and so does the ``policy`` it wraps, if any (a
+``nav.Navigator``). A policy without it is stepped over every world to the end."""
 
 ProgressFn = Callable[[str, int, int], None]
 """``(phase, done, total)``: called as long work advances (phase ``"train"`` or ``"evaluate"``)."""
@@ -49,15 +53,37 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     return (0.0 if successes == 0 else float(low)), (1.0 if successes == n else float(high))
 
 
-def greedy_policy(net: QNetwork, shield: Shield | None = None) -> Policy:
-    """The policy that takes ``argmax_a Q(obs, a)`` (among the actions ``shield`` admits)."""
+class Stateless:
+    """A policy with no state per world: it follows :func:`run_episodes`' compaction as it is."""
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Nothing to drop."""
+
+
+@dataclass
+class GreedyPolicy(Stateless):
+    """``argmax_a Q(obs, a)`` (among the actions ``shield`` admits)."""
+
+    net: QNetwork
+    shield: Shield | None = None
 
     @torch.no_grad()
-    def act(obs: np.ndarray, env: Any) -> np.ndarray:
-        q = net(torch.from_numpy(obs))
-        return q.argmax(dim=-1).numpy() if shield is None else shield.choose(q.numpy(), obs, env)
+    def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
+        q = self.net(torch.from_numpy(obs))
+        if self.shield is None:
+            return q.argmax(dim=-1).numpy()
+        return self.shield.choose(q.numpy(), obs, env)
 
-    return act
+
+def greedy_policy(net: QNetwork, shield: Shield | None = None) -> Policy:
+    """The policy that takes ``argmax_a Q(obs, a)`` (among the actions ``shield`` admits)."""
+    return GreedyPolicy(net, shield)
+
+
+def compactable(policy: Any) -> bool:
+    """Whether ``policy`` follows an evaluation's compaction (see :data:`Policy`)."""
+    inner = getattr(policy, "policy", None)
+    return callable(getattr(policy, "keep", None)) and (inner is None or compactable(inner))
 
 
 def agent_policy(net: QNetwork, config: TrainConfig) -> Policy:
@@ -109,6 +135,9 @@ def clearance(env: WorldsEnv) -> np.ndarray:
     return gap - radius
 
 
+COMPACT_SHARE = 0.25  # ended worlds' share of the stepped ones at which an evaluation drops them
+
+
 def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dict[str, np.ndarray]:
     """Step ``env`` until each of its ``num_envs`` worlds has ended its first episode.
 
@@ -117,6 +146,9 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
     from the start, robot disc inflated, m), ``spl``, ``min_clearance`` (m, over the poses before
     the last step; 0 at a collision) and ``smoothness`` (mean |change of angular rate| per step,
     rad/s, from rest).
+
+    Where the env and the policy can (``keep``), the worlds that have ended are dropped once they
+    are :data:`COMPACT_SHARE` of those stepped: the results are the same, bit for bit.
     """
     obs, _ = env.reset()
     finished = np.zeros(num_envs, bool)
@@ -124,6 +156,8 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
     steps = np.zeros(num_envs, np.int64)
     path = np.zeros(num_envs, np.float64)
     world = isinstance(env, WorldsEnv)
+    compact = callable(getattr(env, "keep", None)) and compactable(policy)
+    ids = np.arange(num_envs)  # the world each row of the env is
     if world:
         turn_rate = env.step_table[:, 1]
         last_turn, turn_change = np.zeros(num_envs), np.zeros(num_envs)
@@ -133,20 +167,26 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
         actions = policy(obs, env)
         if world:
             turn = turn_rate[actions]
-            turn_change += np.where(finished, 0.0, np.abs(turn - last_turn))
-            last_turn = turn
+            turn_change[ids] += np.where(finished[ids], 0.0, np.abs(turn - last_turn[ids]))
+            last_turn[ids] = turn
         obs, _, terminated, truncated, info = env.step(actions)
-        ended = (terminated | truncated) & ~finished
+        ended = (terminated | truncated) & ~finished[ids]
         if ended.any():
-            outcome[ended] = outcome_codes(info["goal"][ended], info["collision"][ended])
-            steps[ended] = info["episode_steps"][ended]
-            path[ended] = info["episode_path_length"][ended]
-            finished |= ended
+            done = ids[ended]
+            outcome[done] = outcome_codes(info["goal"][ended], info["collision"][ended])
+            steps[done] = info["episode_steps"][ended]
+            path[done] = info["episode_path_length"][ended]
+            finished[done] = True
         if finished.all():
             break
+        if compact and finished[ids].mean() >= COMPACT_SHARE:
+            rows = np.flatnonzero(~finished[ids])
+            env.keep(rows)
+            policy.keep(rows)  # type: ignore[attr-defined]
+            obs, ids = obs[rows], ids[rows]
         if world:
-            going = np.flatnonzero(~finished)
-            min_clear[going] = np.minimum(min_clear[going], clearance(env)[going])
+            going = np.flatnonzero(~finished[ids])
+            min_clear[ids[going]] = np.minimum(min_clear[ids[going]], clearance(env)[going])
     else:
         raise RuntimeError(f"{(~finished).sum()} worlds did not end within max_steps={max_steps}")
     res = {"outcome": outcome, "steps": steps, "path_length": path}

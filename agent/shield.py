@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from sim import kinematics
 from sim.config import EnvConfig
@@ -62,20 +63,33 @@ class ScanArcs:
     ) -> np.ndarray:
         """(N, A): the least distance (m) from each action's arc to a point of the scans
         ``ranges`` (N, P) (m) at ``angles`` (P,) (rad counterclockwise from straight ahead),
-        less the robot's radius; with ``actions`` (N,), (N,) for those actions alone; with
-        ``points``, over the arcs' first ``points`` samples alone (a shorter hold)."""
+        less the robot's radius (inf where a scan returns nothing); with ``actions`` (N,), (N,)
+        for those actions alone; with ``points``, over the arcs' first ``points`` samples alone
+        (a shorter hold)."""
+        clearance = self.clearance_of(self.sample_gap2(ranges, angles, actions), points)
+        return clearance if actions is None else clearance[:, 0]
+
+    def sample_gap2(
+        self, ranges: np.ndarray, angles: np.ndarray, actions: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(N, A, K) squared distance (m^2) from every sample of every action's arc (with
+        ``actions`` (N,): of that action's, (N, 1, K)) to the nearest point of the scans."""
         ranges = np.asarray(ranges, dtype=np.float64)
         hit = ranges < self.range_max * 0.999
         r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
-        px = np.where(hit, r * np.cos(angles), 1e3)[:, None, None, :]
-        py = np.where(hit, r * np.sin(angles), 1e3)[:, None, None, :]
-        arc_x, arc_y = self.arc_x[:, :points], self.arc_y[:, :points]
-        ax, ay = arc_x[None], arc_y[None]  # (1, A, K)
-        if actions is not None:
-            ax, ay = arc_x[actions, None], arc_y[actions, None]  # (N, 1, K)
-        dist = np.hypot(ax[..., None] - px, ay[..., None] - py).min(-1).min(-1)
-        return dist - self.radius if actions is None else dist[:, 0] - self.radius
+        n = len(ranges)
+        if actions is None:
+            which = np.broadcast_to(np.arange(len(self.rates)), (n, len(self.rates)))
+        else:
+            which = np.asarray(actions, dtype=np.intp).reshape(n, 1)
+        return _nearest_gap2(
+            self.arc_x, self.arc_y, r * np.cos(angles), r * np.sin(angles), hit, which
+        )
 
+    def clearance_of(self, gap2: np.ndarray, points: int | None = None) -> np.ndarray:
+        """(N, A) clearance (m) of the arcs, held for their first ``points`` samples (default:
+        all), from :meth:`sample_gap2`'s result."""
+        return np.sqrt(gap2[..., :points].min(-1)) - self.radius
 
     def turn(self, scores: np.ndarray, ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """(N,) the turn in place to take where no arc is admissible: step index A (clockwise)
@@ -87,6 +101,33 @@ class ScanArcs:
                           self.range_max)
         side = np.where(rate != 0, rate, seen @ np.sign(np.sin(angles)))
         return len(self.rates) + (side > 0).astype(np.intp)
+
+
+@njit(cache=True, nogil=True)
+def _nearest_gap2(
+    arc_x: np.ndarray,
+    arc_y: np.ndarray,
+    px: np.ndarray,
+    py: np.ndarray,
+    hit: np.ndarray,
+    which: np.ndarray,
+) -> np.ndarray:
+    """(N, C, K): for scan n and arc ``which[n, c]`` (of ``arc_x``, ``arc_y`` (A, K)), the least
+    squared distance from each arc sample to the scan points ``px, py`` (N, P) that ``hit``."""
+    n, p = px.shape
+    c_count, k = which.shape[1], arc_x.shape[1]
+    out = np.full((n, c_count, k), np.inf)
+    for i in range(n):
+        for j in range(p):
+            if not hit[i, j]:
+                continue
+            x, y = px[i, j], py[i, j]
+            for c in range(c_count):
+                a = which[i, c]
+                for s in range(k):
+                    dx, dy = arc_x[a, s] - x, arc_y[a, s] - y
+                    out[i, c, s] = min(out[i, c, s], dx * dx + dy * dy)
+    return out
 
 
 class ArcCheck(ScanArcs):
@@ -131,8 +172,8 @@ def shielded(
     vetoed = np.flatnonzero(arcs.scan_clearance(ranges, angles, best) <= SHIELD_MARGIN)
     if len(vetoed):
         r, s = ranges[vetoed], scores[vetoed]
-        held = arcs.scan_clearance(r, angles)
-        brief = arcs.scan_clearance(r, angles, points=arcs.arc_x.shape[1] // 2)
+        gap2 = arcs.sample_gap2(r, angles)
+        held, brief = arcs.clearance_of(gap2), arcs.clearance_of(gap2, arcs.arc_x.shape[1] // 2)
         fallback = best_admissible(s, brief, SHIELD_MARGIN, arcs.turn(s, r, angles))
         best[vetoed] = best_admissible(s, held, SHIELD_MARGIN, fallback)
     return best

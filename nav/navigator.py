@@ -106,6 +106,12 @@ class MapNavigator:
         for k in self.STATE:
             getattr(self, k)[...] = state[k]
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Go on with worlds ``rows`` alone (their maps, plans and counters), as the env does."""
+        self.map.score = self.map.score[rows]
+        for k in (*self.STATE, "live"):
+            setattr(self, k, getattr(self, k)[rows])
+
     def update(self, pose: np.ndarray, ranges: np.ndarray, fresh: np.ndarray) -> np.ndarray:
         """Add the scans ``ranges`` (N, B) taken at ``pose`` (N, 3) to the maps (``fresh`` (N,):
         the worlds whose episode begins, their maps forgotten first), replan the worlds whose
@@ -258,6 +264,12 @@ class Navigator(MapNavigator):
     def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
         """Actions of the local policy for the observations with the goal replaced."""
         return self.policy(self.rewrite(obs, env), env)
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Go on with worlds ``rows`` alone (the local policy too, if it keeps state per world)."""
+        super().keep(rows)
+        if hasattr(self.policy, "keep"):
+            self.policy.keep(rows)
 
     def rewrite(self, obs: np.ndarray, env: Any) -> np.ndarray:
         """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal

@@ -95,6 +95,14 @@ class BatchedNavEnv(WorldsEnv, VectorEnv):
         obs[res.reset_idx] = res.reset_obs
         return obs, res.reward, res.terminated, res.truncated, info
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Go on with worlds ``rows`` alone (``Worlds.keep``): world ``rows[j]`` becomes world
+        ``j``; the env has ``len(rows)`` worlds from now on."""
+        self.worlds.keep(rows)
+        self.num_envs = self.worlds.num_envs
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+
     def _own_state(self) -> dict[str, Any]:
         return {"ready": self._ready}
 

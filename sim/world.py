@@ -473,6 +473,17 @@ class Worlds:
         "episodes",
     )
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Go on with worlds ``rows`` (indices, in order) alone, dropping the others: world
+        ``rows[j]`` becomes world ``j`` and steps on exactly as it would have (its stream, state
+        and reward weights move with it). How an evaluation stops stepping finished worlds."""
+        rows = np.asarray(rows, dtype=np.intp)
+        for k in self._STATE:
+            setattr(self, k, getattr(self, k)[..., rows].copy())
+        self._weights, self._penalty = self._weights[rows], self._penalty[rows]
+        self._scale, self._detect = self._scale[rows], self._detect[rows]
+        self.num_envs = len(rows)
+
     def get_state(self, worlds: slice = slice(None)) -> dict[str, Any]:
         """A picklable copy of the complete state of ``worlds`` (default: all), streams included."""
         return {k.lstrip("_"): getattr(self, k)[..., worlds].copy() for k in self._STATE}

@@ -91,3 +91,77 @@ def test_evaluation_starts_are_jittered_within_the_configured_disc_and_angle():
         update={"random_start": False}), seed=0)
     plain.reset()
     np.testing.assert_array_equal(plain.robot_pose, np.tile(start, (3, 1)))
+
+
+def test_a_kept_world_steps_on_exactly_as_it_would_have():
+    config = eval_env_config(TrainConfig())
+    full = sim.BatchedNavEnv("E2-4", num_envs=6, config=config, seed=3)
+    kept = sim.BatchedNavEnv("E2-4", num_envs=6, config=config, seed=3)
+    full.reset(), kept.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        actions = rng.integers(0, 10, 6)
+        full.step(actions), kept.step(actions)
+    rows = np.array([4, 1, 5])
+    kept.keep(rows)
+    assert kept.num_envs == 3 and kept.robot_pose.shape == (3, 3)
+    for _ in range(30):  # some worlds end and begin new episodes on the way
+        actions = rng.integers(0, 10, 6)
+        a, b = full.step(actions), kept.step(actions[rows])
+        for x, y in zip(a[:4], b[:4], strict=True):
+            np.testing.assert_array_equal(x[rows], y)
+        np.testing.assert_array_equal(full.robot_pose[rows], kept.robot_pose)
+        np.testing.assert_array_equal(full.obstacle_positions[rows], kept.obstacle_positions)
+
+
+def counted_keeps(monkeypatch) -> list[int]:
+    """The sizes ``BatchedNavEnv.keep`` is called with from now on."""
+    kept: list[int] = []
+    keep = sim.BatchedNavEnv.keep
+
+    def counting(env, rows):
+        kept.append(len(rows))
+        keep(env, rows)
+
+    monkeypatch.setattr(sim.BatchedNavEnv, "keep", counting)
+    return kept
+
+
+@pytest.mark.parametrize("planner", ["none", "map"])
+def test_dropping_ended_worlds_changes_no_result_bit_for_bit(planner, monkeypatch):
+    import torch
+
+    from agent import evaluate as ev
+    from agent.network import QNetwork
+    from agent.shield import Shield
+    from nav import NavConfig, navigated
+
+    config = resolve_config({}, {"eval.lidar_noise": 0.01, "env.max_steps": 100})
+    env_config = eval_env_config(config)
+    torch.manual_seed(3)  # an untrained net: successes, collisions and timeouts of many lengths
+    net = QNetwork(env_config.lidar.n_beams + 3, len(env_config.action_table()))
+    local = ev.greedy_policy(net, Shield(env_config, 1.0, beams=90))
+
+    def run(share):
+        kept = counted_keeps(monkeypatch)
+        monkeypatch.setattr(ev, "COMPACT_SHARE", share)
+        env = sim.BatchedNavEnv("test", num_envs=40, config=env_config, seed=7)
+        policy = navigated(local, NavConfig(planner=planner), first_episode_only=True)(env)
+        return ev.run_episodes(policy, env, 40, env_config.max_steps), kept
+
+    compacted, kept = run(ev.COMPACT_SHARE)
+    stepped_to_the_end, never = run(2.0)
+    assert len(kept) >= 2 and not never  # the worlds were dropped in steps, or not at all
+    assert np.bincount(compacted["outcome"], minlength=3).min() >= 5
+    for key, value in stepped_to_the_end.items():
+        np.testing.assert_array_equal(compacted[key], value, err_msg=key)
+
+
+def test_a_policy_that_cannot_follow_is_stepped_over_every_world(monkeypatch):
+    from agent.evaluate import run_episodes
+
+    kept = counted_keeps(monkeypatch)
+    env = sim.BatchedNavEnv("test", num_envs=20, config=eval_env_config(TrainConfig()))
+    rng = np.random.default_rng(1)
+    res = run_episodes(lambda obs, env: rng.integers(0, 10, len(obs)), env, 20, 200)
+    assert not kept and env.num_envs == 20 and len(set(res["steps"])) > 1
