@@ -32,8 +32,8 @@ def load(folder: Path) -> dict:
     effects["active"] = effects.p_value < alpha
     results = pd.read_csv(folder / "results.csv")
     factors = [c for c in ("a1", "a2", "a3", "a4", "a5") if c in results]
-    trainings = results.groupby(["std_order", "seed"]).success_rate.mean().reset_index()
-    points = trainings.groupby("std_order").success_rate.mean()
+    trainings = results.groupby([*factors, "seed"]).success_rate.mean().reset_index()
+    points = trainings.groupby(factors).success_rate.mean()  # over the point's training seeds
     confirm = pd.read_csv(folder / "confirm.csv")
     means = confirm[confirm.row == "mean"].set_index("point")
     return {
