@@ -6,7 +6,6 @@ newest step that every agent holds is always complete. Files are written atomica
 
 from __future__ import annotations
 
-import re
 import shutil
 from collections.abc import Sequence
 from functools import partial
@@ -15,22 +14,10 @@ from typing import Any
 
 import torch
 
+from agent.files import checkpoint_dir, checkpoint_steps
 from navdoe.atomic import write_with
 
 FORMAT = 1
-_NAME = re.compile(r"step-(\d+)\.pt")
-
-
-def checkpoint_dir(out_dir: str | Path) -> Path:
-    return Path(out_dir) / "checkpoints"
-
-
-def checkpoint_steps(out_dir: str | Path) -> set[int]:
-    """Env steps of the checkpoints present in ``out_dir``."""
-    folder = checkpoint_dir(out_dir)
-    if not folder.is_dir():
-        return set()
-    return {int(m.group(1)) for p in folder.iterdir() if (m := _NAME.fullmatch(p.name))}
 
 
 def common_step(out_dirs: Sequence[str | Path]) -> int | None:

@@ -9,12 +9,10 @@ import torch
 import yaml
 
 from agent.config import TrainConfig
+from agent.files import CONFIG_FILE, POLICY_FILE
 from agent.network import QNetwork
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
-
-POLICY_FILE = "policy.pt"
-CONFIG_FILE = "config.yaml"
 
 
 def save_policy(

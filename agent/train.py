@@ -28,15 +28,15 @@ from agent.config import TrainConfig
 from agent.dqn import PackedDQN, epsilon_greedy, linear_epsilon
 from agent.envs import EnvFactory, batched_env
 from agent.evaluate import EvalResult, ProgressFn, agent_policy, evaluate
+from agent.files import CONFIG_FILE, LOG_FILE, POLICY_FILE
 from agent.network import QNetwork
-from agent.policy import CONFIG_FILE, POLICY_FILE, save_policy
+from agent.policy import save_policy
 from agent.replay import ReplayBuffer
 from agent.seeding import Stream, agent_rng, derive_seed
 from agent.training_log import TrainingLog, plot_learning_curve, write_log
 from navdoe.errors import InputError
 from sim.outcome import outcome_codes
 
-LOG_FILE = "train_log.csv"
 CURVE_FILE = "learning_curve.png"
 
 

@@ -21,7 +21,7 @@ import pytest
 import yaml
 from doe_cli import run
 
-import doe.run.trainer
+import agent.train
 from agent.train import train
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
@@ -249,14 +249,14 @@ def test_second_run_on_a_locked_study_is_refused(study, tmp_path):
 def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, monkeypatch):
     spec = StudySpec.load(study)
     bad_seed = next(j.seed for j in spec.jobs() if j.job_id == "p003-r1")
-    real = doe.run.trainer.train_many
+    real = agent.train.train_many
 
     def nan_loss(configs, *args, **kwargs):
         if any(c.seed == bad_seed for c in configs):
             raise FloatingPointError("TD loss is NaN at step 800")
         return real(configs, *args, **kwargs)
 
-    monkeypatch.setattr(doe.run.trainer, "train_many", nan_loss)
+    monkeypatch.setattr(agent.train, "train_many", nan_loss)
     code, out = run("run", study, "--out", tmp_path, "--jobs", "1")
     assert code == 1
     assert "p003-r1: FloatingPointError: TD loss is NaN at step 800" in out
@@ -268,7 +268,7 @@ def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, mon
     code, out = run("status", tmp_path)
     assert code == 0 and "3 done, 0 running, 0 pending, 1 failed" in out
 
-    monkeypatch.setattr(doe.run.trainer, "train_many", real)
+    monkeypatch.setattr(agent.train, "train_many", real)
     code, out = run("run", study, "--out", tmp_path, "--jobs", "1", "--no-analyze")
     assert code == 1 and "kept as failed" in out and "Reusing 3 finished" in out
     assert folder.state()["state"] == "failed"
@@ -357,3 +357,17 @@ def test_a_folder_of_another_study_is_refused(study, tmp_path):
     assert code == 2
     assert "study.yaml: name: a folder of study 'tiny' (it holds study 'other')" in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]
+
+
+def test_status_of_a_finished_study_imports_no_torch(reference):
+    # `doe status` reads job folders; torch (seconds to import) is for training alone
+    check = (
+        "import runpy, sys\n"
+        f"sys.argv = ['doe', 'status', {str(reference)!r}]\n"
+        "try:\n    runpy.run_module('doe.cli', run_name='__main__')\n"
+        "except SystemExit as e:\n    assert not e.code, e.code\n"
+        "assert 'torch' not in sys.modules, 'doe status imported torch'\n"
+    )
+    done = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "4 done" in done.stdout

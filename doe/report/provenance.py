@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from agent.train import LOG_FILE
+from agent.files import LOG_FILE
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs

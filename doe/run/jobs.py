@@ -24,10 +24,9 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from agent.checkpoint import checkpoint_steps
 from agent.config import TrainConfig
-from agent.policy import POLICY_FILE
-from agent.train import LOG_FILE as TRAIN_LOG_FILE
+from agent.files import LOG_FILE as TRAIN_LOG_FILE
+from agent.files import POLICY_FILE, checkpoint_steps
 from doe.run.lock import LOCK_FILE
 from navdoe.atomic import write_text
 

@@ -21,19 +21,20 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import pandas as pd
 
 from agent.config import TrainConfig, resolve_config
-from agent.evaluate import ProgressFn
-from agent.train import train_many
 from doe.design.estimate import PACK_AGENT_SHARE, PACKED_SECTIONS, training_seconds
 from doe.design.hook import TrainerFunction, load_function
 from doe.design.spec import RESERVED_COLUMNS, Job, StudySpec, set_paths
 from doe.run.jobs import JobFolder, config_hash, config_json
 from navdoe.atomic import write_text
 from navdoe.errors import InputError
+
+if TYPE_CHECKING:  # torch is imported where a training starts, not for `doe status`
+    from agent.evaluate import ProgressFn
 
 RESPONSES_FILE = "responses.json"
 UNKNOWN_COST = (1.0, 0.0)  # the progress weight of a job whose trainer cannot estimate it
@@ -91,6 +92,8 @@ class DQNTrainer(Trainer):
 
     def train(self, configs: list[dict[str, Any]], out_dirs: list[Path],
               progress: ProgressFn) -> list[str]:
+        from agent.train import train_many  # torch: where a training starts, not for `doe status`
+
         results = train_many([TrainConfig.model_validate(c) for c in configs], out_dirs,
                              resume=True, progress=progress)
         return [f"success {r.evaluation.repeats['success_rate'].mean():.1f}%" for r in results]
