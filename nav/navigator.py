@@ -266,10 +266,10 @@ class Navigator(MapNavigator):
         return self.policy(self.rewrite(obs, env), env)
 
     def keep(self, rows: np.ndarray) -> None:
-        """Go on with worlds ``rows`` alone (the local policy too, if it keeps state per world)."""
+        """Go on with worlds ``rows`` alone, and so does the local policy (which must define
+        ``keep``: ``agent.evaluate.compactable`` checks it before an evaluation drops worlds)."""
         super().keep(rows)
-        if hasattr(self.policy, "keep"):
-            self.policy.keep(rows)
+        self.policy.keep(rows)  # type: ignore[attr-defined]
 
     def rewrite(self, obs: np.ndarray, env: Any) -> np.ndarray:
         """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal

@@ -476,10 +476,11 @@ class Worlds:
     def keep(self, rows: np.ndarray) -> None:
         """Go on with worlds ``rows`` (indices, in order) alone, dropping the others: world
         ``rows[j]`` becomes world ``j`` and steps on exactly as it would have (its stream, state
-        and reward weights move with it). How an evaluation stops stepping finished worlds."""
+        and reward weights move with it). How an evaluation stops stepping finished worlds; the
+        worlds no longer form equal blocks, so :meth:`seed` them only as one block."""
         rows = np.asarray(rows, dtype=np.intp)
         for k in self._STATE:
-            setattr(self, k, getattr(self, k)[..., rows].copy())
+            setattr(self, k, getattr(self, k)[..., rows])  # fancy indexing copies
         self._weights, self._penalty = self._weights[rows], self._penalty[rows]
         self._scale, self._detect = self._scale[rows], self._detect[rows]
         self.num_envs = len(rows)
