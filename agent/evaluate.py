@@ -61,11 +61,16 @@ class Stateless:
 
 
 @dataclass
-class GreedyPolicy(Stateless):
+class GreedyPolicy:
     """``argmax_a Q(obs, a)`` (among the actions ``shield`` admits)."""
 
     net: QNetwork
     shield: Shield | None = None
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Go on with worlds ``rows`` alone (the shield's per-world memory, if it has one)."""
+        if self.shield is not None:
+            self.shield.keep(rows)
 
     @torch.no_grad()
     def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
@@ -90,7 +95,11 @@ def agent_policy(net: QNetwork, config: TrainConfig) -> Policy:
     """The trained agent as ``config`` runs it: greedy, behind a collision shield if
     ``nav.shield``."""
     nav = config.nav
-    shield = Shield(config.env, nav.shield_horizon, nav.shield_beams) if nav.shield else None
+    shield = (
+        Shield(config.env, nav.shield_horizon, nav.shield_beams, foresight=nav.foresight)
+        if nav.shield
+        else None
+    )
     return greedy_policy(net, shield)
 
 

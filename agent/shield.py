@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from agent.scan_motion import TRACK_RANGE, ScanMotion
 from sim import kinematics
 from sim.config import EnvConfig
 from sim.lidar import beam_angles
@@ -53,6 +54,7 @@ class ScanArcs:
         self.arc_x = np.stack([i.chord * np.cos(i.half_turn) for i in inc], 1)  # (A, K)
         self.arc_y = np.stack([i.chord * np.sin(i.half_turn) for i in inc], 1)
         self.end_theta = inc[-1].turn
+        self.times = times  # (K,) s: when the robot reaches each sample
 
     def scan_clearance(
         self,
@@ -60,20 +62,28 @@ class ScanArcs:
         angles: np.ndarray,
         actions: np.ndarray | None = None,
         points: int | None = None,
+        velocity: np.ndarray | None = None,
     ) -> np.ndarray:
         """(N, A): the least distance (m) from each action's arc to a point of the scans
         ``ranges`` (N, P) (m) at ``angles`` (P,) (rad counterclockwise from straight ahead),
         less the robot's radius (inf where a scan returns nothing); with ``actions`` (N,), (N,)
         for those actions alone; with ``points``, over the arcs' first ``points`` samples alone
-        (a shorter hold)."""
-        clearance = self.clearance_of(self.sample_gap2(ranges, angles, actions), points)
+        (a shorter hold); with ``velocity`` (N, P, 2) (m/s, robot frame), against each point
+        where it will be when the robot reaches each sample."""
+        gap2 = self.sample_gap2(ranges, angles, actions, velocity)
+        clearance = self.clearance_of(gap2, points)
         return clearance if actions is None else clearance[:, 0]
 
     def sample_gap2(
-        self, ranges: np.ndarray, angles: np.ndarray, actions: np.ndarray | None = None
+        self,
+        ranges: np.ndarray,
+        angles: np.ndarray,
+        actions: np.ndarray | None = None,
+        velocity: np.ndarray | None = None,
     ) -> np.ndarray:
         """(N, A, K) squared distance (m^2) from every sample of every action's arc (with
-        ``actions`` (N,): of that action's, (N, 1, K)) to the nearest point of the scans."""
+        ``actions`` (N,): of that action's, (N, 1, K)) to the nearest point of the scans (moved
+        by ``velocity`` (N, P, 2) m/s to where it is at the sample's time, when given)."""
         ranges = np.asarray(ranges, dtype=np.float64)
         hit = ranges < self.range_max * 0.999
         r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
@@ -82,9 +92,28 @@ class ScanArcs:
             which = np.broadcast_to(np.arange(len(self.rates)), (n, len(self.rates)))
         else:
             which = np.asarray(actions, dtype=np.intp).reshape(n, 1)
+        if velocity is None:
+            velocity = np.zeros((*r.shape, 2))
         return _nearest_gap2(
-            self.arc_x, self.arc_y, r * np.cos(angles), r * np.sin(angles), hit, which
-        )
+            self.arc_x, self.arc_y, r * np.cos(angles), r * np.sin(angles), hit, which,
+            np.ascontiguousarray(velocity[..., 0]), np.ascontiguousarray(velocity[..., 1]),
+            self.times,
+        )  # fmt: skip
+
+    def stay_clearance(
+        self, ranges: np.ndarray, angles: np.ndarray, velocity: np.ndarray, points: int
+    ) -> np.ndarray:
+        """(N,) clearance (m) of a robot that stays where it is (turning in place) from the
+        points of the scans moving at ``velocity`` (N, P, 2), over the first ``points`` sample
+        times."""
+        r = np.asarray(ranges, dtype=np.float64)
+        hit = r < self.range_max * 0.999
+        r = np.where(hit, r, 0.0)
+        t = self.times[:points]
+        x = (r * np.cos(angles))[..., None] + velocity[..., 0:1] * t
+        y = (r * np.sin(angles))[..., None] + velocity[..., 1:2] * t
+        gap = np.where(hit[..., None], np.hypot(x, y), np.inf)
+        return gap.min(axis=(1, 2)) - self.radius
 
     def clearance_of(self, gap2: np.ndarray, points: int | None = None) -> np.ndarray:
         """(N, A) clearance (m) of the arcs, held for their first ``points`` samples (default:
@@ -111,9 +140,13 @@ def _nearest_gap2(
     py: np.ndarray,
     hit: np.ndarray,
     which: np.ndarray,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    times: np.ndarray,
 ) -> np.ndarray:
-    """(N, C, K): for scan n and arc ``which[n, c]`` (of ``arc_x``, ``arc_y`` (A, K)), the least
-    squared distance from each arc sample to the scan points ``px, py`` (N, P) that ``hit``."""
+    """(N, C, K): for scan n and arc ``which[n, c]`` (of ``arc_x``, ``arc_y`` (A, K), reached at
+    ``times`` (K,)), the least squared distance from each arc sample to the scan points ``px,
+    py`` (N, P) that ``hit``, each moved at ``vx, vy`` (N, P) to where it is at that time."""
     n, p = px.shape
     c_count, k = which.shape[1], arc_x.shape[1]
     out = np.full((n, c_count, k), np.inf)
@@ -121,10 +154,10 @@ def _nearest_gap2(
         for j in range(p):
             if not hit[i, j]:
                 continue
-            x, y = px[i, j], py[i, j]
-            for c in range(c_count):
-                a = which[i, c]
-                for s in range(k):
+            for s in range(k):
+                x, y = px[i, j] + vx[i, j] * times[s], py[i, j] + vy[i, j] * times[s]
+                for c in range(c_count):
+                    a = which[i, c]
                     dx, dy = arc_x[a, s] - x, arc_y[a, s] - y
                     out[i, c, s] = min(out[i, c, s], dx * dx + dy * dy)
     return out
@@ -162,19 +195,38 @@ def best_admissible(
 
 
 def shielded(
-    arcs: ScanArcs, scores: np.ndarray, ranges: np.ndarray, angles: np.ndarray
+    arcs: ScanArcs,
+    scores: np.ndarray,
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    velocity: np.ndarray | None = None,
 ) -> np.ndarray:
     """Actions (N,), indices of a step: the best of ``scores`` (N, A) among the actions whose
     arc keeps :data:`SHIELD_MARGIN` from the scans ``ranges`` (N, P) at ``angles`` (P,), else
     the best among those whose arc held half as long does, else :meth:`ScanArcs.turn` (the
-    other actions are checked only where the best one is not admissible)."""
+    other actions are checked only where the best one is not admissible).
+
+    With ``velocity`` (N, P, 2) (m/s, robot frame: :class:`agent.scan_motion.ScanMotion`) the
+    arcs are checked against where the points will be, and a robot that a moving point would
+    reach while it turned in place takes, of all its actions, the one that stays clearest for
+    half the hold instead (where that is clearer than standing)."""
     best = scores.argmax(-1)
-    vetoed = np.flatnonzero(arcs.scan_clearance(ranges, angles, best) <= SHIELD_MARGIN)
+    clear = arcs.scan_clearance(ranges, angles, best, velocity=velocity)
+    vetoed = np.flatnonzero(clear <= SHIELD_MARGIN)
     if len(vetoed):
         r, s = ranges[vetoed], scores[vetoed]
-        gap2 = arcs.sample_gap2(r, angles)
-        held, brief = arcs.clearance_of(gap2), arcs.clearance_of(gap2, arcs.arc_x.shape[1] // 2)
-        fallback = best_admissible(s, brief, SHIELD_MARGIN, arcs.turn(s, r, angles))
+        v = None if velocity is None else velocity[vetoed]
+        half = arcs.arc_x.shape[1] // 2
+        gap2 = arcs.sample_gap2(r, angles, velocity=v)
+        held, brief = arcs.clearance_of(gap2), arcs.clearance_of(gap2, half)
+        turn = arcs.turn(s, r, angles)
+        if v is not None:  # a moving point would reach a robot turning in place: the
+            # action that stays clearest, where it stays clearer than standing
+            stay = arcs.stay_clearance(r, angles, v, half)
+            escape = brief.argmax(-1)
+            away = (stay <= SHIELD_MARGIN) & (brief[np.arange(len(s)), escape] > stay)
+            turn[away] = escape[away]
+        fallback = best_admissible(s, brief, SHIELD_MARGIN, turn)
         best[vetoed] = best_admissible(s, held, SHIELD_MARGIN, fallback)
     return best
 
@@ -183,14 +235,33 @@ class Shield:
     """Masks the actions whose arc comes within :data:`SHIELD_MARGIN` of the scan: the
     observation's beams, and a scan of ``beams`` samples (``Worlds.dense_scan``) where those
     leave the policy's choice less than :data:`DENSE_CHECK` clear (``beams`` 0: the observation's
-    beams alone)."""
+    beams alone).
+
+    With ``foresight`` (and ``beams``) the dense scan is taken wherever the beams see something
+    within :data:`agent.scan_motion.TRACK_RANGE`, and the arcs are checked against where its
+    points will be (:class:`agent.scan_motion.ScanMotion`, from the scan of the step before):
+    the shield then holds each world's last scan, and follows an evaluation's worlds through
+    :meth:`keep`."""
 
     def __init__(
-        self, config: EnvConfig, horizon: float, beams: int = 0, samples: int = SHIELD_SAMPLES
+        self,
+        config: EnvConfig,
+        horizon: float,
+        beams: int = 0,
+        samples: int = SHIELD_SAMPLES,
+        foresight: bool = False,
     ) -> None:
         self.arcs = ArcCheck(config, horizon, samples)
         self.beams = beams
         self.dense_angles = beam_angles(beams) if beams else None
+        self.foresight = foresight and beams > 0
+        self.motion: ScanMotion | None = None  # made for the worlds of the first call
+        self.dt = config.dt
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Go on with worlds ``rows`` alone (their last scans)."""
+        if self.motion is not None:
+            self.motion.keep(rows)
 
     def choose(self, scores: np.ndarray, obs: np.ndarray, env: Any = None) -> np.ndarray:
         """Actions (N,), indices of a step: the policy's best admissible action for each row of
@@ -199,8 +270,17 @@ class Shield:
         if env is None or self.dense_angles is None:
             return shielded(self.arcs, scores, ranges, angles)
         best = scores.argmax(-1)
-        near = np.flatnonzero(self.arcs.scan_clearance(ranges, angles, best) <= DENSE_CHECK)
-        if len(near):
-            dense = env.worlds.dense_scan(near, self.beams)
-            best[near] = shielded(self.arcs, scores[near], dense, self.dense_angles)
+        near = self.arcs.scan_clearance(ranges, angles, best) <= DENSE_CHECK
+        motion = None
+        if self.foresight:
+            if self.motion is None or len(self.motion.valid) != len(obs):
+                self.motion = ScanMotion(len(obs), self.dense_angles, self.arcs.range_max, self.dt)
+            motion = self.motion
+            near |= ranges.min(-1) < TRACK_RANGE
+            motion.forget(np.flatnonzero(~near | (env.episode_steps == 0)))
+        idx = np.flatnonzero(near)
+        if len(idx):
+            dense = env.worlds.dense_scan(idx, self.beams)
+            velocity = None if motion is None else motion.update(idx, env.robot_pose[idx], dense)
+            best[idx] = shielded(self.arcs, scores[idx], dense, self.dense_angles, velocity)
         return best

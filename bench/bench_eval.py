@@ -3,16 +3,19 @@
     .venv/bin/python bench/bench_eval.py RUN --scenarios test E2-2 E2-4 --episodes 1000
     .venv/bin/python bench/bench_eval.py --dwa --planner none      # DWA, no trained agent
 
-Every scenario is evaluated three ways with the agent of a `doe train` folder (map planner and
+Every scenario is evaluated four ways with the agent of a `doe train` folder (map planner and
 shield by default) or DWA, one repeat of ``--episodes``:
 
 - ``baseline``: the shield's arc clearance as numpy broadcasting (:class:`NumpyArcs`, the code
   before the numba kernel) and every world stepped until the last one ends;
 - ``kernel``: the numba kernel (``agent.shield._nearest_gap2``), every world stepped;
-- ``today``: the kernel, and ended worlds dropped (``agent.evaluate.run_episodes``).
+- ``dropping``: the kernel, and ended worlds dropped (``agent.evaluate.run_episodes``);
+- ``foresight``: as today, the shield's foresight on (``nav.foresight``, agent/scan_motion.py).
 
-The episodes must come out identical (it says so, or raises); it prints the wall times, their
-ratios to the baseline and the share of world-steps that were live (an episode still running).
+The first three have the foresight off; their episodes must come out identical (it says so, or
+raises). It prints the wall times, their ratios to the baseline (the foresight's to
+``dropping``: what it costs), the share of world-steps that were live (an episode still running)
+and the success rates without and with the foresight.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ class NumpyArcs:
     """``ScanArcs.sample_gap2`` as numpy broadcasting over (N, A, K, P): the baseline."""
 
     @staticmethod
-    def sample_gap2(self, ranges, angles, actions=None):
+    def sample_gap2(self, ranges, angles, actions=None, velocity=None):
+        assert velocity is None, "the baseline has no foresight"
         ranges = np.asarray(ranges, dtype=np.float64)
         hit = ranges < self.range_max * 0.999
         r = np.where(hit, ranges, 0.0)
@@ -72,6 +76,8 @@ def main() -> None:
             saved.model_dump(mode="json"), {**overrides, "nav.shield": True}, source="bench_eval"
         )
         policy = ev.agent_policy(net, config)
+    blind = resolve_config(config.model_dump(mode="json"), {"nav.foresight": False})
+    blind_policy = policy if args.dwa else ev.agent_policy(net, blind)
     kernel, share = ScanArcs.sample_gap2, ev.COMPACT_SHARE
     ev.evaluate(
         policy,
@@ -81,30 +87,33 @@ def main() -> None:
     print(f"{args.run or 'dwa'}, nav.planner {args.planner}, {args.episodes} episodes x 1 repeat")
     print(
         "| scenario | success % | live world-steps | baseline s | kernel s (ratio) | "
-        "today s (ratio) |"
+        "dropping s (ratio) | foresight s (x dropping) | success % with foresight |"
     )
-    print("|---|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for scenario in args.scenarios:
         walls, results = [], []
         for arcs, compact in ((NumpyArcs.sample_gap2, 2.0), (kernel, 2.0), (kernel, share)):
             ScanArcs.sample_gap2, ev.COMPACT_SHARE = arcs, compact
-            wall, res = timed(policy, config, scenario)
+            wall, res = timed(blind_policy, blind, scenario)
             walls.append(wall)
             results.append(res.episodes)
         ScanArcs.sample_gap2, ev.COMPACT_SHARE = kernel, share
         for other in results[1:]:
             if not other.equals(results[0]):
                 raise SystemExit(f"{scenario}: the episodes differ from the baseline's")
+        seeing, res = timed(policy, config, scenario)
         steps = results[0].steps
         live = steps.sum() / (len(steps) * steps.max())
         success = 100 * (results[0].outcome == "success").mean()
+        seen = 100 * (res.episodes.outcome == "success").mean()
         print(
             f"| {scenario} | {success:.1f} | {100 * live:.0f} % | {walls[0]:.1f} | "
             f"{walls[1]:.1f} (x{walls[0] / walls[1]:.2f}) | "
-            f"{walls[2]:.1f} (x{walls[0] / walls[2]:.2f}) |",
+            f"{walls[2]:.1f} (x{walls[0] / walls[2]:.2f}) | {seeing:.1f} "
+            f"(x{seeing / walls[2]:.2f}) | {seen:.1f} |",
             flush=True,
         )
-    print("episodes identical in all three ways")
+    print("episodes identical in the three ways without foresight")
 
 
 if __name__ == "__main__":

@@ -48,3 +48,9 @@ class NavConfig(StrictModel):
         "show an obstacle near (a real scanner's: the LDS-01 gives 360; 0: the policy's beams "
         "alone); on the robot the shield checks every sample of /scan",
     )
+    foresight: bool = Field(
+        True,
+        description="the simulator's shield checks the arcs against where the scan's points "
+        "will be, their motion tracked from the scan of the step before (agent/scan_motion.py; "
+        "needs shield_beams > 0)",
+    )

@@ -17,7 +17,10 @@ greedy action passes the simulator's shield (:func:`agent.shield.shielded`, impo
 like the map planner): of the actions whose arc, held ``nav.shield_horizon`` seconds at the
 clamped twist, keeps clear of every point of the full-resolution scan (at its own angles, turned
 by ``scan_yaw``; points at or beyond the policy's ``range_max`` count as no return), the one the
-policy ranks highest. ``Decision.shielded`` says when that replaced the greedy action.
+policy ranks highest. ``Decision.shielded`` says when that replaced the greedy action. With
+``nav.foresight`` (the default) the arcs are checked against where the scan's points will be,
+their motion tracked from the scan of the decision before at its odometry pose
+(:class:`agent.scan_motion.ScanMotion`), as in the simulator.
 """
 
 from __future__ import annotations
@@ -134,6 +137,7 @@ class Decider:
                 )
         self._scan: tuple[Scan, float] | None = None
         self._pose: tuple[Pose, float] | None = None
+        self._motion: Any = None  # agent.scan_motion.ScanMotion of the shield's foresight
 
     def set_goal(self, goal: tuple[float, float] | None) -> None:
         """The goal ``(x, y)`` in the odometry frame, or None (stop)."""
@@ -173,6 +177,8 @@ class Decider:
         """The command for the control period that starts at ``now``."""
         reason = self._stop_reason(now)
         if reason is not None:
+            if self._motion is not None:  # the next scan has no previous one to compare with
+                self._motion.forget(np.array([0]))
             return Decision(STOP, 0.0, 0.0, reason)
         waypoint = self.plan() if self.planner == "map" else None
         obs = self.observation(waypoint)
@@ -181,7 +187,9 @@ class Decider:
         if self.shield:
             from agent.shield import shielded
 
-            action = int(shielded(self.shield_arcs, q[None], *self.shield_scan())[0])
+            ranges, angles = self.shield_scan()
+            velocity = self.scan_motion(ranges, angles) if self.nav_config.foresight else None
+            action = int(shielded(self.shield_arcs, q[None], ranges, angles, velocity)[0])
         return Decision(
             action, *self.twist(action), "policy", obs, waypoint, shielded=action != greedy
         )
@@ -193,6 +201,17 @@ class Decider:
         scan = self._scan[0]
         angles = sample_angles(scan.angle_min, scan.angle_increment, len(scan.ranges))
         return sample_ranges(scan)[None], angles + self.scan_yaw
+
+    def scan_motion(self, ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """Velocities (1, n, 2) (m/s, robot frame) of the points of the shield's scan, from the
+        scan of the decision before at its odometry pose (``nav.foresight``:
+        :class:`agent.scan_motion.ScanMotion`, one control period apart)."""
+        from agent.scan_motion import ScanMotion
+
+        assert self._pose is not None
+        if self._motion is None or not np.array_equal(self._motion.angles, angles):
+            self._motion = ScanMotion(1, angles, self.meta.range_max, self.meta.control_period)
+        return self._motion.update(np.array([0]), np.array([self._pose[0]]), ranges)
 
     def plan(self) -> tuple[float, float]:
         """Add the latest scan to the map at the latest pose, replan if need be; the waypoint."""

@@ -136,11 +136,11 @@ def test_dropping_ended_worlds_changes_no_result_bit_for_bit(planner, monkeypatc
     from agent.shield import Shield
     from nav import NavConfig, navigated
 
-    config = resolve_config({}, {"eval.lidar_noise": 0.01, "env.max_steps": 100})
+    config = resolve_config({}, {"eval.lidar_noise": 0.01, "env.max_steps": 150})
     env_config = eval_env_config(config)
     torch.manual_seed(3)  # an untrained net: successes, collisions and timeouts of many lengths
     net = QNetwork(env_config.lidar.n_beams + 3, len(env_config.action_table()))
-    local = ev.greedy_policy(net, Shield(env_config, 1.0, beams=90))
+    local = ev.greedy_policy(net, Shield(env_config, 1.0, beams=90, foresight=True))
 
     def run(share):
         kept = counted_keeps(monkeypatch)
@@ -152,7 +152,7 @@ def test_dropping_ended_worlds_changes_no_result_bit_for_bit(planner, monkeypatc
     compacted, kept = run(ev.COMPACT_SHARE)
     stepped_to_the_end, never = run(2.0)
     assert len(kept) >= 2 and not never  # the worlds were dropped in steps, or not at all
-    assert np.bincount(compacted["outcome"], minlength=3).min() >= 5
+    assert np.bincount(compacted["outcome"], minlength=3).min() >= 3
     for key, value in stepped_to_the_end.items():
         np.testing.assert_array_equal(compacted[key], value, err_msg=key)
 

@@ -18,6 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from agent.config import TrainConfig
 from agent.network import QNetwork
 from agent.policy import save_policy
+from agent.scan_motion import ScanMotion
 from agent.shield import SHIELD_MARGIN
 from navdoe.errors import InputError
 from robot import bags
@@ -450,11 +451,12 @@ def test_replay_refuses_a_bad_planner_with_one_message(root, tmp_path):
 
 def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
     """The hokuyo bag (robot fixed at the origin, goal (1, 0)), `--shield` on a policy trained
-    without it (``nav.shield_horizon`` 2 s): where the shield overrides the goal seeker, by brute
+    without it (``nav.shield_horizon`` 2 s, no foresight): where the shield overrides the goal
+    seeker, by brute
     force the seeker's arc comes within the radius + SHIELD_MARGIN of a return and the chosen
     one's does not (or, where every arc does, the chosen one held half as long does not; where
     those all do too, it turns in place)."""
-    nav = {"shield": False, "shield_horizon": 2.0}
+    nav = {"shield": False, "shield_horizon": 2.0, "foresight": False}  # the scan as it is
     guarded = TrainConfig.model_validate({"env": {"linear_speeds": [0.15]}, "nav": nav})
     save_policy(root / "guarded", goal_seeker_state(), guarded)
     bag, out = BAGS / "hokuyo_demo.bag", tmp_path / "shielded.csv"
@@ -493,3 +495,20 @@ def test_replay_with_the_shield_writes_its_overrides(root, tmp_path):
             assert brief[rows.action[i]]
         else:  # no arc clear: one of the turns in place after the 5 actions
             assert rows.action[i] >= len(TURNS) and (rows.v[i], abs(rows.w[i])) == (0.0, 1.5)
+
+    # with foresight the shield decides otherwise only where the scan's points moved: the
+    # tracker run over the bag's scans by hand (the robot stands at the origin) sees motion
+    seeing = TrainConfig.model_validate({"env": {"linear_speeds": [0.15]},
+                                         "nav": {**nav, "foresight": True}})
+    save_policy(root / "seeing", goal_seeker_state(), seeing)
+    foresight = replay(bag, root / "seeing", tmp_path / "seeing.csv", goal=(1.0, 0.0),
+                       shield=True).rows
+    motion, moved = None, []
+    for _, scan in scans[: len(rows)]:
+        r = np.asarray(scan.ranges, dtype=np.float64)
+        r = np.where(np.isfinite(r) & (r >= scan.range_min) & (r <= scan.range_max), r, np.inf)
+        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+        motion = motion or ScanMotion(1, a, 3.5, guarded.env.dt)
+        moved.append(motion.update(np.array([0]), np.zeros((1, 3)), r[None]).any())
+    differ = foresight.action.to_numpy() != rows.action.to_numpy()
+    assert differ.any() and np.asarray(moved)[differ].all()

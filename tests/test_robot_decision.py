@@ -377,3 +377,26 @@ def test_the_robot_shield_agrees_with_the_simulators_on_the_same_scan(scan_yaw):
         assert decision.action == sim.choose(SCORES[None], obs)[0]
         sizes.append(robot.sum())
     assert min(sizes) < 10 and max(sizes) == 10  # some scans veto actions, some none
+
+
+def test_with_foresight_the_robots_shield_sees_a_disc_coming():
+    from sim import lidar
+
+    def disc(x: float) -> np.ndarray:  # a 0.12 m disc x m straight ahead, nothing else
+        return lidar.scan(np.zeros((1, 2)), np.zeros(1), 360, None, np.array([[[x, 0.0]]]),
+                          np.array([0.12]), 3.5)[0].astype(np.float64)
+
+    decisions = {}
+    for foresight in (False, True):
+        nav = {"shield": True, "shield_horizon": 1.0, "foresight": foresight}
+        d = Decider(preferring(SCORES), env_metadata(training={"nav": nav}), (2.0, 0.0))
+        for t, x in ((0.0, 0.565), (0.5, 0.515)):  # 0.1 m/s at the robot, which stands
+            d.on_scan(Scan(disc(x), 0.0, 2 * math.pi / 360, 0.12, 3.5), t)
+            d.on_odometry((0.0, 0.0, 0.0), t)
+            decisions[foresight, t] = d.decide(t)
+    # the first scan has none before it: both take the fast straight arc, 0.12 m clear
+    assert decisions[False, 0.0].action == decisions[True, 0.0].action == FAST_AHEAD
+    # then it keeps 0.515 - 0.22 - 0.225 = 0.07 m from the disc where it is, but not from where
+    # the disc will be in 1 s: only the shield with foresight vetoes it
+    assert decisions[False, 0.5].action == FAST_AHEAD
+    assert decisions[True, 0.5].action != FAST_AHEAD and decisions[True, 0.5].shielded

@@ -1,0 +1,175 @@
+"""Foresight: scan points' motion from two scans (static scenes, a disc by hand) and the shield
+checking its arcs against where the points will be."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agent.scan_motion import ScanMotion
+from agent.shield import SHIELD_MARGIN, ArcCheck, Shield, shielded
+from sim import BatchedNavEnv, lidar
+from sim.config import EnvConfig
+from sim.lidar import beam_angles
+from sim.scenario import parse_scenario
+
+CONFIG = EnvConfig()
+DENSE = beam_angles(360)
+RANGE_MAX = CONFIG.lidar.range_max
+
+
+def static_motion(scenario, worlds: int, steps: int) -> tuple[np.ndarray, int]:
+    """Random drives (turns in place too) in a static scenario with the LDS-01's range noise:
+    the fastest point velocity (m/s) of every world-step with a previous scan, and the points
+    tracked."""
+    config = CONFIG.model_copy(
+        update={"lidar": CONFIG.lidar.model_copy(update={"noise_std": 0.01})}
+    )
+    env = BatchedNavEnv(scenario, num_envs=worlds, config=config, seed=4)
+    env.reset()
+    motion = ScanMotion(worlds, DENSE, RANGE_MAX, CONFIG.dt)
+    rng = np.random.default_rng(0)
+    rows, fastest, tracked = np.arange(worlds), [], 0
+    for _ in range(steps):
+        scan = env.worlds.dense_scan(rows, 360)
+        had = motion.valid.copy()
+        velocity = motion.update(rows, env.robot_pose, scan)
+        fastest.append(np.hypot(velocity[..., 0], velocity[..., 1]).max(-1)[had])
+        tracked += (scan < 0.8).sum()
+        _, _, terminated, truncated, _ = env.step(rng.integers(0, len(CONFIG.step_table()), worlds))
+        motion.forget(np.flatnonzero(terminated | truncated))  # a new episode: a new place
+    return np.concatenate(fastest), tracked
+
+
+def test_nothing_moves_in_a_walled_room_while_the_robot_drives_and_turns():
+    room = parse_scenario({"arena": {"width": 1.6, "height": 1.2}, "start": [0.8, 0.6],
+                           "goal": [1.3, 0.6], "static": []})
+    fastest, tracked = static_motion(room, 64, 12)
+    assert len(fastest) > 500 and tracked > 10_000  # near walls: points were tracked
+    assert not fastest.any()
+
+
+def test_static_mazes_show_motion_rarely_and_slowly():
+    # corners and short faces (a door's jamb) change as the robot moves past them: measured
+    # 0.3-0.5 % of world-steps with a segment moving, at most 0.08 m/s
+    for name in ("E2-2", "E1-3"):
+        fastest, _ = static_motion(name, 128, 16)
+        assert len(fastest) > 1000
+        assert (fastest > 0).mean() < 0.01 and fastest.max() < 0.15, name
+
+
+def disc_scan(robot: tuple[float, float, float], disc: tuple[float, float]) -> np.ndarray:
+    """(1, 360) ranges from ``robot`` (x, y, heading) of a 0.12 m disc at ``disc``, no walls."""
+    return lidar.scan(
+        np.array([robot[:2]]), np.array([robot[2]]), 360, None,
+        np.array([[disc]]), np.array([0.12]), RANGE_MAX,
+    ).astype(np.float64)  # fmt: skip
+
+
+def test_a_disc_coming_at_the_robot_is_seen_at_its_speed_in_the_robots_frame():
+    # the disc moves 0.04 m per 0.5 s straight at the robot (0.08 m/s, world frame -x) while the
+    # robot turns in place by 0.75 rad: in the robot's new frame the velocity is the world's
+    # (-0.08, 0) rotated by -0.75 rad
+    motion = ScanMotion(1, DENSE, RANGE_MAX, CONFIG.dt)
+    first = disc_scan((1.0, 1.0, 0.0), (1.6, 1.0))
+    assert not motion.update(np.array([0]), np.array([[1.0, 1.0, 0.0]]), first).any()
+    second = disc_scan((1.0, 1.0, 0.75), (1.56, 1.0))
+    velocity = motion.update(np.array([0]), np.array([[1.0, 1.0, 0.75]]), second)[0]
+    seen = second[0] < RANGE_MAX
+    assert seen.sum() >= 20
+    assert (velocity[seen] == velocity[seen][0]).all()  # one object, one velocity
+    expected = np.array([-np.cos(0.75), np.sin(0.75)])  # the direction
+    speed = np.hypot(*velocity[seen][0])
+    assert velocity[seen][0] @ expected / speed > np.cos(np.radians(3))
+    # nearest points see the motion along the surface normals: a point of the visible arc at
+    # angle phi off the line of sight moves by 0.04 cos(phi); the median lies a little short
+    assert 0.8 * 0.08 < speed <= 0.08
+    assert not velocity[~seen].any()
+
+
+def test_a_new_episode_or_a_gap_in_the_scans_gives_no_velocity():
+    motion = ScanMotion(2, DENSE, RANGE_MAX, CONFIG.dt)
+    pose = np.array([[1.0, 1.0, 0.0]] * 2)
+    motion.update(np.arange(2), pose, np.vstack([disc_scan((1, 1, 0), (1.6, 1.0))] * 2))
+    motion.forget(np.array([1]))
+    velocity = motion.update(np.arange(2), pose, np.vstack([disc_scan((1, 1, 0), (1.56, 1.0))] * 2))
+    assert velocity[0].any() and not velocity[1].any()
+    motion.keep(np.array([1]))  # world 1 alone goes on, with its own memory
+    assert motion.valid.tolist() == [True] and motion.prev_x.shape == (1, 360)
+
+
+def test_an_arc_is_checked_against_where_a_moving_point_will_be_by_hand():
+    arcs = ArcCheck(CONFIG, horizon=1.0, samples=4)
+    slow = np.array([2])  # (0.11, 0): samples 0.0275, 0.055, 0.0825, 0.11 m ahead
+    assert CONFIG.action_table()[2] == (0.11, 0.0)
+    ranges = np.full((1, 360), RANGE_MAX)
+    ranges[0, 0] = 0.5  # one point straight ahead
+    still = arcs.scan_clearance(ranges, DENSE, slow)
+    coming = arcs.scan_clearance(ranges, DENSE, slow, velocity=np.zeros((1, 360, 2)) + [-0.1, 0])
+    radius = CONFIG.robot.radius
+    assert still[0] == pytest.approx(0.5 - 0.11 - radius)
+    assert coming[0] == pytest.approx(0.5 - 0.1 - 0.11 - radius)  # 0.1 m closer after 1 s
+    zero = arcs.scan_clearance(ranges, DENSE, velocity=np.zeros((1, 360, 2)))
+    np.testing.assert_array_equal(zero, arcs.scan_clearance(ranges, DENSE))
+    # standing still for half the hold (2 of 4 samples: 0.5 s) against the same point
+    assert arcs.stay_clearance(ranges, DENSE, np.zeros((1, 360, 2)) + [-0.1, 0], 2)[0] == (
+        pytest.approx(0.5 - 0.05 - radius)
+    )
+
+
+def boxed_in_with_a_point_coming(speed: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges (1, 360) of a wall 3 cm ahead of the robot's disc (every arc blocked) and a point
+    0.2 m to its left, and velocities moving that point at ``speed`` toward the robot."""
+    ranges = np.full((1, 360), RANGE_MAX)
+    ahead = np.abs(DENSE) < np.radians(75)
+    ranges[0, ahead] = (CONFIG.robot.radius + 0.03) / np.cos(DENSE[ahead])
+    left = int(np.argmin(np.abs(DENSE - np.pi / 2)))
+    ranges[0, left] = 0.2
+    velocity = np.zeros((1, 360, 2))
+    velocity[0, left] = [0.0, -speed]
+    return ranges, velocity
+
+
+def test_boxed_in_with_something_coming_the_shield_leaves_rather_than_turning():
+    arcs = ArcCheck(CONFIG, horizon=1.0, samples=4)
+    scores = np.zeros((1, len(CONFIG.action_table())))
+    scores[0, 7] = 1.0  # the policy wants straight ahead, into the wall
+    ranges, coming = boxed_in_with_a_point_coming(0.25)
+    assert (arcs.scan_clearance(ranges, DENSE, points=2) <= SHIELD_MARGIN).all()  # boxed in
+    turn = arcs.turn(scores, ranges, DENSE)[0]
+    assert shielded(arcs, scores, ranges, DENSE)[0] == turn  # blind to motion: it turns
+    # the point reaches a robot that stays: 0.2 - 0.25 x 0.5 - radius < the margin
+    stay = arcs.stay_clearance(ranges, DENSE, coming, 2)[0]
+    assert stay == pytest.approx(0.2 - 0.125 - CONFIG.robot.radius)
+    brief = arcs.scan_clearance(ranges, DENSE, points=2, velocity=coming)[0]
+    assert brief.max() > stay
+    assert shielded(arcs, scores, ranges, DENSE, coming)[0] == brief.argmax() != turn
+    # a slow point that does not reach it within the half hold: it turns, as before
+    ranges, slow = boxed_in_with_a_point_coming(0.02)
+    assert shielded(arcs, scores, ranges, DENSE, slow)[0] == turn
+
+
+def test_the_simulators_shield_sees_a_disc_coming_only_with_foresight():
+    # a disc rolling at 0.1 m/s straight at a robot that turns in place: after 1 s its centre is
+    # 0.52 m ahead, and the fast straight arc (0.22 m in 1 s) keeps 0.52 - 0.22 - 0.225 = 0.075 m
+    # from where the disc is, but 0.1 m less from where it will be: -0.025 m
+    scenario = parse_scenario({
+        "arena": {"width": 4.0, "height": 2.0}, "start": [1.0, 1.0], "start_heading": 0.0,
+        "goal": [3.5, 1.0], "static": [],
+        "moving": [{"type": "patrol", "radius": 0.12, "speed": [0.1, 0.1],
+                    "waypoints": [[1.62, 1.0], [0.3, 1.0]], "phase": [0.0, 0.0]}],
+    })  # fmt: skip
+    env = BatchedNavEnv(scenario, 1, CONFIG.model_copy(update={"random_start": False}))
+    obs, _ = env.reset(seed=0)
+    q = np.zeros((1, len(CONFIG.action_table())))
+    q[0, 7] = 1.0  # (0.22, 0)
+    blind = Shield(CONFIG, 1.0, beams=360, foresight=False)
+    seeing = Shield(CONFIG, 1.0, beams=360, foresight=True)
+    turns = len(CONFIG.action_table()) + np.array([0, 1])  # right, then back left
+    for turn in turns:
+        seeing.choose(q, obs, env)  # the shield sees every scan
+        obs, *_ = env.step(turn[None])
+    assert env.obstacle_positions[0, 0, 0] == pytest.approx(1.52)
+    np.testing.assert_allclose(env.robot_pose[0], [1.0, 1.0, 0.0], atol=1e-12)
+    assert blind.choose(q, obs, env)[0] == 7
+    assert seeing.choose(q, obs, env)[0] != 7
