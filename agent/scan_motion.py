@@ -36,6 +36,9 @@ class ScanMotion:
         self.prev_x = np.full((num_worlds, p), np.nan)
         self.prev_y = np.full((num_worlds, p), np.nan)
         self.valid = np.zeros(num_worlds, dtype=bool)
+        # whether the last sample neighbours the first (a full turn), so segments may wrap
+        step = np.median(np.diff(self.angles)) if p > 1 else 2 * np.pi
+        self.closed = bool(abs(np.mod(self.angles[0] - self.angles[-1], 2 * np.pi) - step) < 1e-6)
 
     def forget(self, rows: np.ndarray) -> None:
         """Worlds ``rows`` have no previous scan (a new episode, or no scan taken this step)."""
@@ -56,8 +59,8 @@ class ScanMotion:
         velocity = np.zeros((*r.shape, 2))
         _track(
             r, self.angles, self.range_max * 0.999, np.ascontiguousarray(pose, np.float64),
-            self.prev_x[rows], self.prev_y[rows], self.valid[rows], 1.0 / self.dt, x, y,
-            velocity,
+            self.prev_x[rows], self.prev_y[rows], self.valid[rows], 1.0 / self.dt, self.closed,
+            x, y, velocity,
         )  # fmt: skip
         self.prev_x[rows], self.prev_y[rows], self.valid[rows] = x, y, True
         return velocity
@@ -78,6 +81,7 @@ def _track(
     qy: np.ndarray,
     valid: np.ndarray,
     rate: float,
+    closed: bool,
     x: np.ndarray,
     y: np.ndarray,
     out: np.ndarray,
@@ -85,7 +89,8 @@ def _track(
     """For scans ``r`` (k, P) at ``angles`` from ``pose`` (k, 3): their points in the odometry
     frame into ``x``, ``y`` (NaN where no return, a range of ``hit_below`` or more), and where
     ``valid``, each point's velocity (its segment's median displacement from the previous points
-    ``qx``, ``qy`` times ``rate``, rotated into the robot frame) into ``out`` (k, P, 2).
+    ``qx``, ``qy`` times ``rate``, rotated into the robot frame) into ``out`` (k, P, 2). Where
+    the scans are ``closed`` (a full turn) a segment may run on from the last sample to the first.
 
     A point's match is the nearest previous point within :data:`MAX_SHIFT` (found through a
     grid of ``MAX_SHIFT`` cells around the robot); a point without one is not counted."""
@@ -95,6 +100,7 @@ def _track(
     cos_a, sin_a = np.cos(angles), np.sin(angles)
     head = np.empty(cells + 1, dtype=np.int64)  # previous points sorted by cell (counting sort)
     order = np.empty(p, dtype=np.int64)
+    fill = np.empty(cells, dtype=np.int64)
     cell_of = np.empty(p, dtype=np.int64)
     dx, dy = np.empty(p), np.empty(p)
     matched = np.zeros(p, dtype=np.bool_)
@@ -120,7 +126,7 @@ def _track(
                 head[ci + 1] += 1
         for ci in range(cells):
             head[ci + 1] += head[ci]
-        fill = head[:-1].copy()
+        fill[:] = head[:-1]
         for j in range(p):
             if cell_of[j] >= 0:
                 order[fill[cell_of[j]]] = j
@@ -154,7 +160,7 @@ def _track(
                         best, dx[j], dy[j], matched[j] = d, fx, fy, True
         # segments: runs of returns without a range step, walked from a break so none wraps
         start = 0
-        for j in range(p):
+        for j in range(p if closed else 0):
             if not r[g, j] < hit_below or abs(r[g, j] - r[g, (j - 1) % p]) > SEGMENT_JUMP:
                 start = j
                 break
@@ -165,9 +171,8 @@ def _track(
                 length > 0 and abs(r[g, j] - r[g, (j - 1) % p]) > SEGMENT_JUMP
             )
             if ends and length:
-                mx = my = 0.0
-                if n >= MIN_POINTS and np.hypot(bx[:n].mean(), by[:n].mean()) >= MIN_SHIFT / 2:
-                    mx, my = np.median(bx[:n]), np.median(by[:n])  # (a static one skips this)
+                mx = np.median(bx[:n]) if n >= MIN_POINTS else 0.0
+                my = np.median(by[:n]) if n >= MIN_POINTS else 0.0
                 shift = np.hypot(mx, my)
                 if MIN_SHIFT <= shift <= MAX_SHIFT:  # into the robot frame, per second
                     vx, vy = (c * mx + s * my) * rate, (c * my - s * mx) * rate

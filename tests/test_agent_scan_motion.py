@@ -173,3 +173,21 @@ def test_the_simulators_shield_sees_a_disc_coming_only_with_foresight():
     np.testing.assert_allclose(env.robot_pose[0], [1.0, 1.0, 0.0], atol=1e-12)
     assert blind.choose(q, obs, env)[0] == 7
     assert seeing.choose(q, obs, env)[0] != 7
+
+
+def test_a_scanner_short_of_a_full_turn_does_not_join_its_two_ends():
+    # 270 degrees (a hokuyo's field of view): samples 0-99 close in by 3 cm, samples 171-270,
+    # at the other end and 3 cm farther, stand still; joined across the blind sector they would
+    # be one segment whose median does not move
+    angles = np.radians(np.linspace(-135, 135, 271))
+    motion = ScanMotion(1, angles, RANGE_MAX, CONFIG.dt)
+    assert not motion.closed and ScanMotion(1, DENSE, RANGE_MAX, CONFIG.dt).closed
+    before = np.full(271, 0.40)
+    before[100:171] = 1.0
+    after = before.copy()
+    after[:100] = 0.37
+    origin = np.zeros((1, 3))
+    motion.update(np.array([0]), origin, before[None])
+    velocity = motion.update(np.array([0]), origin, after[None])[0]
+    radial = (velocity[:100] * np.stack([np.cos(angles[:100]), np.sin(angles[:100])], 1)).sum(1)
+    assert np.all(radial < -0.03) and not velocity[100:].any()  # about 0.06 m/s inward
