@@ -4,7 +4,7 @@ Polyak/hard target updates and the epsilon-greedy schedule."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import torch
@@ -73,25 +73,23 @@ class Adam:
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
 
     @torch.no_grad()
-    def step(self) -> None:
-        """Apply one update from the parameters' ``.grad``."""
+    def step(self, grads: Sequence[torch.Tensor]) -> None:
+        """Apply one update from ``grads``, one per parameter."""
         b1, b2 = self.betas
         self.step_count += 1
         step_size = self.lr / (1 - b1**self.step_count)
         bias2_sqrt = (1 - b2**self.step_count) ** 0.5
-        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq):
-            g = p.grad
-            assert g is not None  # every parameter enters the loss
+        for p, g, m, v in zip(self.params, grads, self.exp_avg, self.exp_avg_sq, strict=True):
             m.mul_(b1).add_(g * (1 - b1))
-            v.mul_(b2).add_(g * g * (1 - b2))
-            p.sub_(m / (v.sqrt() / bias2_sqrt + self.eps) * step_size)
+            v.mul_(b2).add_(torch.mul(g, g).mul_(1 - b2))
+            p.sub_(m.div(v.sqrt().div_(bias2_sqrt).add_(self.eps)).mul_(step_size))
 
 
 class PackedDQN:
     """Online and target networks plus Adam for ``len(seeds)`` agents sharing one ``DQNConfig``.
 
-    Losses of the agents are summed before ``backward``, so each agent's gradient is exactly its
-    own loss's gradient; clipping uses each agent's own gradient norm.
+    Each agent's gradient is its own loss's gradient (``grad``, one row per agent); clipping uses
+    each agent's own gradient norm.
     """
 
     def __init__(self, obs_dim: int, n_actions: int, cfg: DQNConfig, seeds: Sequence[int]) -> None:
@@ -100,8 +98,8 @@ class PackedDQN:
         self.online = PackedQNetwork(obs_dim, n_actions, cfg.hidden, seeds)
         self.target = PackedQNetwork(obs_dim, n_actions, cfg.hidden, seeds)
         self.target.load_state_dict(self.online.state_dict())
-        self.target.requires_grad_(False)
-        self.optimizer = Adam(list(self.online.parameters()), lr=cfg.lr)
+        self.grad = torch.zeros_like(self.online.flat)
+        self.optimizer = Adam([self.online.flat], lr=cfg.lr)
         self.updates = 0
 
     @property
@@ -113,42 +111,42 @@ class PackedDQN:
         """Greedy actions ``(A, N)`` for observations ``(A, N, D)``."""
         return self.online(torch.from_numpy(obs)).argmax(dim=-1).numpy()
 
+    @torch.no_grad()
     def update(self, batch: dict[str, np.ndarray]) -> np.ndarray:
         """One gradient step per agent on its batch (arrays ``(A, B, ...)``); losses ``(A,)``."""
         cfg = self.cfg
         obs = torch.from_numpy(batch["obs"])
         next_obs = torch.from_numpy(batch["next_obs"])
-        action = torch.from_numpy(batch["action"]).long()
-        with torch.no_grad():
-            next_q_target = self.target(next_obs)
-            next_q_online = self.online(next_obs) if cfg.double else next_q_target
-            target = td_target(
-                torch.from_numpy(batch["reward"]),
-                torch.from_numpy(batch["done"]),
-                cfg.gamma,
-                next_q_online,
-                next_q_target,
-                cfg.double,
-            )
-        q = self.online(obs).gather(-1, action.unsqueeze(-1)).squeeze(-1)
+        taken = torch.from_numpy(batch["action"]).long().unsqueeze(-1)
+        next_q_target = self.target(next_obs)
+        next_q_online = self.online(next_obs) if cfg.double else next_q_target
+        target = td_target(
+            torch.from_numpy(batch["reward"]),
+            torch.from_numpy(batch["done"]),
+            cfg.gamma,
+            next_q_online,
+            next_q_target,
+            cfg.double,
+        )
+        activations = self.online.activations(obs)
+        q = activations[-1].gather(-1, taken).squeeze(-1)
         losses = F.smooth_l1_loss(q, target, reduction="none").mean(dim=1)
-        self.online.zero_grad(set_to_none=False)
-        losses.sum().backward()
+        # d losses.sum() / d q: the Huber loss's derivative (beta 1), over the batch's mean
+        grad_taken = (q - target).clamp(-1.0, 1.0) * (torch.ones(()) / q.shape[1])
+        grad_q = torch.zeros_like(activations[-1]).scatter_(-1, taken, grad_taken[..., None])
+        self.online.backward(activations, grad_q, out=self.grad)
         self._clip_gradients()
-        self.optimizer.step()
+        self.optimizer.step([self.grad])
         self.updates += 1
         if self.updates % cfg.target_every == 0:
             self._update_target()
-        return losses.detach().numpy()
+        return losses.numpy()
 
     @torch.no_grad()
     def _clip_gradients(self) -> None:
-        # every parameter enters the loss: backward() gave each a gradient
-        grads = cast(list[torch.Tensor], [p.grad for p in self.online.parameters()])
-        sq = cast(torch.Tensor, sum(g.square().sum(dim=tuple(range(1, g.dim()))) for g in grads))
-        coef = (self.cfg.max_grad_norm / (sq.sqrt() + 1e-6)).clamp(max=1.0)
-        for g in grads:
-            g.mul_(coef.view(-1, *([1] * (g.dim() - 1))))
+        norm = self.grad.square().sum(dim=1).sqrt()
+        coef = (self.cfg.max_grad_norm / (norm + 1e-6)).clamp(max=1.0)
+        self.grad.mul_(coef[:, None])
 
     @torch.no_grad()
     def _update_target(self) -> None:

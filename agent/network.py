@@ -3,6 +3,8 @@
 The packed network stores layer k of every agent as one ``(A, in, out)`` weight and one
 ``(A, 1, out)`` bias and runs all agents with ``torch.baddbmm``. Agent ``i``'s numbers never mix
 with another agent's, so an agent trained alone (A = 1) and inside any pack gets the same bits.
+Its gradient is taken by hand (:meth:`PackedQNetwork.backward`), with the operations autograd
+would run, so with its bits, but without autograd's full-size gradient per weight view.
 """
 
 from __future__ import annotations
@@ -56,7 +58,8 @@ class PackedQNetwork(nn.Module):
     All parameters live in one ``(A, P)`` tensor ``flat`` (row ``i``: agent ``i``); layer ``k``'s
     weight ``(A, in, out)`` and bias ``(A, 1, out)`` are views of it, so gradient clipping, Adam
     and target updates are a few whole-tensor operations. ``forward`` maps observations
-    ``(A, B, obs_dim)`` to Q-values ``(A, B, n_actions)``. Agent ``i`` is initialised from
+    ``(A, B, obs_dim)`` to Q-values ``(A, B, n_actions)``; ``flat`` takes no part in autograd:
+    :meth:`activations` and :meth:`backward` give the gradient. Agent ``i`` is initialised from
     ``torch.Generator().manual_seed(seeds[i])`` as ``nn.Linear`` initialises (uniform in
     +-1/sqrt(fan_in)), so its start depends on its seed alone.
     """
@@ -77,7 +80,8 @@ class PackedQNetwork(nn.Module):
                 b = (torch.rand(n_out, generator=g) * 2 - 1) * bound
                 parts += [w.T.reshape(-1), b]
             rows.append(torch.cat(parts))
-        self.flat = nn.Parameter(torch.stack(rows))
+        self.flat = nn.Parameter(torch.stack(rows), requires_grad=False)
+        self._layers = self.layers()  # views: every change to flat is in place
 
     @property
     def num_agents(self) -> int:
@@ -97,13 +101,30 @@ class PackedQNetwork(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values ``(A, B, n_actions)`` of observations ``(A, B, obs_dim)``."""
-        x = obs
-        layers = self.layers()
-        for k, (w, b) in enumerate(layers):
-            x = torch.baddbmm(b, x, w)
-            if k < len(layers) - 1:
-                x = torch.relu(x)
-        return x
+        return self.activations(obs)[-1]
+
+    def activations(self, obs: torch.Tensor) -> list[torch.Tensor]:
+        """Every layer's input, then the Q-values: ``[obs, h_1, ..., Q]`` (what backward needs)."""
+        out = [obs]
+        for k, (w, b) in enumerate(self._layers):
+            x = torch.baddbmm(b, out[-1], w)
+            if k < len(self._layers) - 1:
+                x.relu_()
+            out.append(x)
+        return out
+
+    def backward(
+        self, activations: Sequence[torch.Tensor], grad_q: torch.Tensor, out: torch.Tensor
+    ) -> None:
+        """Write into ``out`` ``(A, P)`` the gradient of ``sum(grad_q * Q)`` with respect to
+        ``flat``, for ``activations`` of this network and ``grad_q`` shaped like ``Q``."""
+        g, grads = grad_q, self.layers(out)
+        for k in range(len(self._layers) - 1, -1, -1):
+            (w, _), (grad_w, grad_b), x = self._layers[k], grads[k], activations[k]
+            grad_w.copy_(torch.bmm(x.transpose(1, 2), g))
+            grad_b.copy_(g.sum(dim=1, keepdim=True))
+            if k > 0:  # through the layer and the ReLU whose output x is
+                g = torch.ops.aten.threshold_backward(torch.bmm(g, w.transpose(1, 2)), x, 0)
 
     def agent_state_dict(self, i: int) -> dict[str, torch.Tensor]:
         """Agent ``i`` as a :class:`QNetwork` state dict (``net.0.weight``, ``net.0.bias``, ...)."""

@@ -6,7 +6,9 @@
 
 Prints:
 1. agent updates per second (batch 256, MLP 64-64) for one agent and packs of 8 and 32, with the
-   speed-up per agent over one agent alone;
+   speed-up per agent over one agent alone; beside it the baseline, the same update with its
+   gradient from torch autograd (``AutogradDQN``, how updates ran before), which must give the
+   same bits: the speed-up of the gradient by hand;
 2. env steps per second of training collection (action selection, env step, replay; no updates);
 3. one training at the budget (reward weights of the issue's best prototype setting), its wall
    time and steps/s, and one 3 x 1000 evaluation on `test`, its wall time and success rate;
@@ -30,10 +32,11 @@ from typing import Any
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 import sim
 from agent.config import DQNConfig, TrainConfig, parse_set_options, resolve_config
-from agent.dqn import PackedDQN
+from agent.dqn import PackedDQN, td_target
 from agent.envs import batched_env
 from agent.evaluate import evaluate, greedy_policy
 from agent.network import QNetwork
@@ -78,12 +81,50 @@ class PerAgentEnvs:
         self._env(worlds).set_state(state)
 
 
-def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, float]:
-    """Seconds per update (sampling included) of packs of 1, 8 and 32 agents."""
+class AutogradDQN(PackedDQN):
+    """The baseline update: the loss's gradient from torch autograd (``backward`` through views
+    of ``flat``), as ``PackedDQN.update`` computed it before its gradient was taken by hand."""
+
+    def update(self, batch: dict[str, np.ndarray]) -> np.ndarray:
+        cfg, flat = self.cfg, self.online.flat
+        obs, next_obs = torch.from_numpy(batch["obs"]), torch.from_numpy(batch["next_obs"])
+        taken = torch.from_numpy(batch["action"]).long().unsqueeze(-1)
+        with torch.no_grad():
+            target = td_target(
+                torch.from_numpy(batch["reward"]),
+                torch.from_numpy(batch["done"]),
+                cfg.gamma,
+                self.online(next_obs),
+                self.target(next_obs),
+            )
+        flat.requires_grad_(True)
+        x, layers = obs, self.online.layers()  # views made now: they carry gradients
+        for k, (w, b) in enumerate(layers):
+            x = torch.baddbmm(b, x, w)
+            x = torch.relu(x) if k < len(layers) - 1 else x
+        q = x.gather(-1, taken).squeeze(-1)
+        losses = F.smooth_l1_loss(q, target, reduction="none").mean(dim=1)
+        flat.grad = None
+        losses.sum().backward()
+        flat.requires_grad_(False)
+        assert flat.grad is not None  # every parameter enters the loss
+        self.grad.copy_(flat.grad)
+        self._clip_gradients()
+        self.optimizer.step([self.grad])
+        self.updates += 1
+        if self.updates % cfg.target_every == 0:
+            self._update_target()
+        return losses.detach().numpy()
+
+
+def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, tuple[float, float]]:
+    """Seconds per update (sampling included) of packs of 1, 8 and 32 agents: by hand and the
+    autograd baseline, timed in turns; checks that both reach the same weights."""
+    if not cfg.double:
+        raise SystemExit("the update benchmark's autograd baseline is Double DQN's")
     out = {}
     g = np.random.default_rng(0)
     for agents in (1, 8, 32):
-        learner = PackedDQN(obs_dim, n_actions, cfg, list(range(agents)))
         buf = ReplayBuffer(agents, 20_000, obs_dim)
         for _ in range(20):
             n = 1000
@@ -94,14 +135,21 @@ def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, flo
                 g.random((agents, n, obs_dim), np.float32),
                 np.zeros((agents, n), np.float32),
             )
-        rngs = [np.random.default_rng(i) for i in range(agents)]
-        for _ in range(10):
-            learner.update(buf.sample(rngs, cfg.batch_size))
+        learners = [
+            cls(obs_dim, n_actions, cfg, list(range(agents))) for cls in (PackedDQN, AutogradDQN)
+        ]
+        times = [0.0, 0.0]
         n = max(30, 600 // agents)
-        start = time.perf_counter()
-        for _ in range(n):
-            learner.update(buf.sample(rngs, cfg.batch_size))
-        out[agents] = (time.perf_counter() - start) / n
+        for turn in range(6):
+            for k, learner in enumerate(learners):
+                rngs = [np.random.default_rng(turn * agents + i) for i in range(agents)]
+                start = time.perf_counter()
+                for _ in range(n if turn else 10):
+                    learner.update(buf.sample(rngs, cfg.batch_size))
+                times[k] += (time.perf_counter() - start) * (turn > 0)
+        if not learners[0].online.flat.equal(learners[1].online.flat):
+            raise SystemExit("the update by hand and the autograd baseline reached other weights")
+        out[agents] = (times[0] / (5 * n), times[1] / (5 * n))
     return out
 
 
@@ -185,11 +233,12 @@ def alone(config: TrainConfig, steps: int) -> tuple[float, float, Any]:
         config.dqn.hidden,
     )
     per_update = bench_updates(config.dqn, obs_dim, n_actions)
-    for agents, sec in per_update.items():
+    for agents, (sec, autograd) in per_update.items():
         print(
             f"   pack of {agents:2d}: {sec * 1e3:7.2f} ms/update  "
             f"{agents / sec:8.0f} agent-updates/s  "
-            f"x{per_update[1] * agents / sec:.2f} per agent vs alone"
+            f"x{per_update[1][0] * agents / sec:.2f} per agent vs alone; "
+            f"autograd baseline {autograd * 1e3:.2f} ms: x{autograd / sec:.2f}, same weights"
         )
 
     collect = bench_collection(config, min(steps, 50_000))

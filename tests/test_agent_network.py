@@ -51,3 +51,27 @@ def test_state_dict_round_trip_through_plain_mlp():
         packed.agent_state_dict(0)["net.0.weight"],
         PackedQNetwork(6, 4, [16, 8], seeds=[0]).agent_state_dict(0)["net.0.weight"],
     )
+
+
+def test_backward_gives_autograds_gradient():
+    """The gradient by hand against torch autograd through the same layers."""
+    packed = PackedQNetwork(6, 4, [16, 8], seeds=[0, 1, 2])
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(3, 20, 6, generator=g)
+    grad_q = torch.randn(3, 20, 4, generator=g)
+    out = torch.full_like(packed.flat, float("nan"))  # every element must be written
+    packed.backward(packed.activations(x), grad_q, out)
+
+    flat = packed.flat.detach().clone().requires_grad_(True)
+    h, layers = x, packed.layers(flat)
+    for k, (w, b) in enumerate(layers):
+        h = torch.baddbmm(b, h, w)
+        h = torch.relu(h) if k < len(layers) - 1 else h
+    (h * grad_q).sum().backward()
+    assert flat.grad is not None
+    torch.testing.assert_close(out, flat.grad)
+    # agent 1's gradient depends on agent 1's numbers alone
+    alone = PackedQNetwork(6, 4, [16, 8], seeds=[1])
+    out1 = torch.empty_like(alone.flat)
+    alone.backward(alone.activations(x[1:2]), grad_q[1:2], out1)
+    assert torch.equal(out1[0], out[1])
