@@ -40,6 +40,7 @@ class DWA(Stateless):
     speed_weight: float = 0.2
     clearance_cap: float = 0.2  # m: clearance beyond this scores the same
     margin: float = 0.02  # m: an arc closer than radius + margin to a scan point is inadmissible
+    lookahead: float = 0.4  # m: its waypoint under the map planner (farther, it stalls at corners)
 
     def __post_init__(self) -> None:
         self.arcs = ArcCheck(self.config, self.horizon, self.samples)

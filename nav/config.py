@@ -17,7 +17,11 @@ class NavConfig(StrictModel):
 
     planner: Literal["none", "map"] = Field("none", description="none | map")
     resolution: PositiveFloat = Field(0.1, description="cell size of the occupancy map (m)")
-    lookahead: PositiveFloat = Field(0.4, description="waypoint distance along the path (m)")
+    lookahead: PositiveFloat = Field(
+        0.8,
+        description="waypoint distance along the path (m) for the agent (0.6-1 beat 0.4 in E2-4; "
+        "DWA keeps its own 0.4: BENCHMARKS.md)",
+    )
     replan_every: PositiveInt = Field(
         10, description="steps between replans (and at once when the path is blocked)"
     )

@@ -241,12 +241,17 @@ def square_extent(
 class Navigator(MapNavigator):
     """Wraps a local ``policy(obs, env) -> actions`` for the worlds of ``env`` (a
     ``sim.BatchedNavEnv`` or ``sim.NavEnv``): the policy sees a waypoint in place of the goal.
-    The map spans the arena (its walls known); attributes as :class:`MapNavigator`'s."""
+    The map spans the arena (its walls known); attributes as :class:`MapNavigator`'s. A policy
+    with a ``lookahead`` attribute of its own (DWA's) gets its waypoints that far ahead in place
+    of ``config.lookahead`` (the learned planner's)."""
 
     def __init__(
         self, policy: Policy, config: NavConfig, env: Any, first_episode_only: bool = False
     ) -> None:
         cfg, sc = env.config, env.scenario
+        own = getattr(policy, "lookahead", None)
+        if own is not None:
+            config = config.model_copy(update={"lookahead": own})
         super().__init__(
             config,
             len(env.robot_pose),

@@ -332,3 +332,12 @@ def test_a_navigated_rollout_is_drawn_with_its_map_and_plan(tmp_path):
     assert episode.outcome == "success"  # DWA alone never leaves E1-2's dead end (test above)
     with Image.open(tmp_path / "nav.png") as image:
         assert image.format == "PNG" and image.size[0] > 300
+
+
+def test_a_local_planner_with_its_own_lookahead_keeps_it():
+    env = sim.BatchedNavEnv("E2-2", num_envs=2, seed=0)
+    config = NavConfig(planner="map", lookahead=0.9)
+    dwa = DWA(env.config)
+    assert Navigator(dwa, config, env).config.lookahead == dwa.lookahead == 0.4
+    agent = lambda obs, env: np.zeros(len(obs), dtype=np.intp)  # noqa: E731
+    assert Navigator(agent, config, env).config.lookahead == 0.9

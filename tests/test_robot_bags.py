@@ -383,8 +383,14 @@ def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(
 
     # the bag's /tf_static mounts its base_laser_link turned by 180 degrees on base_link
     bag, goal = BAGS / "neato_drive_square", (1.0, 0.0)
+    # a short look-ahead: in this 1 m square the default one's waypoint is mostly the goal
+    lookahead = 0.4
+    short = TrainConfig.model_validate(
+        {"env": {"linear_speeds": [0.15]}, "nav": {"lookahead": lookahead}}
+    )
+    save_policy(tmp_path / "seeker", goal_seeker_state(), short)
     out = replay(
-        bag, root / "seeker", tmp_path / "map.csv", goal=goal, planner="map",
+        bag, tmp_path / "seeker", tmp_path / "map.csv", goal=goal, planner="map",
         map_png=tmp_path / "map.png", scan_yaw=math.pi,
     )
     rows = out.rows
@@ -420,9 +426,9 @@ def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(
     # the policy (it turns toward the goal it sees) followed waypoints, not the goal
     pose = np.array(latest)[acted]
     wx, wy = rows.waypoint_x[acted].to_numpy(), rows.waypoint_y[acted].to_numpy()
-    # a waypoint lies lookahead (0.4 m) along the path from the path point nearest the robot,
-    # and the robot within lookahead of its path (else it replans from where it stands)
-    assert np.hypot(wx - pose[:, 0], wy - pose[:, 1]).max() <= 2 * 0.4 + cell
+    # a waypoint lies lookahead along the path from the path point nearest the robot, and the
+    # robot within lookahead of its path (else it replans from where it stands)
+    assert np.hypot(wx - pose[:, 0], wy - pose[:, 1]).max() <= 2 * lookahead + cell
     assert (np.hypot(wx - goal[0], wy - goal[1]) > 0.2).mean() > 0.5
 
     def seeker(tx, ty):

@@ -219,7 +219,7 @@ def wall_decider(scan_yaw: float = 0.0) -> tuple[Decider, np.ndarray, np.ndarray
     hit = np.abs(np.tan(angles)) <= 0.6
     ranges = np.where(hit & (np.cos(angles) > 0), 1.0 / np.cos(angles), np.inf)
     scan = Scan(ranges, -math.pi - scan_yaw, 2 * math.pi / 720, 0.12, 3.5)
-    meta = metadata(training={"nav": {"planner": "map"}})
+    meta = metadata(training={"nav": {"planner": "map", "lookahead": 0.4}})
     d = Decider(goal_seeker(meta), meta, (2.0, 0.0), scan_yaw=scan_yaw)
     d.on_scan(scan, 0.0)
     d.on_odometry((0.0, 0.0, 0.0), 0.0)
@@ -243,7 +243,7 @@ def test_the_map_planner_sends_the_policy_around_a_wall_it_sees():
     d, angles, ranges = wall_decider()
     decision = d.decide(0.0)
     wx, wy = decision.waypoint
-    # the waypoint lies about lookahead (0.4 m) along a path that turns off the straight line
+    # the waypoint lies about lookahead (0.4 m here) along a path that turns off the straight line
     assert 0.3 <= math.hypot(wx, wy) <= 0.55 and abs(wy) > 0.1
     distance, bearing = math.hypot(wx, wy), math.atan2(wy, wx)
     np.testing.assert_allclose(
