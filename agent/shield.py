@@ -1,7 +1,7 @@
 """A collision shield between a learned policy and the robot (what Nav2 calls a collision
 monitor): of the discrete actions, the one the policy ranks highest among those whose arc, held
 for ``horizon`` seconds, stays ``margin`` clear of every point of the current scan; where none
-does, the same among the arcs held half as long (one control period at the defaults); where
+does, the same among the arcs held half as long (0.625 s at the defaults); where
 none of those does either, a turn in place (``sim.kinematics.turns_in_place``: indices A and
 A + 1 of a step, which a disc robot can always make among static obstacles) toward the turn of
 the policy's best action, or, if that one goes straight, toward the more open side of the scan.

@@ -44,7 +44,9 @@ class NavConfig(StrictModel):
         "place (agent/shield.py)",
     )
     shield_horizon: PositiveFloat = Field(
-        1.0, description="seconds each action's arc is held for the shield's check"
+        1.25,
+        description="seconds each action's arc is held for the shield's check (1.25 beat 1.0 "
+        "with the moving discs of E2-4: BENCHMARKS.md)",
     )
     shield_beams: NonNegativeInt = Field(
         360,
