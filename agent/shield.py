@@ -2,10 +2,12 @@
 monitor): of the discrete actions, the one the policy ranks highest among those whose arc, held
 for ``horizon`` seconds, stays ``margin`` clear of every point of the current scan; where none
 does, the same among the arcs held half as long (0.625 s at the defaults); where
-none of those does either, a turn in place (``sim.kinematics.turns_in_place``: indices A and
+none of those does either, a turn in place (``sim.kinematics.shield_motions``: indices A and
 A + 1 of a step, which a disc robot can always make among static obstacles) toward the turn of
 the policy's best action, or, if that one goes straight, toward the more open side of the scan.
-DWA (agent/baselines.py) scores the same arcs (and, boxed in, takes the clearest).
+With foresight, a robot that something moving would reach while it turned gives way instead:
+the action or the straight back-up (index A + 2) that stays clearest. DWA (agent/baselines.py)
+scores the same arcs (and, boxed in, takes the clearest).
 
 :class:`ScanArcs` and :func:`shielded` work on any scan (ranges at their own angles: the robot's
 real scanner, robot/decision.py); :class:`ArcCheck` and :class:`Shield` on the simulator's
@@ -49,11 +51,15 @@ class ScanArcs:
         self.radius, self.range_max = radius, range_max
         table = np.asarray(actions, dtype=np.float64)
         self.rates = table[:, 1]
+        self.backup = len(table) + 2  # the step index of the back-up (sim.kinematics)
         times = horizon * np.arange(1, samples + 1) / samples
-        inc = [kinematics.increments(table, t) for t in times]
-        self.arc_x = np.stack([i.chord * np.cos(i.half_turn) for i in inc], 1)  # (A, K)
-        self.arc_y = np.stack([i.chord * np.sin(i.half_turn) for i in inc], 1)
-        self.end_theta = inc[-1].turn
+        back = kinematics.shield_motions(table)[2:]
+        inc = [kinematics.increments(np.vstack([table, back]), t) for t in times]
+        arc_x = np.stack([i.chord * np.cos(i.half_turn) for i in inc], 1)  # (A + 1, K)
+        arc_y = np.stack([i.chord * np.sin(i.half_turn) for i in inc], 1)
+        self.arc_x, self.arc_y = arc_x[:-1], arc_y[:-1]  # (A, K): the actions'
+        self.back_x, self.back_y = arc_x[-1:], arc_y[-1:]  # (1, K): the back-up's
+        self.end_theta = inc[-1].turn[:-1]
         self.times = times  # (K,) s: when the robot reaches each sample
 
     def scan_clearance(
@@ -84,18 +90,39 @@ class ScanArcs:
         """(N, A, K) squared distance (m^2) from every sample of every action's arc (with
         ``actions`` (N,): of that action's, (N, 1, K)) to the nearest point of the scans (moved
         by ``velocity`` (N, P, 2) m/s to where it is at the sample's time, when given)."""
-        ranges = np.asarray(ranges, dtype=np.float64)
-        hit = ranges < self.range_max * 0.999
-        r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
         n = len(ranges)
         if actions is None:
             which = np.broadcast_to(np.arange(len(self.rates)), (n, len(self.rates)))
         else:
             which = np.asarray(actions, dtype=np.intp).reshape(n, 1)
+        return self._gap2(self.arc_x, self.arc_y, which, ranges, angles, velocity)
+
+    def backup_clearance(
+        self, ranges: np.ndarray, angles: np.ndarray, velocity: np.ndarray, points: int
+    ) -> np.ndarray:
+        """(N,) clearance (m) of the shield's back-up (step :attr:`backup`: straight back at the
+        slowest speed), held for its first ``points`` samples, from the points of the scans
+        moving at ``velocity`` (N, P, 2)."""
+        which = np.zeros((len(ranges), 1), dtype=np.intp)
+        gap2 = self._gap2(self.back_x, self.back_y, which, ranges, angles, velocity)
+        return self.clearance_of(gap2, points)[:, 0]
+
+    def _gap2(
+        self,
+        arc_x: np.ndarray,
+        arc_y: np.ndarray,
+        which: np.ndarray,
+        ranges: np.ndarray,
+        angles: np.ndarray,
+        velocity: np.ndarray | None,
+    ) -> np.ndarray:
+        ranges = np.asarray(ranges, dtype=np.float64)
+        hit = ranges < self.range_max * 0.999
+        r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
         if velocity is None:
             velocity = np.zeros((*r.shape, 2))
         return _nearest_gap2(
-            self.arc_x, self.arc_y, r * np.cos(angles), r * np.sin(angles), hit, which,
+            arc_x, arc_y, r * np.cos(angles), r * np.sin(angles), hit, which,
             np.ascontiguousarray(velocity[..., 0]), np.ascontiguousarray(velocity[..., 1]),
             self.times,
         )  # fmt: skip
@@ -208,8 +235,9 @@ def shielded(
 
     With ``velocity`` (N, P, 2) (m/s, robot frame: :class:`agent.scan_motion.ScanMotion`) the
     arcs are checked against where the points will be, and a robot that a moving point would
-    reach while it turned in place takes, of all its actions, the one that stays clearest for
-    half the hold instead (where that is clearer than standing)."""
+    reach within the hold while it turned in place takes, of all its actions and the back-up
+    (:attr:`ScanArcs.backup`), the one that stays clearest for half the hold instead (where
+    that is clearer than standing for the hold)."""
     best = scores.argmax(-1)
     clear = arcs.scan_clearance(ranges, angles, best, velocity=velocity)
     vetoed = np.flatnonzero(clear <= SHIELD_MARGIN)
@@ -221,10 +249,13 @@ def shielded(
         held, brief = arcs.clearance_of(gap2), arcs.clearance_of(gap2, half)
         turn = arcs.turn(s, r, angles)
         if v is not None:  # a moving point would reach a robot turning in place: the
-            # action that stays clearest, where it stays clearer than standing
-            stay = arcs.stay_clearance(r, angles, v, half)
+            # action (or the back-up) that stays clearest, where it stays clearer than standing
+            stay = arcs.stay_clearance(r, angles, v, arcs.arc_x.shape[1])
             escape = brief.argmax(-1)
-            away = (stay <= SHIELD_MARGIN) & (brief[np.arange(len(s)), escape] > stay)
+            clearest = brief[np.arange(len(s)), escape]
+            back = arcs.backup_clearance(r, angles, v, half)
+            escape = np.where(back > clearest, arcs.backup, escape)
+            away = (stay <= SHIELD_MARGIN) & (np.maximum(back, clearest) > stay)
             turn[away] = escape[away]
         fallback = best_admissible(s, brief, SHIELD_MARGIN, turn)
         best[vetoed] = best_admissible(s, held, SHIELD_MARGIN, fallback)

@@ -46,8 +46,8 @@ MAP_MARGIN = 2.0
 @dataclass(frozen=True)
 class Decision:
     """One control period's command: ``action`` indexes the policy's action table followed by
-    the shield's two turns in place (``sim.kinematics.turns_in_place``), or is STOP;
-    ``v`` (m/s) and ``w`` (rad/s) are the twist to publish, ``reason`` says why
+    the shield's two turns in place and its back-up (``sim.kinematics.shield_motions``), or is
+    STOP; ``v`` (m/s) and ``w`` (rad/s) are the twist to publish, ``reason`` says why
     (``"policy"``, ``"goal"``, ``"no goal"``, ``"no odometry"``, ``"stale odometry"``,
     ``"no scan"``, ``"stale scan"``), ``observation`` what the policy saw (None on a stop),
     ``waypoint`` the point it was sent toward in place of the goal (map planner only),
@@ -112,7 +112,7 @@ class Decider:
         self._navigator_key: tuple[Any, ...] | None = None
         self.shield = bool(settings.get("shield", False)) if shield is None else shield
         self.shield_arcs: Any = None  # agent.shield.ScanArcs of the clamped twists, if shielded
-        self._turns: list[tuple[float, float]] = []  # the shield's turns in place
+        self._motions: list[tuple[float, float]] = []  # the shield's turns in place, back-up
         if self.planner == "map" or self.shield:
             try:
                 from agent.shield import SHIELD_SAMPLES, ScanArcs
@@ -127,9 +127,9 @@ class Decider:
                 {**settings, "planner": self.planner, "shield": self.shield}
             )
             if self.shield:
-                from sim.kinematics import turns_in_place
+                from sim.kinematics import shield_motions
 
-                self._turns = [(float(v), float(w)) for v, w in turns_in_place(meta.actions)]
+                self._motions = [(float(v), float(w)) for v, w in shield_motions(meta.actions)]
                 twists = [self.twist(a) for a in range(len(meta.actions))]
                 self.shield_arcs = ScanArcs(
                     twists, meta.robot_radius, meta.range_max, self.nav_config.shield_horizon,
@@ -152,12 +152,12 @@ class Decider:
         self._pose = (pose, t)
 
     def twist(self, action: int) -> tuple[float, float]:
-        """``(v, w)`` of an action (the policy's, or one of the shield's turns in place after
-        them), clamped to the velocity limits; STOP gives zero."""
+        """``(v, w)`` of an action (the policy's, or one of the shield's motions after them),
+        clamped to the velocity limits; STOP gives zero."""
         if action == STOP:
             return 0.0, 0.0
         n = len(self.meta.actions)
-        v, w = self.meta.actions[action] if action < n else self._turns[action - n]
+        v, w = self.meta.actions[action] if action < n else self._motions[action - n]
         return float(np.clip(v, -self.v_max, self.v_max)), float(
             np.clip(w, -self.w_max, self.w_max)
         )

@@ -115,7 +115,7 @@ class EnvConfig(StrictModel):
 
     def step_table(self) -> list[tuple[float, float]]:
         """Every (v, w) a step executes: the actions of :meth:`action_table` (an agent's action
-        space), then the two turns in place (``sim.kinematics.turns_in_place``) that only the
-        collision shield takes (agent/shield.py)."""
-        turns = kinematics.turns_in_place(self.action_table())
-        return self.action_table() + [(float(v), float(w)) for v, w in turns]
+        space), then the two turns in place and the back-up (``sim.kinematics.shield_motions``)
+        that only the collision shield takes (agent/shield.py)."""
+        motions = kinematics.shield_motions(self.action_table())
+        return self.action_table() + [(float(v), float(w)) for v, w in motions]

@@ -65,8 +65,8 @@ class WorldsEnv:
     )
     step_table = property(
         lambda self: self.worlds.step_table,
-        doc="(n_actions + 2, 2) ``v, w`` of every action a step takes: the agent's, then the "
-        "shield's two turns in place.",
+        doc="(n_actions + 3, 2) ``v, w`` of every action a step takes: the agent's, then the "
+        "shield's two turns in place and its back-up.",
     )
     robot_pose = property(
         lambda self: self.worlds.robot_pose, doc="(N, 3) ``x, y, theta`` (a copy)."

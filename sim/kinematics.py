@@ -44,12 +44,16 @@ def increments(action_table: np.ndarray, dt: float) -> ActionIncrements:
     )
 
 
-def turns_in_place(actions: ArrayLike) -> np.ndarray:
-    """The two turns in place (2, 2), ``(0, -w)`` then ``(0, w)``, at the largest turn rate ``w``
-    of ``actions`` (A, 2) ``(v, w)``: the motions that a disc robot can always make among static
-    obstacles, which the collision shield takes when every action's arc is blocked."""
-    w = float(np.abs(np.asarray(actions, dtype=np.float64).reshape(-1, 2)[:, 1]).max())
-    return np.array([[0.0, -w], [0.0, w]])
+def shield_motions(actions: ArrayLike) -> np.ndarray:
+    """The collision shield's own motions (3, 2), steps A, A + 1 and A + 2 after the actions
+    (A, 2) ``(v, w)``: the two turns in place ``(0, -w)`` then ``(0, w)`` at the largest turn rate
+    ``w`` (which a disc robot can always make among static obstacles), and a straight back-up
+    ``(-v, 0)`` at the slowest nonzero linear speed ``v`` (to give way to something coming)."""
+    table = np.asarray(actions, dtype=np.float64).reshape(-1, 2)
+    w = float(np.abs(table[:, 1]).max())
+    speeds = np.abs(table[:, 0])
+    v = float(speeds[speeds > 0].min()) if (speeds > 0).any() else 0.0
+    return np.array([[0.0, -w], [0.0, w], [-v, 0.0]])
 
 
 def wrap_angle(theta: np.ndarray) -> np.ndarray:

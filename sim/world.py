@@ -213,7 +213,7 @@ class Worlds:
 
     def step(self, actions: np.ndarray, autoreset: bool = False) -> StepResult:
         """Advance every world by one control period under ``actions`` (N,), indices into
-        :attr:`step_table` (the agent's actions, then the shield's two turns in place).
+        :attr:`step_table` (the agent's actions, then the shield's turns in place and back-up).
 
         With ``autoreset`` the worlds whose episode ended begin a new one at once (their first
         observations are ``reset_obs``), sensed in the same LiDAR pass as the step.

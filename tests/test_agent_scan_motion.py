@@ -143,6 +143,15 @@ def test_boxed_in_with_something_coming_the_shield_leaves_rather_than_turning():
     assert stay == pytest.approx(0.2 - 0.125 - CONFIG.robot.radius)
     brief = arcs.scan_clearance(ranges, DENSE, points=2, velocity=coming)[0]
     assert brief.max() > stay
+    # backing up 0.11 m/s for 0.5 s: 0.055 m back when the point is 0.2 - 0.125 m to the left
+    back = arcs.backup_clearance(ranges, DENSE, coming, 2)[0]
+    assert back == pytest.approx(np.hypot(0.055, 0.075) - CONFIG.robot.radius)
+    assert back > brief.max() and shielded(arcs, scores, ranges, DENSE, coming)[0] == arcs.backup
+    assert CONFIG.step_table()[arcs.backup] == (-0.11, 0.0)
+    # a wall 2.5 cm behind too: of the actions, the one that stays clearest
+    behind = int(np.argmin(np.abs(np.abs(DENSE) - np.pi)))
+    ranges[0, behind] = CONFIG.robot.radius + 0.025
+    assert arcs.backup_clearance(ranges, DENSE, coming, 2)[0] < brief.max()
     assert shielded(arcs, scores, ranges, DENSE, coming)[0] == brief.argmax() != turn
     # a slow point that does not reach it within the half hold: it turns, as before
     ranges, slow = boxed_in_with_a_point_coming(0.02)
@@ -191,3 +200,42 @@ def test_a_scanner_short_of_a_full_turn_does_not_join_its_two_ends():
     velocity = motion.update(np.array([0]), origin, after[None])[0]
     radial = (velocity[:100] * np.stack([np.cos(angles[:100]), np.sin(angles[:100])], 1)).sum(1)
     assert np.all(radial < -0.03) and not velocity[100:].any()  # about 0.06 m/s inward
+
+
+def test_in_a_corridor_the_shield_backs_away_from_a_disc_coming_head_on():
+    # a corridor 0.34 m wide, a disc of 0.12 m rolling down it at 0.08 m/s toward a robot whose
+    # policy only wants to go ahead: the blind shield turns in place there and is hit; with
+    # foresight, once the disc would reach a robot that stays, the shield backs away from it
+    walls = [{"type": "rect", "min": [0.0, 0.0], "max": [3.0, 0.83]},
+             {"type": "rect", "min": [0.0, 1.17], "max": [3.0, 2.0]}]
+    scenario = parse_scenario({
+        "arena": {"width": 3.0, "height": 2.0}, "start": [1.0, 1.0], "start_heading": 0.0,
+        "goal": [2.8, 1.0], "static": walls,
+        "moving": [{"type": "patrol", "radius": 0.12, "speed": [0.08, 0.08],
+                    "waypoints": [[2.5, 1.0], [0.3, 1.0]], "phase": [0.0, 0.0]}],
+    })  # fmt: skip
+    q = np.zeros((1, len(CONFIG.action_table())))
+    q[0, 7], q[0, 2] = 1.0, 0.5  # (0.22, 0), then (0.11, 0)
+    n = len(CONFIG.action_table())
+
+    def drive(foresight: bool) -> tuple[list[int], list[float], bool]:
+        """The shield's actions, the gap to the disc before each, and whether it was hit."""
+        env = BatchedNavEnv(scenario, 1, CONFIG.model_copy(update={"random_start": False}))
+        obs, _ = env.reset(seed=0)
+        shield = Shield(CONFIG, 1.25, beams=360, foresight=foresight)
+        taken, gaps = [], []
+        for _ in range(20):
+            gap = np.hypot(*(env.obstacle_positions[0, 0] - env.robot_pose[0, :2]))
+            gaps.append(gap - 0.12 - CONFIG.robot.radius)
+            taken.append(int(shield.choose(q, obs, env)[0]))
+            obs, _, terminated, _, info = env.step(np.array(taken[-1:]))
+            if terminated[0]:
+                return taken, gaps, bool(info["collision"][0])
+        return taken, gaps, False
+
+    taken, _, hit = drive(foresight=False)
+    assert hit and n + 2 not in taken and {n, n + 1} & set(taken)  # turned in place, and hit
+    taken, gaps, _ = drive(foresight=True)
+    first = taken.index(n + 2)  # the back-up (0.11 m/s straight back: faster than the disc)
+    assert set(taken[:first]) <= {2, 7} and gaps[first] < 0.1  # ahead until the disc is close
+    assert taken[first + 1] == n + 2 and gaps[first + 2] > gaps[first + 1] > gaps[first]

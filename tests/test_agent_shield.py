@@ -90,7 +90,7 @@ def test_when_no_arc_held_1_s_is_clear_the_best_held_half_as_long_is_taken():
 def test_the_turn_follows_the_policys_best_turn_else_the_open_side():
     arcs = ArcCheck(CONFIG, 1.0, 4)
     n_actions, b = len(CONFIG.action_table()), CONFIG.lidar.n_beams
-    assert CONFIG.step_table()[n_actions:] == [(0.0, -1.5), (0.0, 1.5)]
+    assert CONFIG.step_table()[n_actions:] == [(0.0, -1.5), (0.0, 1.5), (-0.11, 0.0)]
     ranges = np.full((1, b), 0.5)
     q = np.zeros((1, n_actions))
     q[0, 0] = 1.0  # (0.11, -1.5): a right turn

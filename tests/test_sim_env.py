@@ -338,22 +338,28 @@ def test_action_set_must_respect_the_robot_limits():
     assert env.action_space.n == 4
 
 
-def test_the_shields_two_turns_in_place_follow_the_agents_actions_in_a_step():
+def test_the_shields_turns_in_place_and_back_up_follow_the_agents_actions_in_a_step():
     config = EnvConfig(linear_speeds=[0.1, 0.2], angular_rates=[-1.0, 0.5])
-    assert config.step_table() == config.action_table() + [(0.0, -1.0), (0.0, 1.0)]
-    env = sim.BatchedNavEnv("lab", 3, config.model_copy(update={"random_start": False}))
+    assert config.step_table() == config.action_table() + [(0.0, -1.0), (0.0, 1.0), (-0.1, 0.0)]
+    env = sim.BatchedNavEnv("lab", 4, config.model_copy(update={"random_start": False}))
     assert env.single_action_space.n == 4  # no agent chooses them
     env.reset(seed=1)
     before = env.robot_pose
-    _, _, _, _, info = env.step(np.array([4, 5, 1]))
+    _, _, _, _, info = env.step(np.array([4, 5, 1, 6]))
     after = env.robot_pose
     np.testing.assert_allclose(after[:2, :2], before[:2, :2], atol=1e-12)  # in place
     turned = wrap_angle(after[:2, 2] - before[:2, 2])
     np.testing.assert_allclose(turned, [-1.0 * config.dt, 1.0 * config.dt], atol=1e-12)
     np.testing.assert_allclose(info["episode_path_length"][:2], 0.0, atol=0)  # nothing driven
     assert np.hypot(*(after[2, :2] - before[2, :2])) > 0.04  # action 1 drives 0.05 m
-    with pytest.raises(ValueError, match=r"actions must be in \[0, 6\)"):
-        env.step(np.array([6, 0, 0]))
+    # the back-up: 0.1 m/s x dt straight back, the heading kept
+    heading = before[3, 2]
+    back = -0.1 * config.dt * np.array([np.cos(heading), np.sin(heading)])
+    np.testing.assert_allclose(after[3, :2] - before[3, :2], back, atol=1e-12)
+    assert after[3, 2] == pytest.approx(before[3, 2], abs=1e-12)  # (wrapped: 1 ulp)
+    assert info["episode_path_length"][3] == pytest.approx(0.05)
+    with pytest.raises(ValueError, match=r"actions must be in \[0, 7\)"):
+        env.step(np.array([7, 0, 0, 0]))
 
 
 def test_a_dense_scan_at_the_observations_beams_reads_as_they_do_and_its_noise_is_its_own():
