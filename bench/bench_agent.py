@@ -277,6 +277,10 @@ def main() -> None:
     parser.add_argument(
         "--pack-only", action="store_true", help="skip sections 1-3 (updates, collection, alone)"
     )
+    parser.add_argument(
+        "--pack-sizes", type=int, nargs="+", help="only train packs of these sizes, in this order "
+        "(seeds 0..n-1), and print each one's seconds per agent"
+    )
     parser.add_argument("--sb3-seeds", type=int, default=3, help="SB3 trainings")
     parser.add_argument("--sb3-first", type=int, default=0, help="seed of the first SB3 training")
     parser.add_argument(
@@ -287,6 +291,12 @@ def main() -> None:
     overrides = {**BEST, **parse_set_options(args.set), "train.total_steps": args.steps}
     config = resolve_config({}, overrides)
     print(f"config overrides: {overrides}")
+    if args.pack_sizes:
+        for size in args.pack_sizes:
+            wall, _ = train_pack(config, range(size))
+            print(f"pack of {size}, {args.steps:,} steps each: {wall:.1f} s training = "
+                  f"{wall / size:.2f} s per agent", flush=True)
+        return
     train_wall = ours_sps = ev = None
     if not args.pack_only:
         train_wall, ours_sps, ev = alone(config, args.steps)

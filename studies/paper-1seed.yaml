@@ -20,4 +20,4 @@ base:
 analysis:
   alpha: 0.05
 run:
-  pack: 8    # agents trained together in one process: faster per agent, same results
+  pack: 16   # agents trained together in one process: faster per agent, same results (2 packs)

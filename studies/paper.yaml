@@ -25,4 +25,5 @@ base:
 analysis:
   alpha: 0.05
 run:
-  pack: 8    # agents trained together in one process: faster per agent, same results
+  pack: 17   # agents trained together in one process: faster per agent, same results; 102 jobs
+             # in 6 packs, 3 per worker on 2 cores (x1.10 per agent over packs of 8: BENCHMARKS.md)

@@ -259,6 +259,22 @@ def test_confirm_resumes_and_extends_without_retraining(confirmed, tmp_path):
         assert log.count("starting afresh") == 1 and log.count("done in") == 1
 
 
+def test_agents_trained_in_this_process_equal_those_of_the_pool(study, confirmed, tmp_path):
+    from doe.run.confirm import confirm
+    from doe.run.folder import StudyFolder
+
+    pooled, _ = confirmed  # `doe confirm`: one pack per point on a pool of all cores
+    copy = tmp_path / "tiny"
+    shutil.copytree(study, copy)
+    spec, folder = StudyFolder.open(copy)
+    result = confirm(spec, folder, agents=2)  # no pool: every agent in this process
+    assert not result.failed and {v.point for v in result.verdicts} == {RECOMMENDED,
+                                                                        BEST_OBSERVED}
+    keep = ["point", "row", "agent", "seed", "repeat", "success_rate", "inside"]
+    pd.testing.assert_frame_equal(pd.read_csv(copy / "confirm.csv")[keep],
+                                  pd.read_csv(pooled / "confirm.csv")[keep])
+
+
 def test_report_shows_the_confirmation_and_the_first_agents_trajectories(confirmed, tmp_path):
     folder, _ = confirmed
     copy = tmp_path / "tiny"

@@ -54,20 +54,19 @@ def test_packs_of_groups_consecutive_standard_order_by_key() -> None:
 
 
 def test_default_study_estimate_by_hand() -> None:
-    """studies/paper.yaml: 102 trainings of 300k steps in packs of 8 (12 of 8 and one of 6, all
-    with the same settings) on 2 workers."""
+    """studies/paper.yaml: 102 trainings of 300k steps in 6 packs of 17 (all with the same
+    settings) on 2 workers: 3 packs each."""
     spec = StudySpec.load(ROOT / "studies" / "paper.yaml")
+    assert spec.run.pack == 17
     train = 300_000 / estimate.TRAIN_STEPS_PER_SECOND + estimate.JOB_OVERHEAD_SECONDS
     ev = 3 * 1000 / estimate.EVAL_EPISODES_PER_SECOND
-    share = estimate.PACK_AGENT_SHARE
-    full, last = train * (1 + 7 * share) + 8 * ev, train * (1 + 5 * share) + 6 * ev
-    order = [p for p in packs_of(spec.jobs(), 8, lambda j: 0, lambda j: j.std_order,
-                                 lambda j: j.run_order)]
-    assert [len(p) for p in sorted(order, key=len)] == [6] + [8] * 12
-    packs = [last if len(p) == 6 else full for p in order]
+    pack = train * (1 + 16 * estimate.PACK_AGENT_SHARE) + 17 * ev
+    order = packs_of(spec.jobs(), 17, lambda j: 0, lambda j: j.std_order, lambda j: j.run_order)
+    assert [len(p) for p in order] == [17] * 6
     fixed = estimate.START_SECONDS + estimate.ANALYSIS_SECONDS
-    assert spec.wall_time_estimate(2) == pytest.approx(fixed + _brute_force(packs, 2))
-    assert spec.wall_time_estimate(1) == pytest.approx(fixed + 12 * full + last)
+    assert spec.wall_time_estimate(2) == pytest.approx(fixed + _brute_force([pack] * 6, 2))
+    assert spec.wall_time_estimate(2) == pytest.approx(fixed + 3 * pack)
+    assert spec.wall_time_estimate(1) == pytest.approx(fixed + 6 * pack)
 
 
 def test_spread_packs_fills_idle_workers() -> None:

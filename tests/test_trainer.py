@@ -9,6 +9,8 @@ its own (a module is imported once per process).
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
@@ -266,6 +268,25 @@ def test_plan_of_a_trainer_study_names_the_function(tmp_path):
     assert code == 0, text
     assert "8 trainings" in text and "each one call of linear_trainer5:train" in text
     assert (tmp_path / "out" / "design.csv").is_file()
+
+
+def test_a_study_folder_imports_its_trainer_from_the_specs_folder(tmp_path):
+    # the folder's study.yaml lies elsewhere than the module: `doe plan` records where it is, and
+    # a fresh process (a pool worker, a later command) that opens the folder imports it there
+    spec_file = study(tmp_path / "spec", "linear_trainer6", LINEAR, LINEAR_FACTORS)
+    code, text = run("plan", spec_file, "--out", tmp_path / "out")
+    assert code == 0, text
+    assert (tmp_path / "out" / "trainer_dir.txt").read_text().strip() == str(tmp_path / "spec")
+    script = ("from pathlib import Path; from doe.run.folder import StudyFolder; "
+              "from doe.run.trainer import study_trainer; "
+              f"spec, _ = StudyFolder.open(Path({str(tmp_path / 'out')!r})); "
+              "print(spec.trainer_dir, study_trainer(spec).ref)")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == [str(tmp_path / "spec"), "linear_trainer6:train"]
+    (tmp_path / "out" / "trainer_dir.txt").unlink()  # a folder without the record: not found
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode != 0 and "an importable module 'linear_trainer6'" in done.stderr
 
 
 # y = 10 + 2 A + N(0, 0.1) in coded units (A = x, B = z inactive); a confirmation run (its folder

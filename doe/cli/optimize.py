@@ -11,6 +11,8 @@ import pandas as pd
 import typer
 from rich.console import Console
 
+from doe.cli.pool import BACKEND, JOBS, SCHEDULER
+
 if TYPE_CHECKING:
     from doe.run.tune import Tuning
 
@@ -44,10 +46,9 @@ def tune_command(
     trials: int = typer.Option(..., "--trials", help="Number of trials (trainings)."),
     batch: int = typer.Option(4, "--batch", help="Trials asked together, then trained in "
                               "parallel (part of the method: it changes which are asked)."),
-    jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
-                                    "with --scheduler: every worker of the cluster)."),
-    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask."),
-    scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address."),
+    jobs: int | None = JOBS,
+    backend: str = BACKEND,
+    scheduler: str | None = SCHEDULER,
 ) -> None:
     """Optuna over the study's factors (continuous ranges), each trial one resumable job;
     trials in DIR/tune/optuna.db and DIR/tune/<sampler>/trials.csv."""
@@ -98,10 +99,9 @@ def compare_command(
                                   "screen (the study's design and its recommendation)."),
     seeds: int = typer.Option(3, "--seeds", help="Confirmation agents per method."),
     batch: int = typer.Option(4, "--batch", help="Trials the optimizers ask together."),
-    jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
-                                    "with --scheduler: every worker of the cluster)."),
-    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask."),
-    scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address."),
+    jobs: int | None = JOBS,
+    backend: str = BACKEND,
+    scheduler: str | None = SCHEDULER,
 ) -> None:
     """The DoE route (screen -> axial points -> second-order optimum) against Optuna's TPE and
     random search at equal trainings, each recommendation confirmed on fresh seeds:

@@ -9,6 +9,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from doe.cli.pool import BACKEND, JOBS, SCHEDULER
 from doe.cli.progress import progress_bar, rich_progress
 from doe.cli.run import STUDY_HELP
 
@@ -45,19 +46,24 @@ def report_command(
 def confirm_command(
     source: Path = typer.Argument(..., help=STUDY_HELP),
     seeds: int = typer.Option(3, "--seeds", help="Agents (training seeds) to train."),
+    jobs: int | None = JOBS,
+    backend: str = BACKEND,
+    scheduler: str | None = SCHEDULER,
 ) -> None:
     """Train agents at the recommended settings and at the best observed design point and check
-    them against the prediction intervals.
+    them against the prediction intervals (one pack per point, on the pool).
 
     Writes DIR/confirm.csv, DIR/confirm/agent-<k>/ and best-<k>/ (resumable). Exit status 1 when
     agents failed to train.
     """
+    from doe.run.backends import pool_spec
     from doe.run.confirm import confirm
     from doe.run.folder import StudyFolder
 
+    pool = pool_spec(backend, jobs, scheduler)
     spec, folder = StudyFolder.open(source)
     console = Console(emoji=False)
-    result = confirm(spec, folder, seeds, console)
+    result = confirm(spec, folder, seeds, console, pool)
     if result.failed:
         for job_id, error in result.failed.items():
             console.print(f"[red]failed[/] {job_id}: {error} (see {folder.path}/confirm/"

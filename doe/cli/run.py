@@ -12,6 +12,8 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from doe.cli.pool import BACKEND, JOBS, SCHEDULER
+
 STUDY_HELP = "STUDY.yaml (its folder runs/<name>) or a study folder."
 
 
@@ -19,11 +21,9 @@ def run_command(
     study: Path = typer.Argument(..., help="Study spec (YAML), or a study folder (its "
                                  "study.yaml)."),
     out: Path | None = typer.Option(None, "--out", help="Study folder (default: runs/<name>)."),
-    jobs: int | None = typer.Option(None, "--jobs", help="Worker processes (default: all cores; "
-                                    "with --scheduler: every worker of the cluster)."),
-    backend: str = typer.Option("loky", "--backend", help="loky (local processes) or dask."),
-    scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. "
-                                         "tcp://HOST:8786 (default: a local cluster)."),
+    jobs: int | None = JOBS,
+    backend: str = BACKEND,
+    scheduler: str | None = SCHEDULER,
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed jobs again."),
     analyze: bool = typer.Option(True, "--analyze/--no-analyze", help="Analyse results.csv at "
                                  "the end (as `doe analyze DIR`)."),

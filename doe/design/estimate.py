@@ -1,9 +1,12 @@
 """Wall-time estimates of a study's jobs: one job on one worker, a pack of jobs trained together,
 and packs dispatched in run order to a pool of one-core workers.
 
-The constants were measured on the 2-core project machine with bench/bench_estimate.py on a slow
-day (1,660 steps/s alone, each further agent of a pack of 8 adding 0.29 of that, 383 evaluation
-episodes/s of a poorly trained agent) and rounded toward longer times, so that estimates err long.
+The constants were measured on the 2-core project machine (session 9, quiet): 1,913 steps/s of
+one agent alone at 300k steps (2,343 at 30k: bench/bench_estimate.py), each further agent of a
+pack adding 0.27-0.28 of that (packs of 8 and 17 at 300k, 8 at 30k), 447 evaluation episodes/s
+of a poorly trained agent (545 of a trained one); rounded toward longer times, so that estimates
+err long (a pack of 8 at 300k by x1.19, of 17 by x1.15). The machine's speed varies 2-3x between
+days.
 """
 
 from __future__ import annotations
@@ -20,11 +23,11 @@ PACKED_SECTIONS = ("dqn", "train", "env")
 """The config sections that agents trained in one pack share (what ``agent.train_many`` needs)."""
 
 # Throughput of one agent trained alone on one worker (default dqn/train settings).
-TRAIN_STEPS_PER_SECOND = 1500
+TRAIN_STEPS_PER_SECOND = 1800
 # Each further agent of a pack adds this share of one agent's training time alone (a pack of 8
-# costs 1 + 7 x 0.35 = 3.45 trainings: the updates are one batched call, the worlds one env).
-PACK_AGENT_SHARE = 0.35
-EVAL_EPISODES_PER_SECOND = 350
+# costs 1 + 7 x 0.3 = 3.1 trainings: the updates are one batched call, the worlds one env).
+PACK_AGENT_SHARE = 0.3
+EVAL_EPISODES_PER_SECOND = 400
 JOB_OVERHEAD_SECONDS = 1.0
 # Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
 # and the simulator once, the workers in parallel) and the analysis with its plots at the end.

@@ -206,6 +206,7 @@ class StudySpec(StrictModel):
                                    "one after the other (`doe augment`)")
     _source: str = PrivateAttr("<study>")
     _text: str | None = PrivateAttr(None)
+    _trainer_dir: str | None = PrivateAttr(None)
 
     @field_validator("name")
     @classmethod
@@ -399,6 +400,17 @@ class StudySpec(StrictModel):
     def source(self) -> str:
         """The file (or name) the spec was read from."""
         return self._source
+
+    @property
+    def trainer_dir(self) -> Path:
+        """The folder a ``trainer:`` module is imported from: the spec's own, or the one its
+        study folder recorded (``doe.run.folder.TRAINER_DIR_FILE``)."""
+        return Path(self._trainer_dir or Path(self._source).parent).resolve()
+
+    def with_trainer_dir(self, folder: Path) -> StudySpec:
+        """This spec, importing its ``trainer:`` module from ``folder``."""
+        self._trainer_dir = str(folder)
+        return self
 
     @property
     def factor_names(self) -> list[str]:

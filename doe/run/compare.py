@@ -33,14 +33,12 @@ of the DoE route's screen.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed
 from matplotlib.figure import Figure
 from rich.console import Console
 
@@ -53,7 +51,7 @@ from doe.run.lock import study_lock
 from doe.run.route import ROUTE_DIR, doe_route
 from doe.run.trainer import Trainer, study_trainer
 from doe.run.tune import tune
-from doe.run.worker import Task, run_pack
+from doe.run.worker import Task, pool_outcomes
 from doe.stats.dataset import DEFAULT_RESPONSE
 from doe.stats.style import save_figure, size, styled
 from doe.stats.verdict import mean_interval
@@ -159,8 +157,7 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
 def _train(tasks: list[list[Task]], trainer: Trainer, n_jobs: int) -> None:
     """Train every method's confirmation agents (a pack per method) on the pool; InputError
     naming the agents that failed."""
-    calls = (delayed(run_pack)(ts, os.getpid(), trainer) for ts in tasks)
-    outcomes = [o for batch in Parallel(n_jobs=n_jobs, batch_size=1)(calls) for o in batch]
+    outcomes = list(pool_outcomes(tasks, trainer, n_jobs))
     failed = [o for o in outcomes if o.state is State.FAILED]
     if failed:
         raise InputError(tasks[0][0].folder, "state", "confirmation agents that train (failed: "

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,15 +39,17 @@ from rich.console import Console
 from rich.live import Live
 
 from agent.seeding import derive_seed
+from doe.design.estimate import spread_packs
 from doe.design.seeding import StudyStream
 from doe.design.spec import StudySpec
+from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress
 from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder, State, config_hash
 from doe.run.lock import study_lock
 from doe.run.study import ensure_analysis, study_response
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
-from doe.run.worker import Task, run_pack
+from doe.run.worker import Outcome, Task, pool_outcomes, run_pack
 from doe.stats.dataset import read_csv
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED
 from doe.stats.verdict import Verdict, judge, read_predictions
@@ -154,11 +157,20 @@ class Confirmation:
     failed: dict[str, str]
 
 
+def _train(packs: list[list[Task]], trainer: Trainer, pool: PoolSpec | None) -> Iterator[Outcome]:
+    if pool is None:
+        yield from run_pack([t for pack in packs for t in pack], os.getpid(), trainer)
+        return
+    with open_pool(pool) as n_jobs:
+        yield from pool_outcomes(spread_packs(packs, n_jobs), trainer, n_jobs)
+
+
 def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
-            console: Console | None = None) -> Confirmation:
+            console: Console | None = None, pool: PoolSpec | None = None) -> Confirmation:
     """Train and evaluate ``agents`` agents at the recommended settings and, where it differs, at
     the best observed design point (resumable), judge them and write ``folder/confirm.csv``.
-    Analyses the study first if its analysis is missing."""
+    Analyses the study first if its analysis is missing. The agents train on ``pool`` (one pack
+    per point, split while a worker would idle), or in this process without one."""
     if agents < 1:
         raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
     console = console or Console()
@@ -185,9 +197,10 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
         costs = {t.job_id: trainer.seconds(t.job["config"]) or UNKNOWN_COST for t in every}
         display = StudyProgress(folders, costs, started)
         with Live(display, console=console, refresh_per_second=2, transient=True):
-            outcomes = run_pack(every, os.getpid(), trainer)
-            for outcome in outcomes:
+            outcomes = []
+            for outcome in _train(list(tasks.values()), trainer, pool):
                 display.finish(outcome.job_id)
+                outcomes.append(outcome)
         failed = {o.job_id: o.error or "" for o in outcomes if o.state is State.FAILED}
         if failed:
             return Confirmation([], None, None, failed)

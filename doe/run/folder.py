@@ -1,6 +1,7 @@
 """A study's folder, ``runs/<study name>/`` unless ``--out`` names another, and what is in it.
 
     study.yaml          a copy of the spec (`doe plan`, `doe run`)
+    trainer_dir.txt     where the spec's ``trainer:`` module is imported from (its own folder)
     design.csv          the design: std_order, run_order, actual and coded levels
     jobs/<job_id>/      one folder per training (``doe.run.jobs.JobFolder``)
     results.csv         one row per (training, evaluation repeat), once every job is done
@@ -28,6 +29,7 @@ from navdoe.errors import InputError
 
 DEFAULT_ROOT = Path("runs")
 STUDY_FILE = "study.yaml"
+TRAINER_DIR_FILE = "trainer_dir.txt"
 DESIGN_FILE = "design.csv"
 RESULTS_FILE = "results.csv"
 ANALYSIS_DIR = "analysis"
@@ -56,7 +58,11 @@ class StudyFolder:
             if not folder.study_file.is_file():
                 raise InputError(source, None, "a study folder with a study.yaml (as `doe plan` "
                                  "or `doe run` write it), or a study YAML file")
-            return StudySpec.load(folder.study_file), folder
+            spec = StudySpec.load(folder.study_file)
+            recorded = folder.path / TRAINER_DIR_FILE
+            if spec.trainer is not None and recorded.is_file():
+                spec.with_trainer_dir(Path(recorded.read_text(encoding="utf-8").strip()))
+            return spec, folder
         spec = StudySpec.load(source)
         return spec, cls.of(spec)
 
@@ -115,6 +121,8 @@ class StudyFolder:
         table = spec.design_table()
         write_with(self.design_file, lambda p: table.to_csv(p, index=False))
         write_text(self.study_file, spec.yaml_text())
+        if spec.trainer is not None:  # the copy is read from here: remember the module's folder
+            write_text(self.path / TRAINER_DIR_FILE, f"{spec.trainer_dir}\n")
         return self.design_file
 
     def write_results(self, table: pd.DataFrame) -> Path:

@@ -21,13 +21,11 @@ results.csv.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
 import pandas as pd
-from joblib import Parallel, delayed
 from rich.console import Console
 from rich.live import Live
 
@@ -46,7 +44,7 @@ from doe.run.jobs import (
 )
 from doe.run.lock import job_lock_if_free, lock_holder, study_lock
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
-from doe.run.worker import Outcome, Task, run_pack
+from doe.run.worker import Outcome, Task, pool_outcomes
 from navdoe.errors import InputError
 
 
@@ -261,15 +259,12 @@ def run_packs(console: Console, spec: StudySpec, trainer: Trainer, planned: list
     display = StudyProgress({p.job_id: p.folder for p in planned if p.job_id in todo},
                             {p.job_id: trainer.seconds(p.config) or UNKNOWN_COST
                              for p in planned}, started)
-    calls = (delayed(run_pack)([Task(p.record(), str(p.folder.path.resolve())) for p in pack],
-                               os.getpid(), trainer) for pack in packs)
+    tasks = [[Task(p.record(), str(p.folder.path.resolve())) for p in pack] for pack in packs]
     with Live(display, console=console, refresh_per_second=2, transient=True):
         try:
-            parallel = Parallel(n_jobs=n_jobs, batch_size=1, return_as="generator_unordered")
-            for outcomes in parallel(calls):
-                for outcome in outcomes:
-                    display.finish(outcome.job_id)
-                    _print_outcome(console, outcome, planned)
+            for outcome in pool_outcomes(tasks, trainer, n_jobs):
+                display.finish(outcome.job_id)
+                _print_outcome(console, outcome, planned)
         except KeyboardInterrupt:
             console.print("[yellow]Interrupted[/]: finished jobs are kept and the others resume "
                           "from their last checkpoint when you run the same command again.")

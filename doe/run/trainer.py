@@ -189,7 +189,7 @@ def study_trainer(spec: StudySpec, check: bool = True) -> Trainer:
     take the three arguments); without, when a job is trained."""
     if spec.trainer is None:
         return DQNTrainer()
-    folder = str(Path(spec.source).parent.resolve())
+    folder = str(spec.trainer_dir)
     try:
         if check:
             _load(spec.trainer, folder)

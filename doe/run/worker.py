@@ -12,11 +12,14 @@ from __future__ import annotations
 import os
 import time
 import traceback
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
+
+from joblib import Parallel, delayed
 
 from doe.run.jobs import JobFolder, State
 from doe.run.lock import job_lock
@@ -147,3 +150,11 @@ def _train_group(group: list[tuple[Task, JobFolder]], runner_pid: int,
         folder.log(f"done in {wall:.1f} s: {summary}")
         outcomes.append(Outcome(task.job_id, State.DONE, None, summary, wall))
     return outcomes
+
+
+def pool_outcomes(packs: Sequence[list[Task]], trainer: Trainer, n_jobs: int) -> Iterator[Outcome]:
+    """Train ``packs`` with ``run_pack`` on the open joblib pool (``doe.run.backends.open_pool``)
+    of ``n_jobs`` workers; each pack's outcomes as it ends."""
+    calls = (delayed(run_pack)(list(pack), os.getpid(), trainer) for pack in packs)
+    for outcomes in Parallel(n_jobs=n_jobs, batch_size=1, return_as="generator_unordered")(calls):
+        yield from outcomes
