@@ -340,6 +340,14 @@ def test_boxed_in_the_shielded_robot_turns_in_place_toward_the_open_side():
     assert (decision.action, decision.v, decision.w) == (n, 0.0, -1.5)
 
 
+def test_the_shields_motions_after_the_actions_are_the_simulators_twists():
+    # the two turns in place at the largest rate, then the back-up at the slowest speed
+    decider = shielded_decider(np.full(360, 1.0))
+    n = len(ENV.action_table())
+    assert [decider.twist(n + k) for k in range(3)] == [(0.0, -1.5), (0.0, 1.5), (-0.11, 0.0)]
+    assert [decider.twist(n + k) for k in range(3)] == ENV.step_table()[n:]
+
+
 def test_a_wall_off_to_the_side_lets_the_greedy_action_pass():
     decision = shielded_decider(line_ranges(360, math.pi / 2, 0.25)).decide(0.0)
     assert (decision.action, decision.shielded) == (FAST_AHEAD, False)

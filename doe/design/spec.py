@@ -407,10 +407,9 @@ class StudySpec(StrictModel):
         study folder recorded (``doe.run.folder.TRAINER_DIR_FILE``)."""
         return Path(self._trainer_dir or Path(self._source).parent).resolve()
 
-    def with_trainer_dir(self, folder: Path) -> StudySpec:
-        """This spec, importing its ``trainer:`` module from ``folder``."""
+    def set_trainer_dir(self, folder: Path) -> None:
+        """Import the ``trainer:`` module from ``folder`` (a study folder's record of it)."""
         self._trainer_dir = str(folder)
-        return self
 
     @property
     def factor_names(self) -> list[str]:

@@ -61,7 +61,7 @@ class StudyFolder:
             spec = StudySpec.load(folder.study_file)
             recorded = folder.path / TRAINER_DIR_FILE
             if spec.trainer is not None and recorded.is_file():
-                spec.with_trainer_dir(Path(recorded.read_text(encoding="utf-8").strip()))
+                spec.set_trainer_dir(Path(recorded.read_text(encoding="utf-8").strip()))
             return spec, folder
         spec = StudySpec.load(source)
         return spec, cls.of(spec)
