@@ -1,17 +1,18 @@
-"""Foresight for the collision shield: how the points of a scan move, from the scan before it.
+"""Foresight for the collision shield, and the map's moving returns (:mod:`nav.moving`): how the
+points of a scan move, from the scan before it.
 
-A robot's odometry puts two consecutive scans in one (odometry) frame; a point of a static
-surface then lies where the previous scan saw that surface, a point of a moving obstacle has
-moved. Each tracked point of the new scan (within :data:`TRACK_RANGE`) is matched to the nearest
-point of the previous one within :data:`MAX_SHIFT` (what an obstacle moves in a control period at
-most; a point without one is left out). The scan is cut into segments, runs of neighbouring
-samples without a range step of :data:`SEGMENT_JUMP` (one object each, as far as a scan can
-tell), and every point of a segment gets the segment's median displacement per control period.
-The median keeps a wall static when part of it comes into view behind a passing obstacle; a
-segment with fewer than :data:`MIN_POINTS` matches, or moving less than the LiDAR noise
-(:data:`MIN_SHIFT`), does not move. The nearest-point match sees the motion along each point's
-surface normal: an obstacle coming at the robot is seen at about its speed (a little under: the
-median over its visible arc), one crossing the line of sight slower."""
+A robot's odometry puts two consecutive scans in one (odometry) frame; a point of a static surface
+then lies where the previous scan saw that surface, a point of a moving obstacle has moved. Each
+tracked point of the new scan (within a tracking range: the shield's :data:`TRACK_RANGE`) is matched
+to the nearest point of the previous one within :data:`MAX_SHIFT` (what an obstacle moves in a
+control period at most; a point without one is left out). The scan is cut into segments, runs of
+neighbouring samples without a range step of :data:`SEGMENT_JUMP` (one object each, as far as a scan
+can tell), and every point of a segment gets the segment's median displacement per control period.
+The median keeps a wall static when part of it comes into view behind a passing obstacle; a segment
+with fewer than :data:`MIN_POINTS` matches, or moving less than the LiDAR noise (:data:`MIN_SHIFT`),
+does not move. The nearest-point match sees the motion along each point's surface normal: an
+obstacle coming at the robot is seen at about its speed (a little under: the median over its visible
+arc), one crossing the line of sight slower."""
 
 from __future__ import annotations
 
@@ -27,11 +28,20 @@ MIN_POINTS = 8  # tracked points a segment needs for a velocity
 
 class ScanMotion:
     """The previous dense scan of each of N worlds (odometry frame), and from it the velocity of
-    every point of the next: ``update`` gives (k, P, 2) m/s in the robot's frame."""
+    every point of the next within ``track_range`` (m): ``update`` gives (k, P, 2) m/s in the
+    robot's frame, for scans ``dt`` seconds apart."""
 
-    def __init__(self, num_worlds: int, angles: np.ndarray, range_max: float, dt: float) -> None:
+    def __init__(
+        self,
+        num_worlds: int,
+        angles: np.ndarray,
+        range_max: float,
+        dt: float,
+        track_range: float = TRACK_RANGE,
+    ) -> None:
         self.angles = np.asarray(angles, dtype=np.float64)
         self.range_max, self.dt = float(range_max), float(dt)
+        self.track_range = float(track_range)
         p = len(self.angles)
         self.prev_x = np.full((num_worlds, p), np.nan)
         self.prev_y = np.full((num_worlds, p), np.nan)
@@ -60,13 +70,12 @@ class ScanMotion:
         _track(
             r, self.angles, self.range_max * 0.999, np.ascontiguousarray(pose, np.float64),
             self.prev_x[rows], self.prev_y[rows], self.valid[rows], 1.0 / self.dt, self.closed,
-            x, y, velocity,
+            self.track_range, x, y, velocity,
         )  # fmt: skip
         self.prev_x[rows], self.prev_y[rows], self.valid[rows] = x, y, True
         return velocity
 
 
-GRID = int(np.ceil(2 * (TRACK_RANGE + MAX_SHIFT) / MAX_SHIFT))  # cells a side of the match grid
 RING_I = np.array([0, -1, -1, -1, 0, 0, 1, 1, 1])  # a cell, then the 8 around it
 RING_J = np.array([0, -1, 0, 1, -1, 1, -1, 0, 1])
 
@@ -82,21 +91,24 @@ def _track(
     valid: np.ndarray,
     rate: float,
     closed: bool,
+    track_range: float,
     x: np.ndarray,
     y: np.ndarray,
     out: np.ndarray,
 ) -> None:
     """For scans ``r`` (k, P) at ``angles`` from ``pose`` (k, 3): their points in the odometry
     frame into ``x``, ``y`` (NaN where no return, a range of ``hit_below`` or more), and where
-    ``valid``, each point's velocity (its segment's median displacement from the previous points
-    ``qx``, ``qy`` times ``rate``, rotated into the robot frame) into ``out`` (k, P, 2). Where
+    ``valid``, each point's velocity within ``track_range`` (its segment's median displacement
+    from the previous points ``qx``, ``qy`` times ``rate``, rotated into the robot frame) into
+    ``out`` (k, P, 2). Where
     the scans are ``closed`` (a full turn) a segment may run on from the last sample to the first.
 
     A point's match is the nearest previous point within :data:`MAX_SHIFT` (found through a
     grid of ``MAX_SHIFT`` cells around the robot); a point without one is not counted."""
     k, p = r.shape
-    half = TRACK_RANGE + MAX_SHIFT
-    cells = GRID * GRID
+    half = track_range + MAX_SHIFT
+    grid = int(np.ceil(2 * half / MAX_SHIFT))  # cells a side of the match grid
+    cells = grid * grid
     cos_a, sin_a = np.cos(angles), np.sin(angles)
     head = np.empty(cells + 1, dtype=np.int64)  # previous points sorted by cell (counting sort)
     order = np.empty(p, dtype=np.int64)
@@ -121,7 +133,7 @@ def _track(
             cell_of[j] = -1
             ex, ey = qx[g, j] - px + half, qy[g, j] - py + half
             if np.isfinite(ex) and 0.0 <= ex < 2 * half and 0.0 <= ey < 2 * half:
-                ci = min(int(ey / MAX_SHIFT), GRID - 1) * GRID + min(int(ex / MAX_SHIFT), GRID - 1)
+                ci = min(int(ey / MAX_SHIFT), grid - 1) * grid + min(int(ex / MAX_SHIFT), grid - 1)
                 cell_of[j] = ci
                 head[ci + 1] += 1
         for ci in range(cells):
@@ -133,7 +145,7 @@ def _track(
                 fill[cell_of[j]] += 1
         for j in range(p):  # match the tracked points
             matched[j] = False
-            if not r[g, j] < TRACK_RANGE:
+            if not r[g, j] < track_range:
                 continue
             ex, ey = x[g, j] - px + half, y[g, j] - py + half
             ci, cj = int(ey / MAX_SHIFT), int(ex / MAX_SHIFT)
@@ -145,13 +157,13 @@ def _track(
                 if w:
                     if best <= edge * edge:
                         break
-                    if not (0 <= ii < GRID and 0 <= jj < GRID):
+                    if not (0 <= ii < grid and 0 <= jj < grid):
                         continue
                     gx = max(jj * MAX_SHIFT - ex, 0.0, ex - (jj + 1) * MAX_SHIFT)
                     gy = max(ii * MAX_SHIFT - ey, 0.0, ey - (ii + 1) * MAX_SHIFT)
                     if gx * gx + gy * gy >= best:
                         continue
-                cell = ii * GRID + jj
+                cell = ii * grid + jj
                 for t in range(head[cell], head[cell + 1]):
                     q = order[t]
                     fx, fy = x[g, j] - qx[g, q], y[g, j] - qy[g, q]

@@ -8,8 +8,10 @@
 Every agent (or DWA) is evaluated with the protocol of its config (jitter on, by default
 3 x 1000 episodes) on every scenario, once reactive (``nav.planner=none``) and once under the
 map planner; the table gives the mean success over repeats (and its spread over the agents),
-SPL, the evaluation's wall time and the navigator's share of it (time spent in mapping and
-planning, measured around ``Navigator.rewrite``).
+SPL, the evaluation's wall time and the navigator's share of it (time spent in mapping, tracking
+moving returns and planning, measured around ``Navigator.rewrite``), less the simulated scanner's
+dense scans it asks for (a robot's scanner gives them for free; shown beside it, and shared with
+the shield, which would take most of them anyway).
 
 ``--train-waypoints DIR`` trains agents (seeds 0-2 at the recommended weights, default budget)
 whose observations carry the map planner's waypoint in place of the goal during training too
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+import sim.world
 from agent.baselines import DWA
 from agent.config import TrainConfig, parse_set_options, resolve_config
 from agent.envs import batched_env
@@ -35,22 +38,39 @@ from nav import NavConfig, navigator
 
 SCENARIOS = ["test", "E1-1", "E1-2", "E1-3", "E1-4", "E2-1", "E2-2", "E2-3", "E2-4", "lab"]
 NAV_SECONDS = [0.0]
+SCAN_SECONDS = [0.0]  # of the navigator's: the simulated scanner's dense scans it asked for
+IN_NAV = [False]
 
 
 def _timed_rewrite(original):
     def rewrite(self, obs, env):
         start = time.perf_counter()
+        IN_NAV[0] = True
         try:
             return original(self, obs, env)
         finally:
+            IN_NAV[0] = False
             NAV_SECONDS[0] += time.perf_counter() - start
 
     return rewrite
 
 
+def _timed_scan(original):
+    def dense_scan(self, idx, n_beams):
+        if not IN_NAV[0]:
+            return original(self, idx, n_beams)
+        start = time.perf_counter()
+        try:
+            return original(self, idx, n_beams)
+        finally:
+            SCAN_SECONDS[0] += time.perf_counter() - start
+
+    return dense_scan
+
+
 def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
     """Evaluate once; success (mean over repeats), SPL, wall time and the navigator's time."""
-    NAV_SECONDS[0] = 0.0
+    NAV_SECONDS[0] = SCAN_SECONDS[0] = 0.0
     start = time.perf_counter()
     res = evaluate(policy, config, scenario)
     wall = time.perf_counter() - start
@@ -58,7 +78,8 @@ def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
         "success": float(res.repeats.success_rate.mean()),
         "spl": float(res.repeats.spl.mean()),
         "wall": wall,
-        "nav": NAV_SECONDS[0],
+        "nav": NAV_SECONDS[0] - SCAN_SECONDS[0],
+        "scan": SCAN_SECONDS[0],
     }
 
 
@@ -112,6 +133,7 @@ def main() -> None:
         train_waypoints(args.train_waypoints)
         return
     navigator.Navigator.rewrite = _timed_rewrite(navigator.Navigator.rewrite)
+    sim.world.Worlds._dense_scan = _timed_scan(sim.world.Worlds._dense_scan)
     overrides = parse_set_options(args.set)
     if args.episodes:
         overrides["eval.episodes"] = args.episodes
@@ -139,7 +161,7 @@ def main() -> None:
                 rows.setdefault((kind, planner, scenario), []).append(m)
                 print(
                     f"{name} {planner} {scenario}: {m['success']:.1f} % SPL {m['spl']:.3f} "
-                    f"wall {m['wall']:.1f} s nav {m['nav']:.1f} s",
+                    f"wall {m['wall']:.1f} s nav {m['nav']:.1f} s (+ scans {m['scan']:.1f} s)",
                     flush=True,
                 )
     print("\n| local planner | nav.planner | " + " | ".join(args.scenarios) + " |")
@@ -156,14 +178,15 @@ def main() -> None:
                 cells.append(f"{s.mean():.1f}{spread}")
             if cells:
                 print(f"| {kind} | {planner} | " + " | ".join(cells) + " |")
-    print("\n| local planner | nav.planner | scenario | SPL | eval wall s | navigator s (share) |")
-    print("|---|---|---|---:|---:|---:|")
+    print("\n| local planner | nav.planner | scenario | SPL | eval wall s | navigator s (share) "
+          "| its scanner's s (share) |")
+    print("|---|---|---|---:|---:|---:|---:|")
     for (kind, planner, scenario), ms in rows.items():
         wall, nav = np.mean([m["wall"] for m in ms]), np.mean([m["nav"] for m in ms])
-        spl = np.mean([m["spl"] for m in ms])
+        scan, spl = np.mean([m["scan"] for m in ms]), np.mean([m["spl"] for m in ms])
         print(
             f"| {kind} | {planner} | {scenario} | {spl:.3f} | {wall:.1f} | "
-            f"{nav:.1f} ({100 * nav / wall:.0f} %) |"
+            f"{nav:.1f} ({100 * nav / wall:.0f} %) | {scan:.1f} ({100 * scan / wall:.0f} %) |"
         )
 
 

@@ -76,7 +76,7 @@ def record(scenario: str, worlds: int, steps: int) -> tuple[Navigator, list]:
         cost = nav._cost(idx)
         start = nav.graph.cells(pose[idx, 0], pose[idx, 1])
         cost[np.arange(len(idx)), start] = 1.0
-        replans.append((nav.map.score[idx] > 0, cost, np.full(len(idx), nav.goal_cell), start))
+        replans.append((nav.map.occupied[idx], cost, np.full(len(idx), nav.goal_cell), start))
         plan(idx, pose, keep_cheap)
 
     nav._plan = keep

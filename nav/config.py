@@ -31,6 +31,13 @@ class NavConfig(StrictModel):
     clear_range: float = Field(
         1.5, ge=0, description="beams mark the cells they pass through free up to this range (m)"
     )
+    moving_range: float = Field(
+        1.5,
+        ge=0,
+        description="returns within this range (m) that moved since the scan two control periods "
+        "before are mapped for that scan alone, so a walker leaves no trail to block plans "
+        "(nav/moving.py; the simulator tracks a scan of shield_beams samples; 0: none)",
+    )
     safety_margin: float = Field(
         0.3, ge=0, description="paths prefer this clearance beyond the robot's radius (m)"
     )

@@ -1,7 +1,8 @@
 """The navigator: online map + global planner around a local policy, for N worlds at once.
 
-Every step it adds each world's scan (at its odometry pose) to that world's occupancy map,
-replans the worlds whose path is stale, and hands the local policy the observation with the goal
+Every step it adds each world's scan (at its odometry pose) to that world's occupancy map (its
+moving returns, within ``moving_range``, for that scan alone: :mod:`nav.moving`), replans the
+worlds whose path is stale, and hands the local policy the observation with the goal
 replaced by a waypoint ``lookahead`` metres along the path. A plan is an A* search from the goal
 toward the robot's cell over the world's grid (``nav.planner.GridGraph.search``); a cell's cost
 grows near obstacles seen occupied, cells within the robot's radius of one are blocked (crossed
@@ -26,8 +27,10 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from nav.config import NavConfig
+from nav.moving import MovingReturns
 from nav.occupancy import OccupancyMap
 from nav.planner import GridGraph
 from sim.lidar import beam_angles
@@ -47,9 +50,12 @@ class MapNavigator:
 
     ``walls``: the extent is the arena, walled (the simulator); else its edge is unknown (a
     robot: see :func:`square_extent`). ``first_episode_only``: worlds after their first episode
-    are left unplanned. Attributes for pictures and checks (world index first): ``map.occupied``
-    (N, H * W), ``path`` (N, P, 2) the planned paths (m), ``waypoint`` (N, 2), ``replans`` (N,)
-    counts; ``live`` (N,) the worlds planned at the last :meth:`update`.
+    are left unplanned. ``track_angles``: the angles of the scans whose moving returns are sought
+    (``config.moving_range`` > 0; :meth:`update`'s ``track_scan``), if not the map's own; every
+    map beam's angle must be one of them. Attributes for pictures and checks (world index
+    first): ``map.occupied`` (N, H * W), ``path`` (N, P, 2) the planned paths (m), ``waypoint``
+    (N, 2), ``replans`` (N,) counts; ``live`` (N,) the worlds planned at the last
+    :meth:`update`.
     """
 
     def __init__(
@@ -63,6 +69,7 @@ class MapNavigator:
         robot_radius: float,
         walls: bool = True,
         first_episode_only: bool = False,
+        track_angles: np.ndarray | None = None,
     ) -> None:
         self.config = config
         self.first_episode_only = first_episode_only  # later episodes get the goal, unplanned
@@ -93,36 +100,64 @@ class MapNavigator:
             else np.full(self.graph.size, np.inf)
         )
         self._window = int(np.ceil(2 * config.lookahead / res)) + 2  # path points checked
+        self.moving: MovingReturns | None = None
+        if config.moving_range > 0:
+            track = np.asarray(beam_angles if track_angles is None else track_angles, np.float64)
+            self.moving = MovingReturns(n, track, range_max, config.moving_range)
+            turn = np.mod(np.asarray(beam_angles)[:, None] - track[None], 2 * np.pi)
+            self._beam_of = np.minimum(turn, 2 * np.pi - turn).argmin(axis=1)  # map beam -> track
 
     STATE = ("path", "waypoint", "replans", "_arc", "_open", "_progress", "_since", "_episodes")
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Copies of every array the navigator's next steps depend on (for a checkpoint)."""
-        return {"score": self.map.score.copy()} | {k: getattr(self, k).copy() for k in self.STATE}
+        state = {k: getattr(self.map, k).copy() for k in self.map.LAYERS}
+        if self.moving is not None:
+            state |= {f"moving_{k}": v for k, v in self.moving.get_state().items()}
+        return state | {k: getattr(self, k).copy() for k in self.STATE}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Restore :meth:`get_state`'s arrays (of a navigator with the same settings)."""
-        self.map.score[...] = state["score"]
+        for k in self.map.LAYERS:
+            getattr(self.map, k)[...] = state[k]
+        if self.moving is not None:
+            self.moving.set_state({k[7:]: v for k, v in state.items() if k.startswith("moving_")})
         for k in self.STATE:
             getattr(self, k)[...] = state[k]
 
     def keep(self, rows: np.ndarray) -> None:
         """Go on with worlds ``rows`` alone (their maps, plans and counters), as the env does."""
-        self.map.score = self.map.score[rows]
+        self.map.keep(rows)
+        if self.moving is not None:
+            self.moving.keep(rows)
         for k in (*self.STATE, "live"):
             setattr(self, k, getattr(self, k)[rows])
 
-    def update(self, pose: np.ndarray, ranges: np.ndarray, fresh: np.ndarray) -> np.ndarray:
+    def update(
+        self,
+        pose: np.ndarray,
+        ranges: np.ndarray,
+        fresh: np.ndarray,
+        track_scan: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> np.ndarray:
         """Add the scans ``ranges`` (N, B) taken at ``pose`` (N, 3) to the maps (``fresh`` (N,):
-        the worlds whose episode begins, their maps forgotten first), replan the worlds whose
-        path is stale; the waypoints (N, 2) of the worlds :attr:`live` (the others' are stale)."""
+        the worlds whose episode begins, their maps forgotten first; ``track_scan(rows)``: the
+        scans (k, P) at ``track_angles`` of worlds ``rows`` in which moving returns are sought,
+        if not ``ranges``), replan the worlds whose path is stale; the waypoints (N, 2) of the
+        worlds :attr:`live` (the others' are stale)."""
         self._episodes += fresh
         if fresh.any():
             self.map.clear(np.flatnonzero(fresh))
+            if self.moving is not None:
+                self.moving.forget(np.flatnonzero(fresh))
         live = self._episodes <= 1 if self.first_episode_only else np.ones(len(pose), bool)
         self.live = live
         idx = np.flatnonzero(live)
-        hit_pos, hit_cells = self.map.update(idx, pose[idx], ranges[idx])
+        moving = None
+        if self.moving is not None:
+            track = ranges[idx] if track_scan is None else track_scan(idx)
+            moving = self.moving.flags(idx, pose[idx], track)[:, self._beam_of]
+        hit_pos, hit_cells = self.map.update(idx, pose[idx], ranges[idx], moving)
         hit_world = idx[hit_pos]
         self._since += 1
         urgent = fresh & live
@@ -143,12 +178,11 @@ class MapNavigator:
         cfg = self.config
         margin = max(cfg.safety_margin, 1e-9)
         # distance to the nearest occupied cell of the same world, where it matters
-        dist = self.graph.near_distance(self.map.score[idx] > 0, self.blocked_radius + margin)
-        dist = np.minimum(dist, self._border[None] + self.graph.cell / 2)
-        near = np.clip((self.blocked_radius + margin - dist) / margin, 0.0, 1.0)
-        cost = np.where(dist < self.blocked_radius, BLOCKED_COST, 1.0 + cfg.safety_cost * near)
-        cost[dist == 0] = OCCUPIED_COST
-        return cost
+        occupied = (self.map.score[idx] > 0) | self.map.transient[idx]
+        dist = self.graph.near_distance(occupied, self.blocked_radius + margin)
+        _costs(dist, self._border + self.graph.cell / 2, self.blocked_radius, margin,
+               cfg.safety_cost)  # fmt: skip
+        return dist
 
     def _plan(
         self, idx: np.ndarray, pose: np.ndarray, keep_cheap: np.ndarray | None = None
@@ -163,8 +197,13 @@ class MapNavigator:
         dist, nxt = self.graph.search(cost, np.full(len(idx), self.goal_cell), targets=start)
         self.replans[idx] += 1
         self._since[idx] = 0
-        if keep_cheap is not None:
-            keep = keep_cheap & (self._remaining_cost(idx, cost) <= dist[rows, start] + HYSTERESIS)
+        if keep_cheap is not None and keep_cheap.any():
+            cheap = np.flatnonzero(keep_cheap)
+            keep = np.zeros(len(idx), dtype=bool)
+            keep[cheap] = (
+                self._remaining_cost(idx[cheap], cost[cheap])
+                <= dist[cheap, start[cheap]] + HYSTERESIS
+            )
             idx, cost, start, nxt = idx[~keep], cost[~keep], start[~keep], nxt[~keep]
             rows = np.arange(len(idx))
         cells = self.graph.trace(nxt, start, self.max_cells)
@@ -206,14 +245,13 @@ class MapNavigator:
         """Which newly occupied cells (in worlds ``pos``) lie within the robot's radius of the
         path ahead where it was clear when planned (a path already through a tight spot keeps
         its plan)."""
-        if not len(pos):
-            return np.zeros(0, dtype=bool)
-        ahead = self._ahead(pos)
-        pts = self.path[pos[:, None], ahead]  # (Q, window, 2)
         cx, cy = self.graph.centres(cells)
-        gap = np.hypot(pts[..., 0] - cx[:, None], pts[..., 1] - cy[:, None])
-        blocks = (gap < self.robot_radius) & self._open[pos[:, None], ahead]
-        return blocks[:, 1:].any(axis=1)
+        out = np.zeros(len(pos), dtype=bool)
+        _blocks_path(
+            np.asarray(pos, np.int64), cx, cy, self.path, self._open, self._progress,
+            self._window, self.robot_radius, out,
+        )  # fmt: skip
+        return out
 
     def _advance(self, idx: np.ndarray, pose: np.ndarray) -> None:
         """Move the progress of worlds ``idx`` to their path point nearest the robot (never
@@ -225,6 +263,53 @@ class MapNavigator:
         target = self._arc[idx, self._progress[idx]] + self.config.lookahead
         k = np.minimum((self._arc[idx] < target[:, None]).sum(axis=1), self.max_cells - 1)
         self.waypoint[idx] = self.path[idx, k]
+
+
+@njit(cache=True, nogil=True)
+def _costs(
+    dist: np.ndarray, border: np.ndarray, blocked: float, margin: float, rise: float
+) -> None:
+    """Turn ``dist`` (k, n), each cell's distance to the nearest occupied cell (or to the arena's
+    walls, ``border`` (n,), when nearer), into the cell's cost in place: :data:`OCCUPIED_COST`
+    at 0, :data:`BLOCKED_COST` below ``blocked``, else 1 plus ``rise`` times how far (0-1) the
+    cell lies inside the ``margin`` beyond ``blocked``."""
+    k, n = dist.shape
+    for g in range(k):
+        for v in range(n):
+            d = min(dist[g, v], border[v])
+            if d == 0:
+                dist[g, v] = OCCUPIED_COST
+            elif d < blocked:
+                dist[g, v] = BLOCKED_COST
+            else:
+                dist[g, v] = 1.0 + rise * min(max((blocked + margin - d) / margin, 0.0), 1.0)
+
+
+@njit(cache=True, nogil=True)
+def _blocks_path(
+    world: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    path: np.ndarray,
+    clear: np.ndarray,
+    progress: np.ndarray,
+    window: int,
+    radius: float,
+    out: np.ndarray,
+) -> None:
+    """Set ``out[q]`` where the point (``x[q]``, ``y[q]``) of world ``world[q]`` lies within
+    ``radius`` of one of that world's ``path`` points (N, P, 2) that were ``clear`` (N, P), among
+    the ``window`` from its ``progress`` on, the first left out."""
+    last = path.shape[1] - 1
+    for q in range(len(world)):
+        w = world[q]
+        for t in range(1, window):
+            i = min(progress[w] + t, last)
+            if clear[w, i]:
+                dx, dy = path[w, i, 0] - x[q], path[w, i, 1] - y[q]
+                if dx * dx + dy * dy < radius * radius:
+                    out[q] = True
+                    break
 
 
 def square_extent(
@@ -262,7 +347,9 @@ class Navigator(MapNavigator):
             cfg.robot.radius,
             walls=True,
             first_episode_only=first_episode_only,
+            track_angles=beam_angles(config.shield_beams) if config.shield_beams else None,
         )
+        self.dense_beams = config.shield_beams  # the scanner's samples, to track moving returns
         self.policy = policy
         self.n_beams, self.goal_distance_max = cfg.lidar.n_beams, cfg.goal_distance_max
 
@@ -280,7 +367,10 @@ class Navigator(MapNavigator):
         """Update the maps and plans from ``env``'s scans and poses; ``obs`` with the goal
         distance and bearing of each world replaced by those of its waypoint."""
         pose = env.robot_pose
-        self.update(pose, env.ranges, env.episode_steps == 0)
+        dense = None
+        if self.dense_beams:
+            dense = lambda rows: env.worlds.dense_scan(rows, self.dense_beams)  # noqa: E731
+        self.update(pose, env.ranges, env.episode_steps == 0, dense)
         idx = np.flatnonzero(self.live)
         out = obs.copy()
         wx, wy = self.waypoint[idx, 0] - pose[idx, 0], self.waypoint[idx, 1] - pose[idx, 1]

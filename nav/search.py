@@ -4,7 +4,7 @@ at once, or A* toward a target cell that stops when the target is settled.
 scipy's ``csgraph.dijkstra`` needs an edge-weight array per grid and searches the whole graph:
 about 1-2 ms per 50 x 30 grid, where the navigator's budget is a few tens of microseconds per
 replan (bench/bench_planner.py). This searches the cells directly, with the edge weight of
-:mod:`nav.planner` (length x mean of the two cells' costs) and a binary heap with lazy deletion.
+:mod:`nav.planner` (length x mean of the two cells' costs) and a binary heap with decrease-key.
 """
 
 from __future__ import annotations
@@ -13,41 +13,7 @@ import numpy as np
 from numba import njit
 
 OCTILE = np.sqrt(2.0) - 1.0  # a diagonal step is this much longer than a straight one
-
-
-@njit(cache=True, nogil=True)
-def _push(key: np.ndarray, node: np.ndarray, size: int, k: float, v: int) -> int:
-    """Add (k, v) to the heap of ``size`` entries; its new size."""
-    i = size
-    key[i], node[i] = k, v
-    while i > 0:
-        parent = (i - 1) >> 1
-        if key[parent] <= key[i]:
-            break
-        key[i], key[parent] = key[parent], key[i]
-        node[i], node[parent] = node[parent], node[i]
-        i = parent
-    return size + 1
-
-
-@njit(cache=True, nogil=True)
-def _pop(key: np.ndarray, node: np.ndarray, size: int) -> int:
-    """Remove the smallest entry (left in ``key[size - 1]``, ``node[size - 1]``); the new size."""
-    size -= 1
-    key[0], key[size] = key[size], key[0]
-    node[0], node[size] = node[size], node[0]
-    i = 0
-    while True:
-        left, right, low = 2 * i + 1, 2 * i + 2, i
-        if left < size and key[left] < key[low]:
-            low = left
-        if right < size and key[right] < key[low]:
-            low = right
-        if low == i:
-            return size
-        key[i], key[low] = key[low], key[i]
-        node[i], node[low] = node[low], node[i]
-        i = low
+UNSEEN, CLOSED = -1, -2  # heap slots of cells not yet reached, and of settled cells
 
 
 @njit(cache=True, nogil=True)
@@ -70,19 +36,22 @@ def search_grids(
     the mean of its cells' costs (an ``inf`` cell is never entered). Where ``targets[g] >= 0``
     the search is an A* toward that cell (octile distance, or Euclidean with more than 8 moves,
     times the grid's least cost) and stops once the target is settled: the target's cost and
-    the cells of the path from it are exact, other cells an upper bound or ``inf``.
+    the cells of the path from it are exact, other cells an upper bound or ``inf``. The open
+    cells are a binary heap with decrease-key (each cell in it once), which in the navigator's
+    mazes, where a search settles nearly every cell, halves the time of a heap with lazy
+    deletion (bench/bench_planner.py).
     """
     k, n = cost.shape
     height = n // width
     king = len(di) == 8  # the 8 neighbours only: the octile distance is a lower bound
-    key = np.empty(len(di) * n + 1)  # a cell is pushed at most once per neighbour
-    node = np.empty(len(di) * n + 1, dtype=np.int64)
-    closed = np.zeros(n, dtype=np.bool_)
+    heap = np.empty(n, dtype=np.int64)
+    key = np.empty(n)
+    pos = np.empty(n, dtype=np.int64)  # a cell's heap slot; UNSEEN, or CLOSED once settled
     for g in range(k):
         c, d, p = cost[g], dist[g], nxt[g]
         d[:] = np.inf
         p[:] = -1
-        closed[:] = False
+        pos[:] = UNSEEN
         target = targets[g]
         scale = 0.0
         if target >= 0:
@@ -92,34 +61,54 @@ def search_grids(
             scale = cell * max(scale, 0.0) if np.isfinite(scale) else 0.0
         ti, tj = (target // width, target % width) if target >= 0 else (0, 0)
         goal = goals[g]
-        d[goal] = 0.0
-        size = _push(key, node, 0, 0.0, goal)
+        d[goal], key[goal] = 0.0, 0.0
+        heap[0], pos[goal], size = goal, 0, 1
         while size:
-            size = _pop(key, node, size)
-            u = node[size]
-            if closed[u]:
-                continue
-            closed[u] = True
+            u = heap[0]  # settle the top cell; the last one sifts down from the top
+            size -= 1
+            pos[u] = CLOSED
+            if size:
+                last, i = heap[size], 0
+                while True:
+                    low = 2 * i + 1
+                    if low >= size:
+                        break
+                    if low + 1 < size and key[heap[low + 1]] < key[heap[low]]:
+                        low += 1
+                    if key[heap[low]] >= key[last]:
+                        break
+                    heap[i] = heap[low]
+                    pos[heap[i]] = i
+                    i = low
+                heap[i], pos[last] = last, i
             if u == target:
                 break
-            ui, uj = u // width, u % width
+            ui, uj, du, cu = u // width, u % width, d[u], c[u]
             for m in range(len(di)):
                 vi, vj = ui + di[m], uj + dj[m]
                 if vi < 0 or vi >= height or vj < 0 or vj >= width:
                     continue
                 v = vi * width + vj
-                if closed[v]:
+                i = pos[v]
+                if i == CLOSED:
                     continue
-                nd = d[u] + length[m] * 0.5 * (c[u] + c[v])
+                nd = du + length[m] * 0.5 * (cu + c[v])
                 if nd < d[v]:
-                    d[v] = nd
-                    p[v] = u
-                    h = 0.0
-                    if target >= 0:
-                        a, b = abs(vi - ti), abs(vj - tj)
-                        # octile distance on 8-neighbour grids; Euclidean with knight moves
-                        h = scale * (max(a, b) + OCTILE * min(a, b) if king else np.hypot(a, b))
-                    size = _push(key, node, size, nd + h, v)
+                    d[v], p[v] = nd, u
+                    a, b = abs(vi - ti), abs(vj - tj)
+                    # octile distance on 8-neighbour grids; Euclidean with knight moves
+                    kv = nd + scale * (max(a, b) + OCTILE * min(a, b) if king else np.hypot(a, b))
+                    key[v] = kv
+                    if i == UNSEEN:
+                        i, size = size, size + 1
+                    while i > 0:  # sift the cell up from its slot
+                        parent = (i - 1) >> 1
+                        if key[heap[parent]] <= kv:
+                            break
+                        heap[i] = heap[parent]
+                        pos[heap[i]] = i
+                        i = parent
+                    heap[i], pos[v] = v, i
 
 
 @njit(cache=True, nogil=True)

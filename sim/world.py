@@ -142,11 +142,13 @@ class Worlds:
         self._start_clearance = float(self.scenario.geometry.clearance(*self.scenario.start[:2]))
         self.keys = np.zeros(n, dtype=np.uint64)
         self.episodes = np.zeros(n, dtype=np.int64)
+        self._dense: tuple[int, np.ndarray, np.ndarray] | None = None  # this step's dense scans
         self.seed(seed)
 
     def seed(self, seed: int | Sequence[int] | None = None) -> None:
         """Key every world's stream from ``seed`` (one int, or one per block; None: fresh
         entropy) and restart the episode counters: the worlds then replay the same draws."""
+        self._dense = None
         seed = streams.fresh_seed() if seed is None else seed
         self.keys = streams.world_keys(seed, self.num_envs)
         self.episodes = np.zeros(self.num_envs, dtype=np.int64)
@@ -205,6 +207,7 @@ class Worlds:
     def reset(self, idx: np.ndarray | None = None) -> np.ndarray:
         """Begin new episodes in worlds ``idx`` (default: all); returns their observations."""
         idx = np.arange(self.num_envs) if idx is None else np.asarray(idx, dtype=np.intp)
+        self._dense = None
         x, y, theta, params, pos = self._draw_episodes(idx)
         noise = self._noise_roots(idx, self.episodes[idx], np.zeros(len(idx), dtype=np.int64))
         readings, dist, bearing = self._sense(x, y, theta, pos, noise)
@@ -226,6 +229,7 @@ class Worlds:
                 f"actions must be in [0, {len(self.step_table)}) (got {a.min()}..{a.max()})"
             )
         cfg = self.config
+        self._dense = None
         x, y, theta = kinematics.advance(self.x, self.y, self.theta, self._inc, a)
         self.x, self.y, self.theta = x, y, theta
         self.path_length += self._inc.arc[a]
@@ -318,9 +322,20 @@ class Worlds:
         straight ahead, counterclockwise) from the robots of worlds ``idx`` where they stand:
         every sample of a real scanner, as the collision shield of a robot sees it. With the
         observation's noise model and clipping; the noise comes from a stream of its own, so the
-        observations are the same whether or not dense scans are taken."""
-        cfg, sc = self.config.lidar, self.scenario
+        observations are the same whether or not dense scans are taken. A world's scan is taken
+        once per step (the navigator's and the shield's are one)."""
         idx = np.asarray(idx, dtype=np.intp)
+        if self._dense is None or self._dense[0] != n_beams:
+            shape = (self.num_envs, n_beams)
+            self._dense = (n_beams, np.zeros(self.num_envs, bool), np.empty(shape, F32))
+        _, taken, scans = self._dense
+        need = idx[~taken[idx]]
+        if len(need):
+            scans[need], taken[need] = self._dense_scan(need, n_beams), True
+        return scans[idx]
+
+    def _dense_scan(self, idx: np.ndarray, n_beams: int) -> np.ndarray:
+        cfg, sc = self.config.lidar, self.scenario
         raw = lidar.scan(
             np.stack([self.x[idx], self.y[idx]], axis=1),
             self.theta[idx],
@@ -479,6 +494,7 @@ class Worlds:
         and reward weights move with it). How an evaluation stops stepping finished worlds; the
         worlds no longer form equal blocks, so :meth:`seed` them only as one block."""
         rows = np.asarray(rows, dtype=np.intp)
+        self._dense = None
         for k in self._STATE:
             setattr(self, k, getattr(self, k)[..., rows])  # fancy indexing copies
         self._weights, self._penalty = self._weights[rows], self._penalty[rows]
@@ -492,6 +508,7 @@ class Worlds:
     def set_state(self, state: dict[str, Any], worlds: slice = slice(None)) -> None:
         """Restore :meth:`get_state`'s result into ``worlds``: the continuation is bit-identical
         (also into other worlds than it was taken from, e.g. an agent's block in another pack)."""
+        self._dense = None
         for k in self._STATE:
             value = np.asarray(state[k.lstrip("_")])
             current = getattr(self, k)[..., worlds]

@@ -145,7 +145,7 @@ def test_dropping_ended_worlds_changes_no_result_bit_for_bit(planner, monkeypatc
     def run(share):
         kept = counted_keeps(monkeypatch)
         monkeypatch.setattr(ev, "COMPACT_SHARE", share)
-        env = sim.BatchedNavEnv("test", num_envs=40, config=env_config, seed=8)
+        env = sim.BatchedNavEnv("test", num_envs=40, config=env_config, seed=9)
         policy = navigated(local, NavConfig(planner=planner), first_episode_only=True)(env)
         return ev.run_episodes(policy, env, 40, env_config.max_steps), kept
 

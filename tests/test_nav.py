@@ -187,13 +187,16 @@ def test_square_extent_holds_start_and_goal_with_the_margin():
 
 
 def recorded_steps(steps: int):
-    """Poses, scans and episode starts of 3 worlds of E2-2 driven by DWA for ``steps`` steps."""
+    """Poses, scans, episode starts and dense scans (360 samples) of 3 worlds of E2-4 (its
+    walkers' returns tracked) driven by DWA for ``steps`` steps."""
     config = TrainConfig()
-    env = sim.BatchedNavEnv("E2-2", num_envs=3, config=config.env, seed=4)
+    env = sim.BatchedNavEnv("E2-4", num_envs=3, config=config.env, seed=4)
     obs, _ = env.reset()
     dwa, record = DWA(config.env), []
     for _ in range(steps):
-        record.append((env.robot_pose.copy(), env.ranges.copy(), env.episode_steps == 0))
+        dense = env.worlds.dense_scan(np.arange(3), 360)
+        record.append((env.robot_pose.copy(), env.ranges.copy(), env.episode_steps == 0,
+                       lambda rows, dense=dense: dense[rows]))
         obs, *_ = env.step(dwa(obs))
     return env, record
 
@@ -206,10 +209,11 @@ def test_a_restored_navigator_steps_exactly_as_the_one_it_was_saved_from():
         return MapNavigator(
             NavConfig(planner="map"), 3, (0.0, 0.0, sc.width, sc.height), sc.goal,
             sim.lidar.beam_angles(cfg.lidar.n_beams), cfg.lidar.range_max, cfg.robot.radius,
+            track_angles=sim.lidar.beam_angles(360),
         )
 
     def run(nav, steps):
-        return [(nav.update(*step).copy(), nav.map.score.copy()) for step in steps]
+        return [(nav.update(*step).copy(), nav.map.occupied.copy()) for step in steps]
 
     saved = navigator()
     run(saved, record[:30])
@@ -313,7 +317,9 @@ def test_shortest_path_is_euclidean_in_the_open_and_goes_around_a_wall():
 
 
 def test_bad_nav_keys_are_refused_naming_the_key(tmp_path):
-    for key, value in (("nav.planner", "astar"), ("nav.lookahead", "-1"), ("nav.foo", "1")):
+    bad = (("nav.planner", "astar"), ("nav.lookahead", "-1"), ("nav.moving_range", "-1"),
+           ("nav.foo", "1"))
+    for key, value in bad:
         with pytest.raises(InputError, match=key.replace(".", r"\.")):
             resolve_config({}, {key: value})
         code, err = run("train", "studies/smoke.yaml", "--set", f"{key}={value}", "--out",

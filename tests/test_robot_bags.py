@@ -422,7 +422,17 @@ def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(
         endpoint_cells |= set((i[inside] * w + j[inside]).tolist())
     occupied = set(np.flatnonzero(nav.map.occupied[0]).tolist())
     assert len(occupied) > 80 and occupied <= endpoint_cells  # only returns mark a cell
-    assert len(occupied) > 0.5 * len(endpoint_cells)  # most stay: the room is static
+    # the room is static: without seeking moving returns most cells stay; the real scans of a
+    # turning robot make some returns look moving (odometry and scan do not quite agree), and
+    # their cells are forgotten, but few (nav/occupancy.py keeps cells of full evidence)
+    untracking = short.model_copy(update={"nav": short.nav.model_copy(update={"moving_range": 0})})
+    save_policy(tmp_path / "still", goal_seeker_state(), untracking)
+    still = replay(
+        bag, tmp_path / "still", tmp_path / "still.csv", goal=goal, planner="map", scan_yaw=math.pi
+    ).navigator
+    untracked = set(np.flatnonzero(still.map.occupied[0]).tolist())
+    assert untracked <= endpoint_cells and len(untracked) > 0.5 * len(endpoint_cells)
+    assert occupied <= untracked and len(occupied) > 0.8 * len(untracked)
     # the policy (it turns toward the goal it sees) followed waypoints, not the goal
     pose = np.array(latest)[acted]
     wx, wy = rows.waypoint_x[acted].to_numpy(), rows.waypoint_y[acted].to_numpy()
