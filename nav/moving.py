@@ -7,7 +7,7 @@ where it is now and nowhere else. Each scan is tracked against the scan of :data
 periods before with :class:`agent.scan_motion.ScanMotion` (nearest-point matches, segment
 medians; points within ``reach`` metres): a return whose segment moved is a moving one. Two
 periods apart the slowest walkers (3 cm/s, 0.5 s period) move 3 cm, three times the LiDAR's
-noise: one period apart they are found less than half as often (bench/bench_nav.py, BENCHMARKS.md).
+noise: one period apart they are found about half as often (bench/bench_moving.py).
 """
 
 from __future__ import annotations
@@ -21,14 +21,16 @@ LAG = 2  # control periods between the two scans compared
 
 class MovingReturns:
     """For N worlds' scans at ``angles`` (rad, robot frame; ``range_max`` returns nothing):
-    :meth:`flags` says which returns within ``reach`` (m) moved since the world's scan
-    :data:`LAG` calls before (none of the world's first :data:`LAG` scans after :meth:`forget`)."""
+    :meth:`flags` says which returns within ``reach`` (m) moved since the world's scan ``lag``
+    calls before (none of the world's first ``lag`` scans after :meth:`forget`)."""
 
-    def __init__(self, num_worlds: int, angles: np.ndarray, range_max: float, reach: float) -> None:
-        # one tracker per phase: the tracker of call t last saw the scans of call t - LAG (the
-        # velocities are per LAG calls; only whether a point moved is used)
+    def __init__(
+        self, num_worlds: int, angles: np.ndarray, range_max: float, reach: float, lag: int = LAG
+    ) -> None:
+        # one tracker per phase: the tracker of call t last saw the scans of call t - lag (the
+        # velocities are per lag calls; only whether a point moved is used)
         self.trackers = [
-            ScanMotion(num_worlds, angles, range_max, float(LAG), reach) for _ in range(LAG)
+            ScanMotion(num_worlds, angles, range_max, float(lag), reach) for _ in range(lag)
         ]
         self.calls = 0
 
@@ -45,7 +47,7 @@ class MovingReturns:
     def flags(self, rows: np.ndarray, pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """(k, P) bool: which returns of the scans ``ranges`` (k, P) taken at odometry poses
         ``pose`` (k, 3) in worlds ``rows`` moved; the scans are kept for the call after next."""
-        tracker = self.trackers[self.calls % LAG]
+        tracker = self.trackers[self.calls % len(self.trackers)]
         self.calls += 1
         velocity = tracker.update(rows, pose, ranges)
         return (velocity != 0).any(axis=-1)
