@@ -121,7 +121,10 @@ class MapNavigator:
         for k in self.map.LAYERS:
             getattr(self.map, k)[...] = state[k]
         if self.moving is not None:
-            self.moving.set_state({k[7:]: v for k, v in state.items() if k.startswith("moving_")})
+            prefix = "moving_"
+            self.moving.set_state(
+                {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}
+            )
         for k in self.STATE:
             getattr(self, k)[...] = state[k]
 
@@ -178,11 +181,10 @@ class MapNavigator:
         cfg = self.config
         margin = max(cfg.safety_margin, 1e-9)
         # distance to the nearest occupied cell of the same world, where it matters
-        occupied = (self.map.score[idx] > 0) | self.map.transient[idx]
-        dist = self.graph.near_distance(occupied, self.blocked_radius + margin)
-        _costs(dist, self._border + self.graph.cell / 2, self.blocked_radius, margin,
+        cost = self.graph.near_distance(self.map.occupied_in(idx), self.blocked_radius + margin)
+        _costs(cost, self._border + self.graph.cell / 2, self.blocked_radius, margin,
                cfg.safety_cost)  # fmt: skip
-        return dist
+        return cost
 
     def _plan(
         self, idx: np.ndarray, pose: np.ndarray, keep_cheap: np.ndarray | None = None

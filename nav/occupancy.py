@@ -52,7 +52,11 @@ class OccupancyMap:
     @property
     def occupied(self) -> np.ndarray:
         """(N, H * W) bool: the cells seen occupied (by the last scan's moving returns too)."""
-        return (self.score > 0) | self.transient
+        return self.occupied_in(slice(None))
+
+    def occupied_in(self, idx: np.ndarray | slice) -> np.ndarray:
+        """(k, H * W) bool: :attr:`occupied` of worlds ``idx`` alone."""
+        return (self.score[idx] > 0) | self.transient[idx]
 
     LAYERS = ("score", "transient", "dynamic")
 
