@@ -46,7 +46,8 @@ class MovingReturns:
 
     def flags(self, rows: np.ndarray, pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """(k, P) bool: which returns of the scans ``ranges`` (k, P) taken at odometry poses
-        ``pose`` (k, 3) in worlds ``rows`` moved; the scans are kept for the call after next."""
+        ``pose`` (k, 3) in worlds ``rows`` moved; the scans are kept for the call ``lag`` calls
+        on."""
         tracker = self.trackers[self.calls % len(self.trackers)]
         self.calls += 1
         velocity = tracker.update(rows, pose, ranges)

@@ -381,3 +381,23 @@ def test_a_dense_scan_at_the_observations_beams_reads_as_they_do_and_its_noise_i
         assert np.abs(scans[0] - envs[0].ranges[idx]).max() < 0.1
         obs = [e.step(actions)[0] for e in envs]
         np.testing.assert_array_equal(obs[0], obs[1])  # the observations never see the scans
+
+
+def test_a_dense_scan_is_the_same_however_the_worlds_are_asked_for_and_new_every_step():
+    # a twin env asks for one world at a time; the other asks for overlapping sets, as the
+    # navigator (every world) and the shield (the worlds near something) do in one step
+    envs = [sim.BatchedNavEnv("E2-4", 6, EnvConfig(lidar={"noise_std": 0.01})) for _ in range(2)]
+    for e in envs:
+        e.reset(seed=5)
+    before = None
+    for step in range(4):
+        alone = np.stack([envs[1].worlds.dense_scan(np.array([i]), 90)[0] for i in range(6)])
+        pair = envs[0].worlds.dense_scan(np.array([4, 1]), 90)
+        np.testing.assert_array_equal(pair, alone[[4, 1]])
+        np.testing.assert_array_equal(envs[0].worlds.dense_scan(np.arange(6), 90), alone)
+        np.testing.assert_array_equal(envs[0].worlds.dense_scan(np.array([1]), 90), alone[[1]])
+        assert before is None or not np.array_equal(alone, before)  # the robots moved
+        before = alone
+        actions = np.random.default_rng(step).integers(0, 10, 6)
+        for e in envs:
+            e.step(actions)
