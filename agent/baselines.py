@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from agent.config import TrainConfig
 from agent.evaluate import EvalResult, ProgressFn, Stateless, evaluate
@@ -26,6 +27,7 @@ from nav.planner import free_space_cost
 from navdoe.errors import InputError
 from sim import kinematics
 from sim.config import EnvConfig
+from sim.geometry import point_clearance
 
 
 @dataclass
@@ -91,7 +93,8 @@ class GridMap:
 class Oracle(Stateless):
     """Privileged look-ahead planner: every sequence of ``len(segments)`` actions, the k-th held
     for ``segments[k]`` control periods, checked against the static map and the obstacles' exact
-    future; the safe sequence that ends nearest the goal through free space wins."""
+    future; the safe sequence that ends nearest the goal through free space wins (a sequence that
+    reaches the goal: the sooner the better; one that hits something: the later the better)."""
 
     config: EnvConfig
     segments: tuple[int, ...] = (1, 2, 3)  # control periods each action of a sequence is held
@@ -101,66 +104,172 @@ class Oracle(Stateless):
 
     def __post_init__(self) -> None:
         table = np.asarray(self.config.action_table(), dtype=np.float64)
-        choices = np.stack(
-            np.meshgrid(*[np.arange(len(table))] * len(self.segments), indexing="ij")
-        )
-        choices = choices.reshape(len(self.segments), -1).T  # (S, segments)
-        self.sequences = np.repeat(choices, self.segments, axis=1)  # (S, steps)
-        self.steps = self.sequences.shape[1]
         self.inc = kinematics.increments(table, self.config.dt)
-        # the sequences share prefixes: step k is simulated once per distinct prefix of length
-        # k + 1 (``self.actions[k]``), which continues prefix ``self.parents[k]`` of step k - 1
-        self.actions, self.parents = [], []
-        previous = np.zeros((1, 0), dtype=np.intp)
-        for k in range(self.steps):
-            prefixes = np.unique(self.sequences[:, : k + 1], axis=0)
-            index = {tuple(p): i for i, p in enumerate(previous)}
-            self.parents.append(np.array([index[tuple(p[:k])] for p in prefixes]))
-            self.actions.append(prefixes[:, k])
-            previous = prefixes
-        self.sequences = previous  # the same sequences, in the order of the last step's prefixes
-        self._maps: dict[str, GridMap] = {}
+        self.holds = np.asarray(self.segments, dtype=np.int64)
+        # actions of one turn rate turn alike: their headings are computed once per sequence
+        _, self.turn_of = np.unique(table[:, 1], return_inverse=True)
+        self._maps: dict[str, tuple[GridMap, np.ndarray]] = {}
 
-    def _map(self, scenario: Any) -> GridMap:
-        """The distance map, with the margin as a preference: a route clear by ``radius +
-        margin`` if there is one, else one clear by the radius alone."""
+    def _map(self, scenario: Any) -> tuple[GridMap, np.ndarray]:
+        """The distance map, with the margin as a preference (a route clear by ``radius +
+        margin`` if there is one, else one clear by the radius alone), and the static clearance
+        at the centres of its cells (arena from (0, 0), as the map's)."""
         if scenario.source not in self._maps:
             radius = self.config.robot.radius
             grid = GridMap(scenario, radius + self.margin, self.cell)
             if grid.cost(scenario.start[0], scenario.start[1]) >= grid.unreachable:
                 grid = GridMap(scenario, radius, self.cell)
-            self._maps[scenario.source] = grid
+            x, y = grid.graph.centres(np.arange(grid.graph.size))
+            field = scenario.geometry.clearance(x, y).reshape(grid.graph.shape)
+            self._maps[scenario.source] = grid, field
         return self._maps[scenario.source]
 
     def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
         """Actions for every world of ``env`` (a ``sim.BatchedNavEnv`` or ``sim.NavEnv``)."""
-        cfg, worlds = self.config, env.worlds
-        pose = worlds.robot_pose
-        x, y, th = (pose[:, k : k + 1] for k in range(3))
-        radii = worlds.scenario.moving.radii + cfg.robot.radius + self.margin
-        goal = worlds.scenario.goal
-        never = self.steps + 1
-        first_hit = first_goal = np.full((len(pose), 1), never)
-        for k, (parent, action) in enumerate(zip(self.parents, self.actions)):
-            x, y, th = kinematics.advance(
-                x[:, parent], y[:, parent], th[:, parent], self.inc, action
-            )
-            first_hit, first_goal = first_hit[:, parent], first_goal[:, parent]
-            hit = worlds.scenario.geometry.clearance(x, y) < cfg.robot.radius + self.wall_margin
-            if len(radii):
-                pos, _ = worlds.predict_obstacles((k + 1) * cfg.dt)  # (N, M, 2)
-                dx = x[..., None] - pos[:, None, :, 0]
-                dy = y[..., None] - pos[:, None, :, 1]
-                hit |= (dx * dx + dy * dy < radii**2).any(-1)
-            at_goal = np.hypot(goal[0] - x, goal[1] - y) < cfg.goal_radius
-            first_hit = np.where(hit & (first_hit == never), k, first_hit)
-            first_goal = np.where(at_goal & (first_goal == never) & (first_hit > k), k, first_goal)
-        score = np.where(
-            first_goal < never,
-            -1e6 + first_goal,
-            np.where(first_hit < never, 1e6 - first_hit, self._map(worlds.scenario).cost(x, y)),
-        )
-        return self.sequences[score.argmin(-1), 0]
+        cfg, worlds, inc = self.config, env.worlds, self.inc
+        sc = worlds.scenario
+        steps = int(self.holds.sum())
+        future = [worlds.predict_obstacles((k + 1) * cfg.dt)[0] for k in range(steps)]
+        grid, field = self._map(sc)
+        bounds, boxes, segments, polygon_edges = sc.geometry.arrays()
+        out = np.empty(len(worlds.robot_pose), dtype=np.intp)
+        _plan(
+            np.ascontiguousarray(worlds.robot_pose, np.float64), self.holds, inc.chord,
+            inc.half_turn, inc.turn, self.turn_of, np.ascontiguousarray(np.stack(future, axis=1)),
+            (sc.moving.radii + cfg.robot.radius + self.margin) ** 2, np.asarray(sc.goal[:2], float),
+            cfg.goal_radius, cfg.robot.radius + self.wall_margin, bounds, boxes, segments,
+            polygon_edges, field,
+            grid.cost_to_go.reshape(grid.graph.shape), self.cell, out,
+        )  # fmt: skip
+        return out
+
+
+HIT, GOAL = 1e6, -1e6  # score offsets: a sequence that hits, one that reaches the goal
+
+
+@njit(cache=True, nogil=True)
+def _plan(
+    pose: np.ndarray,
+    holds: np.ndarray,
+    chord: np.ndarray,
+    half_turn: np.ndarray,
+    turn: np.ndarray,
+    turn_of: np.ndarray,
+    future: np.ndarray,
+    radii2: np.ndarray,
+    goal: np.ndarray,
+    goal_radius: float,
+    wall_radius: float,
+    bounds: np.ndarray,
+    boxes: np.ndarray,
+    segments: np.ndarray,
+    polygon_edges: np.ndarray,
+    field: np.ndarray,
+    cost: np.ndarray,
+    cell: float,
+    out: np.ndarray,
+) -> None:
+    """The :class:`Oracle`'s first action for robots at ``pose`` (N, 3) into ``out`` (N,).
+
+    A depth-first search over the sequences in lexicographic order (the first of equal scores
+    wins): level ``l`` holds its action for ``holds[l]`` periods of ``kinematics.advance``; a
+    step hits when closer than ``wall_radius`` to the static geometry
+    (``StaticGeometry.arrays``; ``field``, its clearance at the centres of the cells of
+    ``cost``, settles most points without it) or than ``sqrt(radii2[m])`` to disc m at
+    ``future`` (N, steps, M, 2), and reaches the goal within ``goal_radius``. The sequences
+    below a step that hits or reaches the goal score as it does and are not simulated; the
+    others score the free-space distance ``cost`` (h, w) (cells of ``cell`` m from (0, 0)) of
+    where they end. Actions of the same turn rate (``turn_of``) share their headings (computed
+    once per sequence of turn rates)."""
+    levels, n_actions, n_turns = len(holds), len(chord), turn_of.max() + 1
+    first = np.zeros(levels + 1, dtype=np.int64)  # the step index each level starts at
+    start = np.zeros(levels + 1, dtype=np.int64)  # where a level's headings start in the cache
+    for lv in range(levels):
+        first[lv + 1] = first[lv] + holds[lv]
+        start[lv + 1] = start[lv] + n_turns ** (lv + 1) * holds[lv]
+    cos_mid, sin_mid, heading = np.empty(start[-1]), np.empty(start[-1]), np.empty(start[-1])
+    stamp = np.zeros(start[-1], dtype=np.int64)  # world + 1 whose headings an entry holds
+    xs, ys, ths = np.empty(levels + 1), np.empty(levels + 1), np.empty(levels + 1)
+    code = np.zeros(levels + 1, dtype=np.int64)  # the turn rates chosen so far, in base n_turns
+    choice = np.zeros(levels, dtype=np.int64)
+    h, w = cost.shape
+    slack = 0.75 * cell  # farther than cell / sqrt(2) from a cell's centre: not in the cell
+    near_goal = (goal_radius * 1.001) ** 2  # outside it, hypot's answer is known
+    reach = 0.0  # m: the farthest any sequence drives, with some to spare
+    for lv in range(levels):
+        reach += holds[lv] * np.abs(chord).max()
+    reach = reach * 1.01 + 1e-6
+    near = np.empty(len(radii2), dtype=np.int64)
+    for g in range(len(pose)):
+        xs[0], ys[0], ths[0] = pose[g, 0], pose[g, 1], pose[g, 2]
+        n_near = 0  # the discs a sequence may reach: within reach of the robot at some step
+        for m in range(len(radii2)):
+            for k in range(first[-1]):
+                dx, dy = future[g, k, m, 0] - xs[0], future[g, k, m, 1] - ys[0]
+                if dx * dx + dy * dy <= (reach + np.sqrt(radii2[m])) ** 2:
+                    near[n_near] = m
+                    n_near += 1
+                    break
+        best, best_action = np.inf, 0
+        lv = 0
+        choice[0] = 0
+        while True:
+            if choice[lv] == n_actions:  # every action of this level tried
+                if lv == 0:
+                    break
+                lv -= 1
+                choice[lv] += 1
+                continue
+            a = choice[lv]
+            path = code[lv] * n_turns + turn_of[a]
+            e = start[lv] + path * holds[lv]  # this level's headings in the cache
+            if stamp[e] != g + 1:
+                th = ths[lv]
+                for t in range(holds[lv]):
+                    mid = th + half_turn[a]
+                    cos_mid[e + t], sin_mid[e + t] = np.cos(mid), np.sin(mid)
+                    th = np.mod(th + turn[a] + np.pi, 2.0 * np.pi) - np.pi
+                    heading[e + t] = th
+                stamp[e] = g + 1
+            x, y = xs[lv], ys[lv]
+            score = np.nan  # set where the sequences below end here
+            for t in range(holds[lv]):
+                k = first[lv] + t
+                x, y = x + chord[a] * cos_mid[e + t], y + chord[a] * sin_mid[e + t]
+                i, j = int(np.floor(y / cell)), int(np.floor(x / cell))
+                if 0 <= i < h and 0 <= j < w and field[i, j] - slack >= wall_radius:
+                    hit = False
+                elif 0 <= i < h and 0 <= j < w and field[i, j] + slack < wall_radius:
+                    hit = True
+                else:
+                    gap = point_clearance(x, y, bounds, boxes, segments, polygon_edges)
+                    hit = gap < wall_radius
+                for u in range(n_near):
+                    if hit:
+                        break
+                    m = near[u]
+                    dx, dy = x - future[g, k, m, 0], y - future[g, k, m, 1]
+                    hit = dx * dx + dy * dy < radii2[m]
+                if hit:
+                    score = HIT - k
+                    break
+                gx, gy = goal[0] - x, goal[1] - y
+                if gx * gx + gy * gy < near_goal and np.hypot(gx, gy) < goal_radius:
+                    score = GOAL + k
+                    break
+            if np.isnan(score) and lv < levels - 1:  # go on with the next level's actions
+                lv += 1
+                xs[lv], ys[lv], ths[lv] = x, y, heading[e + holds[lv - 1] - 1]
+                code[lv], choice[lv] = path, 0
+                continue
+            if np.isnan(score):
+                i = min(max(int(np.floor(y / cell)), 0), h - 1)
+                j = min(max(int(np.floor(x / cell)), 0), w - 1)
+                score = cost[i, j]
+            if score < best:
+                best, best_action = score, choice[0]
+            choice[lv] += 1
+        out[g] = best_action
 
 
 BASELINES = {"dwa": DWA, "oracle": Oracle}

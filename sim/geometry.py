@@ -11,21 +11,12 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
     a.flags.writeable = False
     return a
-
-
-def point_segment_distance(px: np.ndarray, py: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Distance from points ``(px, py)`` (shape (P,)) to segments (S, 4) ``x0 y0 x1 y1``: (S, P)."""
-    x0, y0, x1, y1 = (segments[:, i, None] for i in range(4))
-    ex, ey = x1 - x0, y1 - y0
-    qx, qy = px - x0, py - y0
-    length2 = ex * ex + ey * ey
-    u = np.clip((qx * ex + qy * ey) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    return np.hypot(qx - u * ex, qy - u * ey)
 
 
 class StaticGeometry:
@@ -56,9 +47,8 @@ class StaticGeometry:
         pieces = [np.hstack([p, np.roll(p, -1, axis=0)]) for p in self.polygons]
         pieces += [np.hstack([w[:-1], w[1:]]) for w in self.walls]
         self.segments = _readonly(np.vstack(pieces) if pieces else np.zeros((0, 4)))
-        # which polygon each polygon edge belongs to (edges of walls come after all polygon edges)
-        owner = [np.full(len(p), i) for i, p in enumerate(self.polygons)]
-        self._edge_polygon = np.concatenate(owner) if owner else np.zeros(0, dtype=int)
+        # polygon p's edges: segments[polygon_edges[p] : polygon_edges[p + 1]] (then the walls')
+        self.polygon_edges = _readonly(np.cumsum([0] + [len(p) for p in self.polygons]))
 
     def all_segments(self) -> np.ndarray:
         """Every static boundary as segments (S', 4): arena walls, box edges, polygons, walls."""
@@ -74,33 +64,64 @@ class StaticGeometry:
         """Distance from points to the nearest static surface (0 inside an obstacle or outside
         the arena); ``x`` and ``y`` broadcast together."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
-        shape, px, py = x.shape, x.ravel(), y.ravel()
-        xmin, ymin, xmax, ymax = self.bounds
-        d = np.minimum(np.minimum(px - xmin, xmax - px), np.minimum(py - ymin, ymax - py))
-        np.maximum(d, 0.0, out=d)
-        if len(self.boxes):
-            b = self.boxes
-            gx = np.maximum(np.maximum(b[:, 0, None] - px, px - b[:, 2, None]), 0.0)
-            gy = np.maximum(np.maximum(b[:, 1, None] - py, py - b[:, 3, None]), 0.0)
-            np.minimum(d, np.hypot(gx, gy).min(axis=0), out=d)
-        if len(self.segments):
-            np.minimum(d, point_segment_distance(px, py, self.segments).min(axis=0), out=d)
-        if self.polygons:
-            d[self.inside_polygon(px, py) >= 0] = 0.0
-        return d.reshape(shape)
+        px, py = np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel()
+        d = np.empty(len(px))
+        _clearances(px, py, *self.arrays(), d)
+        return d.reshape(x.shape)
 
-    def inside_polygon(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        """Index of the polygon containing each point (even-odd rule), or -1: shape (P,)."""
-        n_edges = len(self._edge_polygon)
-        x0, y0, x1, y1 = (self.segments[:n_edges, i, None] for i in range(4))
-        straddle = (y0 > py) != (y1 > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_cross = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
-        crossing = straddle & (px < x_cross)
-        member = np.zeros((len(self.polygons), n_edges))
-        member[self._edge_polygon, np.arange(n_edges)] = 1.0
-        odd = (member @ crossing.astype(np.float64)).astype(int) % 2 == 1
-        return np.where(odd.any(axis=0), odd.argmax(axis=0), -1)
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``bounds, boxes, segments, polygon_edges``: what :func:`point_clearance` reads."""
+        return self.bounds, self.boxes, self.segments, self.polygon_edges
+
+
+@njit(cache=True, nogil=True)
+def point_clearance(
+    x: float,
+    y: float,
+    bounds: np.ndarray,
+    boxes: np.ndarray,
+    segments: np.ndarray,
+    polygon_edges: np.ndarray,
+) -> float:
+    """Distance from ``(x, y)`` to the nearest static surface of :meth:`StaticGeometry.arrays`
+    (0 inside a box or polygon, by the even-odd rule, or outside the arena)."""
+    d = min(min(x - bounds[0], bounds[2] - x), min(y - bounds[1], bounds[3] - y))
+    if d < 0.0:
+        d = 0.0
+    for b in range(len(boxes)):
+        gx = max(max(boxes[b, 0] - x, x - boxes[b, 2]), 0.0)
+        gy = max(max(boxes[b, 1] - y, y - boxes[b, 3]), 0.0)
+        d = min(d, np.hypot(gx, gy))
+    for s in range(len(segments)):
+        x0, y0 = segments[s, 0], segments[s, 1]
+        ex, ey = segments[s, 2] - x0, segments[s, 3] - y0
+        qx, qy = x - x0, y - y0
+        length2 = ex * ex + ey * ey
+        u = min(max((qx * ex + qy * ey) / (length2 if length2 > 0 else 1.0), 0.0), 1.0)
+        d = min(d, np.hypot(qx - u * ex, qy - u * ey))
+    for p in range(len(polygon_edges) - 1):
+        odd = False
+        for s in range(polygon_edges[p], polygon_edges[p + 1]):
+            x0, y0, x1, y1 = segments[s, 0], segments[s, 1], segments[s, 2], segments[s, 3]
+            if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
+                odd = not odd
+        if odd:
+            return 0.0
+    return d
+
+
+@njit(cache=True, nogil=True)
+def _clearances(
+    px: np.ndarray,
+    py: np.ndarray,
+    bounds: np.ndarray,
+    boxes: np.ndarray,
+    segments: np.ndarray,
+    polygon_edges: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    for i in range(len(px)):
+        out[i] = point_clearance(px[i], py[i], bounds, boxes, segments, polygon_edges)
 
 
 def _box_edges(boxes: np.ndarray) -> np.ndarray:

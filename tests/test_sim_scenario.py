@@ -8,6 +8,7 @@ import pytest
 import sim
 from nav.planner import free_space_cost
 from navdoe.errors import InputError
+from sim.geometry import StaticGeometry
 from sim.obstacles import BOUNCE, PATROL
 from sim.scenario import load_scenario, parse_scenario
 
@@ -274,3 +275,42 @@ def test_a_file_scenario_with_polygons_and_walls(tmp_path):
     assert sc.geometry.clearance(2.1, 0.5) == pytest.approx(0.1)
     assert sc.moving.kinds[0] == BOUNCE
     np.testing.assert_allclose(sc.moving.region[0], [0.1, 1.5, 0.8, 1.9])
+
+
+def test_clearance_against_sampled_boundaries_and_matplotlib_paths():
+    """Random boxes, polygons and walls: the clearance is 0 exactly inside a box or a polygon
+    (matplotlib's ``Path.contains_points``, simple polygons) or outside the arena, and elsewhere
+    the distance to the nearest of 400 points sampled along each boundary segment (less their
+    spacing)."""
+    from matplotlib.path import Path as MplPath
+
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        polygons = []  # simple (star-shaped) ones, where every rule for inside agrees
+        for _ in range(2):
+            angle = np.sort(rng.uniform(0, 2 * np.pi, rng.integers(3, 7)))
+            radius = rng.uniform(0.1, 0.5, len(angle))
+            centre = rng.uniform(0.6, 2.4, 2)
+            polygons.append(centre + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], 1))
+        walls = [rng.uniform(0.2, 2.8, (3, 2))]
+        corner = rng.uniform(0.2, 2.2, (2, 2))
+        boxes = np.hstack([corner, corner + rng.uniform(0.1, 0.6, (2, 2))])
+        geometry = StaticGeometry([0.0, 0.0, 3.0, 3.0], boxes, polygons, walls)
+        x, y = rng.uniform(-0.1, 3.1, 600), rng.uniform(-0.1, 3.1, 600)
+        d = geometry.clearance(x, y)
+        points = np.stack([x, y], axis=1)
+        inside = np.zeros(len(x), dtype=bool)
+        for p in polygons:
+            inside |= MplPath(p).contains_points(points)
+        for b in boxes:
+            inside |= (b[0] <= x) & (x <= b[2]) & (b[1] <= y) & (y <= b[3])
+        inside |= (x <= 0) | (x >= 3) | (y <= 0) | (y >= 3)
+        assert (d[inside] == 0).all()
+        samples, spacing = [], 0.0
+        for seg in geometry.all_segments():
+            t = np.linspace(0.0, 1.0, 400)[:, None]
+            samples.append(seg[:2] + t * (seg[2:] - seg[:2]))
+            spacing = max(spacing, np.hypot(*(seg[2:] - seg[:2])) / 399)
+        nearest = np.hypot(*(points[:, None] - np.vstack(samples)[None]).transpose(2, 0, 1))
+        ref = nearest.min(axis=1)[~inside]
+        assert (d[~inside] <= ref + 1e-12).all() and (d[~inside] >= ref - spacing).all()
