@@ -31,6 +31,8 @@ class ScanMotion:
     every point of the next within ``track_range`` (m): ``update`` gives (k, P, 2) m/s in the
     robot's frame, for scans ``dt`` seconds apart."""
 
+    STATE = ("prev_x", "prev_y", "prev_pose", "valid")  # what the next update depends on
+
     def __init__(
         self,
         num_worlds: int,
@@ -45,10 +47,14 @@ class ScanMotion:
         p = len(self.angles)
         self.prev_x = np.full((num_worlds, p), np.nan)
         self.prev_y = np.full((num_worlds, p), np.nan)
+        self.prev_pose = np.zeros((num_worlds, 3))
         self.valid = np.zeros(num_worlds, dtype=bool)
+        self.step = float(np.median(np.diff(self.angles))) if p > 1 else 2 * np.pi
+        if p > 1 and not np.allclose(np.diff(self.angles), self.step, rtol=0, atol=1e-9):
+            raise ValueError("ScanMotion needs evenly spaced scan angles")
         # whether the last sample neighbours the first (a full turn), so segments may wrap
-        step = np.median(np.diff(self.angles)) if p > 1 else 2 * np.pi
-        self.closed = bool(abs(np.mod(self.angles[0] - self.angles[-1], 2 * np.pi) - step) < 1e-6)
+        gap = np.mod(self.angles[0] - self.angles[-1], 2 * np.pi)
+        self.closed = bool(abs(gap - self.step) < 1e-6)
 
     def forget(self, rows: np.ndarray) -> None:
         """Worlds ``rows`` have no previous scan (a new episode, or no scan taken this step)."""
@@ -57,7 +63,7 @@ class ScanMotion:
     def keep(self, rows: np.ndarray) -> None:
         """Go on with worlds ``rows`` alone."""
         self.prev_x, self.prev_y = self.prev_x[rows], self.prev_y[rows]
-        self.valid = self.valid[rows]
+        self.prev_pose, self.valid = self.prev_pose[rows], self.valid[rows]
 
     def update(self, rows: np.ndarray, pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """Velocities (k, P, 2) (m/s, robot frame) of the points of scans ``ranges`` (k, P) taken
@@ -65,126 +71,117 @@ class ScanMotion:
         become the worlds' previous ones."""
         rows = np.asarray(rows, dtype=np.intp)
         r = np.ascontiguousarray(ranges, dtype=np.float64)
-        x, y = np.empty(r.shape), np.empty(r.shape)
         velocity = np.zeros((*r.shape, 2))
         _track(
-            r, self.angles, self.range_max * 0.999, np.ascontiguousarray(pose, np.float64),
-            self.prev_x[rows], self.prev_y[rows], self.valid[rows], 1.0 / self.dt, self.closed,
-            self.track_range, x, y, velocity,
+            r, self.angles, self.step, self.range_max * 0.999,
+            np.ascontiguousarray(pose, np.float64), rows, self.prev_x, self.prev_y,
+            self.prev_pose, self.valid, 1.0 / self.dt, self.closed, self.track_range, velocity,
         )  # fmt: skip
-        self.prev_x[rows], self.prev_y[rows], self.valid[rows] = x, y, True
         return velocity
-
-
-RING_I = np.array([0, -1, -1, -1, 0, 0, 1, 1, 1])  # a cell, then the 8 around it
-RING_J = np.array([0, -1, 0, 1, -1, 1, -1, 0, 1])
 
 
 @njit(cache=True, nogil=True)
 def _track(
     r: np.ndarray,
     angles: np.ndarray,
+    step: float,
     hit_below: float,
     pose: np.ndarray,
+    rows: np.ndarray,
     qx: np.ndarray,
     qy: np.ndarray,
+    qpose: np.ndarray,
     valid: np.ndarray,
     rate: float,
     closed: bool,
     track_range: float,
-    x: np.ndarray,
-    y: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """For scans ``r`` (k, P) at ``angles`` from ``pose`` (k, 3): their points in the odometry
-    frame into ``x``, ``y`` (NaN where no return, a range of ``hit_below`` or more), and where
-    ``valid``, each point's velocity within ``track_range`` (its segment's median displacement
-    from the previous points ``qx``, ``qy`` times ``rate``, rotated into the robot frame) into
-    ``out`` (k, P, 2). Where
-    the scans are ``closed`` (a full turn) a segment may run on from the last sample to the first.
+    """For scans ``r`` (k, P) at ``angles`` from ``pose`` (k, 3) of worlds ``rows``: where the
+    world's previous points ``qx``, ``qy`` (odometry frame) are ``valid``, each point's velocity
+    within ``track_range`` (its segment's median displacement from the previous points times
+    ``rate``, rotated into the robot frame) into ``out`` (k, P, 2); then the scans' points
+    (NaN where no return, a range of ``hit_below`` or more) become the worlds' previous ones.
+    Where the scans are ``closed`` (a full turn) a segment may run on from the last sample to
+    the first.
 
-    A point's match is the nearest previous point within :data:`MAX_SHIFT` (found through a
-    grid of ``MAX_SHIFT`` cells around the robot); a point without one is not counted."""
+    A point's match is the nearest previous point within :data:`MAX_SHIFT`; a point without
+    one is not counted. The previous points lie on the rays of ``angles`` (evenly ``step``
+    apart) from ``qpose``: one on a ray is no nearer to the point than the ray's line is, or,
+    on a ray more than a right angle off, than ``qpose`` is. So the search walks out both ways
+    from the ray nearest the point's bearing until that bound passes the nearest so far (4.4
+    rays a point in E2-4, against 25-50 points in a grid of MAX_SHIFT cells)."""
     k, p = r.shape
-    half = track_range + MAX_SHIFT
-    grid = int(np.ceil(2 * half / MAX_SHIFT))  # cells a side of the match grid
-    cells = grid * grid
     cos_a, sin_a = np.cos(angles), np.sin(angles)
-    head = np.empty(cells + 1, dtype=np.int64)  # previous points sorted by cell (counting sort)
-    order = np.empty(p, dtype=np.int64)
-    fill = np.empty(cells, dtype=np.int64)
-    cell_of = np.empty(p, dtype=np.int64)
+    # the samples' rays on a full turn of ``circle`` samples (past the last one: rays without one)
+    circle = p if closed else int(np.ceil(2 * np.pi / step - 1e-9))
+    ray_c, ray_s = np.empty(circle), np.empty(circle)
+    ray_c[:p], ray_s[:p] = cos_a, sin_a
+    for i in range(p, circle):
+        ray_c[i], ray_s[i] = np.cos(angles[0] + i * step), np.sin(angles[0] + i * step)
     dx, dy = np.empty(p), np.empty(p)
     matched = np.zeros(p, dtype=np.bool_)
     bx, by = np.empty(p), np.empty(p)
     run = np.empty(p, dtype=np.int64)
+    x, y = np.empty(p), np.empty(p)
     for g in range(k):
+        row = rows[g]
         px, py, c, s = pose[g, 0], pose[g, 1], np.cos(pose[g, 2]), np.sin(pose[g, 2])
         for j in range(p):
             if r[g, j] < hit_below:
                 u, v = r[g, j] * cos_a[j], r[g, j] * sin_a[j]
-                x[g, j], y[g, j] = px + c * u - s * v, py + s * u + c * v
+                x[j], y[j] = px + c * u - s * v, py + s * u + c * v
             else:
-                x[g, j], y[g, j] = np.nan, np.nan
-        if not valid[g]:
+                x[j], y[j] = np.nan, np.nan
+        if not valid[row]:  # nothing to match against
+            qx[row], qy[row], valid[row] = x, y, True
+            qpose[row] = pose[g]
             continue
-        head[:] = 0
-        for j in range(p):  # bin the previous points near the robot
-            cell_of[j] = -1
-            ex, ey = qx[g, j] - px + half, qy[g, j] - py + half
-            if np.isfinite(ex) and 0.0 <= ex < 2 * half and 0.0 <= ey < 2 * half:
-                ci = min(int(ey / MAX_SHIFT), grid - 1) * grid + min(int(ex / MAX_SHIFT), grid - 1)
-                cell_of[j] = ci
-                head[ci + 1] += 1
-        for ci in range(cells):
-            head[ci + 1] += head[ci]
-        fill[:] = head[:-1]
-        for j in range(p):
-            if cell_of[j] >= 0:
-                order[fill[cell_of[j]]] = j
-                fill[cell_of[j]] += 1
+        ox, oy = qpose[row, 0], qpose[row, 1]
+        co, so = np.cos(qpose[row, 2]), np.sin(qpose[row, 2])
+        guess, guessed_at = -1, 0  # the last tracked point's nearest ray, and its sample
         for j in range(p):  # match the tracked points
             matched[j] = False
             if not r[g, j] < track_range:
                 continue
-            ex, ey = x[g, j] - px + half, y[g, j] - py + half
-            ci, cj = int(ey / MAX_SHIFT), int(ex / MAX_SHIFT)
+            vx, vy = x[j] - ox, y[j] - oy
+            ux, uy = co * vx + so * vy, co * vy - so * vx  # in the previous scan's frame
+            rho2 = ux * ux + uy * uy
+            i0 = _nearest_ray(ux, uy, ray_c, ray_s, (guess + j - guessed_at) % circle, guess >= 0)
+            if i0 < 0:
+                f = np.mod(np.arctan2(uy, ux) - angles[0], 2 * np.pi) / step
+                i0 = int(np.floor(f + 0.5)) % circle
+            guess, guessed_at = i0, j
             best = MAX_SHIFT * MAX_SHIFT
-            lx, ly = ex - cj * MAX_SHIFT, ey - ci * MAX_SHIFT  # to the cell's sides
-            edge = min(lx, ly, MAX_SHIFT - lx, MAX_SHIFT - ly)
-            for w in range(9):  # its own cell, then the others that may hold a nearer point
-                ii, jj = ci + RING_I[w], cj + RING_J[w]
-                if w:
-                    if best <= edge * edge:
+            for way in (1, -1):  # out from the nearest ray: the bound grows, past it stop
+                for t in range(0 if way == 1 else 1, circle // 2 + 1):
+                    i = i0 + way * t  # t <= circle / 2: one turn at most (% is slow)
+                    i = i - circle if i >= circle else (i + circle if i < 0 else i)
+                    cross = ray_c[i] * uy - ray_s[i] * ux
+                    bound2 = cross * cross if ray_c[i] * ux + ray_s[i] * uy > 0 else rho2
+                    if bound2 * (1.0 - 1e-9) >= best:
                         break
-                    if not (0 <= ii < grid and 0 <= jj < grid):
+                    if i >= p:
                         continue
-                    gx = max(jj * MAX_SHIFT - ex, 0.0, ex - (jj + 1) * MAX_SHIFT)
-                    gy = max(ii * MAX_SHIFT - ey, 0.0, ey - (ii + 1) * MAX_SHIFT)
-                    if gx * gx + gy * gy >= best:
-                        continue
-                cell = ii * grid + jj
-                for t in range(head[cell], head[cell + 1]):
-                    q = order[t]
-                    fx, fy = x[g, j] - qx[g, q], y[g, j] - qy[g, q]
+                    fx, fy = x[j] - qx[row, i], y[j] - qy[row, i]
                     d = fx * fx + fy * fy
                     if d < best:
                         best, dx[j], dy[j], matched[j] = d, fx, fy, True
         # segments: runs of returns without a range step, walked from a break so none wraps
         start = 0
         for j in range(p if closed else 0):
-            if not r[g, j] < hit_below or abs(r[g, j] - r[g, (j - 1) % p]) > SEGMENT_JUMP:
-                start = j
+            if not r[g, j] < hit_below or abs(r[g, j] - r[g, j - 1]) > SEGMENT_JUMP:
+                start = j  # (r[g, -1]: the last sample, before the first on a full turn)
                 break
         length = n = 0
         for t in range(p + 1):
-            j = (start + t) % p
+            j = start + t if start + t < p else start + t - p
             ends = t == p or not r[g, j] < hit_below or (
-                length > 0 and abs(r[g, j] - r[g, (j - 1) % p]) > SEGMENT_JUMP
+                length > 0 and abs(r[g, j] - r[g, j - 1]) > SEGMENT_JUMP
             )
             if ends and length:
-                mx = np.median(bx[:n]) if n >= MIN_POINTS else 0.0
-                my = np.median(by[:n]) if n >= MIN_POINTS else 0.0
+                mx = _median(bx, n) if n >= MIN_POINTS else 0.0
+                my = _median(by, n) if n >= MIN_POINTS else 0.0
                 shift = np.hypot(mx, my)
                 if MIN_SHIFT <= shift <= MAX_SHIFT:  # into the robot frame, per second
                     vx, vy = (c * mx + s * my) * rate, (c * my - s * mx) * rate
@@ -198,3 +195,59 @@ def _track(
             if matched[j]:
                 bx[n], by[n] = dx[j], dy[j]
                 n += 1
+        qx[row], qy[row], qpose[row] = x, y, pose[g]
+
+
+@njit(cache=True, nogil=True)
+def _nearest_ray(
+    ux: float, uy: float, ray_c: np.ndarray, ray_s: np.ndarray, start: int, try_it: bool
+) -> int:
+    """The ray (of unit directions ``ray_c``, ``ray_s``, in angle order round a full turn)
+    nearest the bearing of ``(ux, uy)``, found by walking at most 8 rays from ``start``; -1 if
+    not ``try_it``, if ``start`` is more than a right angle off or the walk does not arrive."""
+    n = len(ray_c)
+    if not try_it or ray_c[start] * ux + ray_s[start] * uy <= 0:
+        return -1
+    i = start
+    side = ray_c[i] * uy - ray_s[i] * ux  # > 0: the bearing lies beyond ray i (counter-clockwise)
+    way = 1 if side >= 0 else -1
+    for _ in range(8):
+        k = i + way
+        k = k - n if k >= n else (k + n if k < 0 else k)
+        beside = ray_c[k] * uy - ray_s[k] * ux
+        if (beside < 0) == (way > 0):  # the bearing lies between rays i and k
+            return i if abs(side) <= abs(beside) else k
+        i, side = k, beside
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _median(a: np.ndarray, n: int) -> float:
+    """``np.median(a[:n])`` for ``n`` >= 1 values without NaN, reordering ``a[:n]`` in place (no
+    copy): Hoare's selection of the middle value, and for even ``n`` the largest value below it."""
+    half = n // 2
+    low, high = 0, n - 1
+    while low < high:  # a[half] ends as the value of rank half, smaller ones before it
+        pivot = a[(low + high) // 2]
+        i, j = low, high
+        while i <= j:
+            while a[i] < pivot:
+                i += 1
+            while a[j] > pivot:
+                j -= 1
+            if i <= j:
+                a[i], a[j] = a[j], a[i]
+                i += 1
+                j -= 1
+        if half <= j:
+            high = j
+        elif half >= i:
+            low = i
+        else:
+            break
+    if n % 2:
+        return a[half]
+    below = a[0]
+    for t in range(1, half):
+        below = max(below, a[t])
+    return (below + a[half]) / 2

@@ -8,12 +8,13 @@ and the shield (``--set`` as for ``doe evaluate``), and at every step flags the 
 shield's 360-sample scan within ``nav.moving_range`` with a :class:`nav.moving.MovingReturns`
 per ``--lags`` value, all fed the same scans. A return is a disc's when it lies within 4 cm of
 a disc's surface. Prints, per lag, the share of the discs' returns flagged (recall) and of the
-static returns flagged (false alarms).
+static returns flagged (false alarms), and the tracker's time per world and scan.
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 
 import numpy as np
 
@@ -49,7 +50,11 @@ def main() -> None:
         lag: MovingReturns(n, angles, cfg.env.lidar.range_max, reach, lag) for lag in args.lags
     }
     counts = {lag: np.zeros((2, 2)) for lag in args.lags}  # truth (static, disc) x flagged
+    seconds = dict.fromkeys(args.lags, 0.0)
     obs, _ = env.reset()
+    warm = MovingReturns(n, angles, cfg.env.lidar.range_max, reach, 1)  # compiles the kernel
+    for _ in range(2):
+        warm.flags(rows, env.robot_pose, env.worlds.dense_scan(rows, beams))
     for step in range(args.steps):
         pose, ranges = env.robot_pose, env.worlds.dense_scan(rows, beams)
         fresh = np.flatnonzero(env.episode_steps == 0)
@@ -61,18 +66,22 @@ def main() -> None:
         near = ranges < reach
         for lag, tracker in trackers.items():
             tracker.forget(fresh)
+            start = time.perf_counter()
             flags = tracker.flags(rows, pose, ranges)
+            seconds[lag] += time.perf_counter() - start
             if step >= max(args.lags):
                 for t in (0, 1):
                     for f in (0, 1):
                         counts[lag][t, f] += ((truth == t) & (flags == f) & near).sum()
         obs, *_ = env.step(act(obs, env))
     print(f"{args.scenario}: {n} worlds x {args.steps} steps, returns within {reach} m")
-    print("| lag (control periods) | discs' returns flagged | static returns flagged |")
-    print("|---:|---:|---:|")
+    print("| lag (control periods) | discs' returns flagged | static returns flagged "
+          "| us per world-scan |")
+    print("|---:|---:|---:|---:|")
     for lag, c in counts.items():
         recall, false = 100 * c[1, 1] / c[1].sum(), 100 * c[0, 1] / c[0].sum()
-        print(f"| {lag} | {recall:.0f} % | {false:.2f} % |")
+        per_scan = 1e6 * seconds[lag] / (n * args.steps)
+        print(f"| {lag} | {recall:.0f} % | {false:.2f} % | {per_scan:.1f} |")
 
 
 if __name__ == "__main__":

@@ -239,3 +239,63 @@ def test_in_a_corridor_the_shield_backs_away_from_a_disc_coming_head_on():
     first = taken.index(n + 2)  # the back-up (0.11 m/s straight back: faster than the disc)
     assert set(taken[:first]) <= {2, 7} and gaps[first] < 0.1  # ahead until the disc is close
     assert taken[first + 1] == n + 2 and gaps[first + 2] > gaps[first + 1] > gaps[first]
+
+
+def brute_force_velocities(prev: np.ndarray, pose: np.ndarray, ranges: np.ndarray,
+                           angles: np.ndarray, closed: bool, track_range: float) -> np.ndarray:
+    """The tracker's velocities (P, 2) by the letter of agent/scan_motion.py: every tracked
+    point's nearest previous point (``prev`` (P, 2), NaN: none) within MAX_SHIFT among all of
+    them, segments split at range steps, each segment's median displacement."""
+    from agent.scan_motion import MAX_SHIFT, MIN_POINTS, MIN_SHIFT, SEGMENT_JUMP
+
+    p, hit = len(ranges), ranges < RANGE_MAX * 0.999
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    pts = pose[:2] + ranges[:, None] * np.stack([np.cos(angles + pose[2]),
+                                                 np.sin(angles + pose[2])], axis=1)
+    shift = np.full((p, 2), np.nan)
+    for j in np.flatnonzero(ranges < track_range):
+        d2 = ((pts[j] - prev) ** 2).sum(axis=1)
+        if np.nanmin(d2) < MAX_SHIFT**2:
+            shift[j] = pts[j] - prev[np.nanargmin(d2)]
+    breaks = ~hit | (np.abs(ranges - np.roll(ranges, 1)) > SEGMENT_JUMP)
+    if not closed:
+        breaks[0] = True
+    out, start = np.zeros((p, 2)), int(np.argmax(breaks)) if breaks.any() else 0
+    order = np.roll(np.arange(p), -start)
+    segment = np.cumsum(breaks[order])
+    for label in np.unique(segment):
+        members = order[(segment == label) & hit[order]]
+        moved = shift[members][~np.isnan(shift[members, 0])]
+        if len(members) and len(moved) >= MIN_POINTS:
+            mx, my = np.median(moved, axis=0)
+            if MIN_SHIFT <= np.hypot(mx, my) <= MAX_SHIFT:
+                out[members] = [(c * mx + s * my) / CONFIG.dt, (c * my - s * mx) / CONFIG.dt]
+    return out
+
+
+@pytest.mark.parametrize("full_turn", [True, False])
+def test_the_tracker_matches_a_brute_force_nearest_point_search(full_turn):
+    """Random drives and turns through `train` (walls, boxes, seven walkers) with range noise,
+    over a full turn and a 270-degree scanner: the velocities equal the brute force's."""
+    samples = np.arange(360) if full_turn else np.arange(-135, 136) % 360
+    angles = DENSE if full_turn else np.radians(np.arange(-135, 136))
+    config = CONFIG.model_copy(
+        update={"lidar": CONFIG.lidar.model_copy(update={"noise_std": 0.01})}
+    )
+    env = BatchedNavEnv("train", num_envs=6, config=config, seed=2)
+    env.reset()
+    motion = ScanMotion(6, angles, RANGE_MAX, CONFIG.dt, track_range=1.5)
+    rng, rows, prev, checked = np.random.default_rng(3), np.arange(6), None, 0
+    for _ in range(25):
+        pose = env.robot_pose.copy()
+        ranges = env.worlds.dense_scan(rows, 360)[:, samples]
+        velocity = motion.update(rows, pose, ranges)
+        if prev is not None:
+            for w in rows:
+                ref = brute_force_velocities(prev[w], pose[w], ranges[w], angles,
+                                             motion.closed, 1.5)  # fmt: skip
+                np.testing.assert_allclose(velocity[w], ref, rtol=0, atol=1e-12)
+                checked += int((ref != 0).any(axis=1).sum())
+        prev = np.stack([motion.prev_x, motion.prev_y], axis=2).copy()
+        env.step(rng.integers(0, 10, 6))
+    assert checked > 50  # moving points among them

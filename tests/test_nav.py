@@ -213,7 +213,8 @@ def test_a_restored_navigator_steps_exactly_as_the_one_it_was_saved_from():
         )
 
     def run(nav, steps):
-        return [(nav.update(*step).copy(), nav.map.occupied.copy()) for step in steps]
+        return [(nav.update(*step).copy(), nav.map.occupied.copy(),
+                 np.stack([getattr(nav.map, k) for k in nav.map.LAYERS])) for step in steps]
 
     saved = navigator()
     run(saved, record[:30])
@@ -221,11 +222,13 @@ def test_a_restored_navigator_steps_exactly_as_the_one_it_was_saved_from():
     ahead = run(saved, record[30:])
     restored, unrestored = navigator(), navigator()
     restored.set_state(state)
-    for (w, m), (w2, m2) in zip(ahead, run(restored, record[30:]), strict=True):
+    for (w, m, layers), (w2, m2, layers2) in zip(ahead, run(restored, record[30:]), strict=True):
         np.testing.assert_array_equal(w, w2)
         np.testing.assert_array_equal(m, m2)
+        np.testing.assert_array_equal(layers, layers2)  # the moving returns' layers too
     assert any(  # without the state the same steps give other maps: the state matters
-        not np.array_equal(m, m2) for (_, m), (_, m2) in zip(ahead, run(unrestored, record[30:]))
+        not np.array_equal(m, m2)
+        for (_, m, _), (_, m2, _) in zip(ahead, run(unrestored, record[30:]), strict=True)
     )
 
 def wall_env(gap_low: bool):
