@@ -138,8 +138,7 @@ class Oracle(Stateless):
             inc.half_turn, inc.turn, self.turn_of, np.ascontiguousarray(np.stack(future, axis=1)),
             (sc.moving.radii + cfg.robot.radius + self.margin) ** 2, np.asarray(sc.goal[:2], float),
             cfg.goal_radius, cfg.robot.radius + self.wall_margin, bounds, boxes, segments,
-            polygon_edges, field,
-            grid.cost_to_go.reshape(grid.graph.shape), self.cell, out,
+            polygon_edges, field, grid.cost_to_go.reshape(grid.graph.shape), grid.graph.cell, out,
         )  # fmt: skip
         return out
 
