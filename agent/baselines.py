@@ -227,7 +227,7 @@ def _plan(
                 for t in range(holds[lv]):
                     mid = th + half_turn[a]
                     cos_mid[e + t], sin_mid[e + t] = np.cos(mid), np.sin(mid)
-                    th = np.mod(th + turn[a] + np.pi, 2.0 * np.pi) - np.pi
+                    th = kinematics.wrap_angle(th + turn[a])
                     heading[e + t] = th
                 stamp[e] = g + 1
             x, y = xs[lv], ys[lv]

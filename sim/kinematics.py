@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import register_jitable
 from numpy.typing import ArrayLike
 
 
@@ -56,6 +57,7 @@ def shield_motions(actions: ArrayLike) -> np.ndarray:
     return np.array([[0.0, -w], [0.0, w], [-v, 0.0]])
 
 
+@register_jitable  # callable from numba kernels too (agent.baselines._plan)
 def wrap_angle(theta: np.ndarray) -> np.ndarray:
     """Angles wrapped to [-pi, pi)."""
     return np.mod(theta + np.pi, 2.0 * np.pi) - np.pi
