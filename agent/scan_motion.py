@@ -69,15 +69,23 @@ class ScanMotion:
         """Velocities (k, P, 2) (m/s, robot frame) of the points of scans ``ranges`` (k, P) taken
         at ``pose`` (k, 3) in worlds ``rows`` (0 where a world has no previous scan); the scans
         become the worlds' previous ones."""
-        rows = np.asarray(rows, dtype=np.intp)
-        r = np.ascontiguousarray(ranges, dtype=np.float64)
-        velocity = np.zeros((*r.shape, 2))
-        _track(
-            r, self.angles, self.step, self.range_max * 0.999,
-            np.ascontiguousarray(pose, np.float64), rows, self.prev_x, self.prev_y,
-            self.prev_pose, self.valid, 1.0 / self.dt, self.closed, self.track_range, velocity,
-        )  # fmt: skip
+        velocity = np.zeros((*np.shape(ranges), 2))
+        self._track(rows, pose, ranges, velocity, np.zeros((0, 0), dtype=bool))
         return velocity
+
+    def moved(self, rows: np.ndarray, pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        """(k, P) bool: which points of :meth:`update`'s velocities are not 0 (without them)."""
+        moved = np.zeros(np.shape(ranges), dtype=bool)
+        self._track(rows, pose, ranges, np.zeros((0, 0, 2)), moved)
+        return moved
+
+    def _track(self, rows, pose, ranges, velocity, moved) -> None:
+        _track(
+            np.ascontiguousarray(ranges, dtype=np.float64), self.angles, self.step,
+            self.range_max * 0.999, np.ascontiguousarray(pose, np.float64),
+            np.asarray(rows, dtype=np.intp), self.prev_x, self.prev_y, self.prev_pose, self.valid,
+            1.0 / self.dt, self.closed, self.track_range, velocity, moved,
+        )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
@@ -96,11 +104,13 @@ def _track(
     closed: bool,
     track_range: float,
     out: np.ndarray,
+    moved: np.ndarray,
 ) -> None:
     """For scans ``r`` (k, P) at ``angles`` from ``pose`` (k, 3) of worlds ``rows``: where the
     world's previous points ``qx``, ``qy`` (odometry frame) are ``valid``, each point's velocity
     within ``track_range`` (its segment's median displacement from the previous points times
-    ``rate``, rotated into the robot frame) into ``out`` (k, P, 2); then the scans' points
+    ``rate``, rotated into the robot frame) into ``out`` (k, P, 2), or, where ``out`` is empty,
+    True into ``moved`` (k, P) for the points that move; then the scans' points
     (NaN where no return, a range of ``hit_below`` or more) become the worlds' previous ones.
     Where the scans are ``closed`` (a full turn) a segment may run on from the last sample to
     the first.
@@ -147,7 +157,9 @@ def _track(
             vx, vy = x[j] - ox, y[j] - oy
             ux, uy = co * vx + so * vy, co * vy - so * vx  # in the previous scan's frame
             rho2 = ux * ux + uy * uy
-            i0 = _nearest_ray(ux, uy, ray_c, ray_s, (guess + j - guessed_at) % circle, guess >= 0)
+            near = guess + j - guessed_at  # below 2 circle: no % (slow)
+            near = near - circle if near >= circle else near
+            i0 = _nearest_ray(ux, uy, ray_c, ray_s, near, guess >= 0)
             if i0 < 0:
                 f = np.mod(np.arctan2(uy, ux) - angles[0], 2 * np.pi) / step
                 i0 = int(np.floor(f + 0.5)) % circle
@@ -186,7 +198,10 @@ def _track(
                 if MIN_SHIFT <= shift <= MAX_SHIFT:  # into the robot frame, per second
                     vx, vy = (c * mx + s * my) * rate, (c * my - s * mx) * rate
                     for u in range(length):
-                        out[g, run[u], 0], out[g, run[u], 1] = vx, vy
+                        if len(out):
+                            out[g, run[u], 0], out[g, run[u], 1] = vx, vy
+                        else:
+                            moved[g, run[u]] = True
                 length = n = 0
             if t == p or not r[g, j] < hit_below:
                 continue
@@ -224,30 +239,39 @@ def _nearest_ray(
 @njit(cache=True, nogil=True)
 def _median(a: np.ndarray, n: int) -> float:
     """``np.median(a[:n])`` for ``n`` >= 1 values without NaN, reordering ``a[:n]`` in place (no
-    copy): Hoare's selection of the middle value, and for even ``n`` the largest value below it."""
+    copy): a selection of the middle value by partitions without branches on the data (below
+    the pivot, then equal to it: many equal values stay linear), and for even ``n`` the largest
+    value below it. Twice as fast as Hoare's partitions, whose branches a CPU mispredicts."""
     half = n // 2
-    low, high = 0, n - 1
-    while low < high:  # a[half] ends as the value of rank half, smaller ones before it
-        pivot = a[(low + high) // 2]
-        i, j = low, high
-        while i <= j:
-            while a[i] < pivot:
-                i += 1
-            while a[j] > pivot:
-                j -= 1
-            if i <= j:
-                a[i], a[j] = a[j], a[i]
-                i += 1
-                j -= 1
-        if half <= j:
-            high = j
-        elif half >= i:
-            low = i
-        else:
+    low, high = 0, n  # a[half] lies in a[low:high]; smaller values before, larger after
+    while high - low > 1:
+        x, y, z = a[low], a[(low + high) // 2], a[high - 1]
+        pivot = max(min(x, y), min(max(x, y), z))  # the median of three
+        less = _partition(a, low, high, pivot, False)
+        if half < less:
+            high = less
+            continue
+        low = _partition(a, less, high, pivot, True)  # past the values equal to the pivot
+        if half < low:  # a[half] is one of them
             break
+    value = a[half]
     if n % 2:
-        return a[half]
+        return value
     below = a[0]
     for t in range(1, half):
         below = max(below, a[t])
-    return (below + a[half]) / 2
+    return (below + value) / 2
+
+
+@njit(cache=True, nogil=True)
+def _partition(a: np.ndarray, low: int, high: int, pivot: float, equal: bool) -> int:
+    """Move the values of ``a[low:high]`` below ``pivot`` (or, with ``equal``, not above it) to
+    its front, with no branch on the data (Lomuto's scheme, swapping every value); where they
+    end."""
+    s = low
+    for i in range(low, high):
+        v = a[i]
+        a[i] = a[s]
+        a[s] = v
+        s += v <= pivot if equal else v < pivot
+    return s

@@ -59,6 +59,7 @@ class ScanArcs:
         arc_y = np.stack([i.chord * np.sin(i.half_turn) for i in inc], 1)
         self.arc_x, self.arc_y = arc_x[:-1], arc_y[:-1]  # (A, K): the actions'
         self.back_x, self.back_y = arc_x[-1:], arc_y[-1:]  # (1, K): the back-up's
+        self.stay_x, self.stay_y = np.zeros((1, samples)), np.zeros((1, samples))  # standing
         self.end_theta = inc[-1].turn[:-1]
         self.times = times  # (K,) s: when the robot reaches each sample
 
@@ -116,14 +117,11 @@ class ScanArcs:
         angles: np.ndarray,
         velocity: np.ndarray | None,
     ) -> np.ndarray:
-        ranges = np.asarray(ranges, dtype=np.float64)
-        hit = ranges < self.range_max * 0.999
-        r = np.where(hit, ranges, 0.0)  # inf * 0 would be NaN
-        if velocity is None:
-            velocity = np.zeros((*r.shape, 2))
+        angles = np.asarray(angles, dtype=np.float64)
         return _nearest_gap2(
-            arc_x, arc_y, r * np.cos(angles), r * np.sin(angles), hit, which,
-            np.ascontiguousarray(velocity[..., 0]), np.ascontiguousarray(velocity[..., 1]),
+            arc_x, arc_y, np.ascontiguousarray(ranges, dtype=np.float64), np.cos(angles),
+            np.sin(angles), self.range_max * 0.999, which,
+            _STILL if velocity is None else np.ascontiguousarray(velocity, dtype=np.float64),
             self.times,
         )  # fmt: skip
 
@@ -133,14 +131,9 @@ class ScanArcs:
         """(N,) clearance (m) of a robot that stays where it is (turning in place) from the
         points of the scans moving at ``velocity`` (N, P, 2), over the first ``points`` sample
         times."""
-        r = np.asarray(ranges, dtype=np.float64)
-        hit = r < self.range_max * 0.999
-        r = np.where(hit, r, 0.0)
-        t = self.times[:points]
-        x = (r * np.cos(angles))[..., None] + velocity[..., 0:1] * t
-        y = (r * np.sin(angles))[..., None] + velocity[..., 1:2] * t
-        gap = np.where(hit[..., None], np.hypot(x, y), np.inf)
-        return gap.min(axis=(1, 2)) - self.radius
+        which = np.zeros((len(ranges), 1), dtype=np.intp)
+        gap2 = self._gap2(self.stay_x, self.stay_y, which, ranges, angles, velocity)
+        return self.clearance_of(gap2, points)[:, 0]
 
     def clearance_of(self, gap2: np.ndarray, points: int | None = None) -> np.ndarray:
         """(N, A) clearance (m) of the arcs, held for their first ``points`` samples (default:
@@ -159,34 +152,44 @@ class ScanArcs:
         return len(self.rates) + (side > 0).astype(np.intp)
 
 
+_STILL = np.zeros((0, 0, 2))  # no velocities: the scan's points stand still
+
+
 @njit(cache=True, nogil=True)
 def _nearest_gap2(
     arc_x: np.ndarray,
     arc_y: np.ndarray,
-    px: np.ndarray,
-    py: np.ndarray,
-    hit: np.ndarray,
+    ranges: np.ndarray,
+    cos_a: np.ndarray,
+    sin_a: np.ndarray,
+    hit_below: float,
     which: np.ndarray,
-    vx: np.ndarray,
-    vy: np.ndarray,
+    velocity: np.ndarray,
     times: np.ndarray,
 ) -> np.ndarray:
     """(N, C, K): for scan n and arc ``which[n, c]`` (of ``arc_x``, ``arc_y`` (A, K), reached at
-    ``times`` (K,)), the least squared distance from each arc sample to the scan points ``px,
-    py`` (N, P) that ``hit``, each moved at ``vx, vy`` (N, P) to where it is at that time."""
-    n, p = px.shape
+    ``times`` (K,)), the least squared distance from each arc sample to the points of the scan
+    ``ranges`` (N, P) along ``cos_a``, ``sin_a`` (P,) that return (a range below ``hit_below``),
+    each moved at ``velocity`` (N, P, 2) to where it is at that time (``velocity`` empty: the
+    points stand still)."""
+    n, p = ranges.shape
     c_count, k = which.shape[1], arc_x.shape[1]
-    out = np.full((n, c_count, k), np.inf)
+    moving = velocity.shape[0] > 0
+    out = np.empty((n, c_count, k))
     for i in range(n):
-        for j in range(p):
-            if not hit[i, j]:
-                continue
-            for s in range(k):
-                x, y = px[i, j] + vx[i, j] * times[s], py[i, j] + vy[i, j] * times[s]
-                for c in range(c_count):
-                    a = which[i, c]
-                    dx, dy = arc_x[a, s] - x, arc_y[a, s] - y
-                    out[i, c, s] = min(out[i, c, s], dx * dx + dy * dy)
+        for s in range(k):
+            for c in range(c_count):
+                ax, ay = arc_x[which[i, c], s], arc_y[which[i, c], s]
+                best = np.inf
+                for j in range(p):  # innermost over the points: the minimum stays in a register
+                    r = ranges[i, j]
+                    x, y = r * cos_a[j], r * sin_a[j]
+                    if moving:
+                        x, y = x + velocity[i, j, 0] * times[s], y + velocity[i, j, 1] * times[s]
+                    dx, dy = ax - x, ay - y
+                    d = dx * dx + dy * dy
+                    best = d if r < hit_below and d < best else best
+                out[i, c, s] = best
     return out
 
 

@@ -50,8 +50,7 @@ class MovingReturns:
         on."""
         tracker = self.trackers[self.calls % len(self.trackers)]
         self.calls += 1
-        velocity = tracker.update(rows, pose, ranges)
-        return (velocity[..., 0] != 0) | (velocity[..., 1] != 0)  # x8 faster than .any(-1)
+        return tracker.moved(rows, pose, ranges)
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Copies of the kept scans and the call count (for a checkpoint)."""

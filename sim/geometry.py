@@ -49,6 +49,8 @@ class StaticGeometry:
         self.segments = _readonly(np.vstack(pieces) if pieces else np.zeros((0, 4)))
         # polygon p's edges: segments[polygon_edges[p] : polygon_edges[p + 1]] (then the walls')
         self.polygon_edges = _readonly(np.cumsum([0] + [len(p) for p in self.polygons]))
+        f32 = [_readonly(a.astype(np.float32)) for a in (self.bounds, self.boxes, self.segments)]
+        self._lidar = (f32[0], f32[1], f32[2])
 
     def all_segments(self) -> np.ndarray:
         """Every static boundary as segments (S', 4): arena walls, box edges, polygons, walls."""
@@ -68,6 +70,10 @@ class StaticGeometry:
         d = np.empty(len(px))
         _clearances(px, py, *self.arrays(), d)
         return d.reshape(x.shape)
+
+    def lidar_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``bounds, boxes, segments`` in float32, what :mod:`sim.lidar` casts against."""
+        return self._lidar
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``bounds, boxes, segments, polygon_edges``: what :func:`point_clearance` reads."""

@@ -1,10 +1,10 @@
-"""Exact 2-D ray casting for a 360-degree LiDAR, vectorised over worlds, beams and shapes.
+"""Exact 2-D ray casting for a 360-degree LiDAR, batched over worlds, beams and shapes.
 
-How it is fast (numpy only, no loop over worlds, beams or shapes):
+How it is fast:
 
-- Arrays are laid out shape-first and world-last, ``(shapes, beams, worlds)``, so every
-  broadcast runs along contiguous memory; scratch arrays are reused (:class:`Workspace`).
-- Misses become NaN or inf (ignored by ``np.fmin``/``np.fmax``) instead of going through masks.
+- Each kind of shape (the arena's walls, boxes, segments, moving discs) is one numba kernel
+  whose innermost loop runs over the worlds of one beam, along contiguous memory, so LLVM
+  vectorises it; every ray keeps its nearest hit in place, with no intermediate arrays.
 - A LiDAR with an even number of beams has beam ``k + n/2`` opposite beam ``k``: one pass over
   the *lines* through the sensor gives both rays, from the same products (:func:`scan`).
 - All arithmetic is float32: ranges are good to about 1e-5 m.
@@ -12,32 +12,14 @@ How it is fast (numpy only, no loop over worlds, beams or shapes):
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+from numba import njit
+from numba.extending import register_jitable
 
 from sim.geometry import StaticGeometry
 
 F32 = np.float32
-
-
-class Workspace:
-    """Scratch arrays reused from call to call (each grows to the largest size asked for)."""
-
-    def __init__(self) -> None:
-        self._flat: dict[str, np.ndarray] = {}
-        self._views: dict[tuple[str, tuple[int, ...]], np.ndarray] = {}
-
-    def __call__(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
-        view = self._views.get((name, shape))
-        if view is None:
-            size = math.prod(shape)
-            buf = self._flat.get(name)
-            if buf is None or buf.size < size:
-                buf = self._flat[name] = np.empty(size, dtype=F32)
-                self._views = {k: v for k, v in self._views.items() if k[0] != name}
-            view = self._views[(name, shape)] = buf[:size].reshape(shape)
-        return view
+_ZERO, _ONE = F32(0.0), F32(1.0)
 
 
 def beam_angles(n_beams: int) -> np.ndarray:
@@ -54,7 +36,6 @@ def scan(
     centers: np.ndarray | None = None,
     radii: np.ndarray | None = None,
     range_max: float = np.inf,
-    work: Workspace | None = None,
 ) -> np.ndarray:
     """A LiDAR scan: beam ``k`` of world ``i`` points at ``headings[i] + 2 pi k / n_beams``.
 
@@ -65,7 +46,7 @@ def scan(
     paired = n_beams % 2 == 0
     h = n_beams // 2 if paired else n_beams
     angles = heading[None, :] + beam_angles(n_beams)[:h, None].astype(F32)  # (h, N)
-    return _run(origins, angles, paired, geometry, centers, radii, range_max, work)
+    return _run(origins, angles, paired, geometry, centers, radii, range_max)
 
 
 def cast(
@@ -75,7 +56,6 @@ def cast(
     centers: np.ndarray | None = None,
     radii: np.ndarray | None = None,
     range_max: float = np.inf,
-    work: Workspace | None = None,
 ) -> np.ndarray:
     """Distance along each ray to the first surface hit, ``range_max`` where nothing is hit.
 
@@ -85,139 +65,122 @@ def cast(
         geometry: static arena walls, boxes, polygons and walls (shared by all worlds).
         centers: (N, M, 2) centres of moving discs, per world; ``radii``: (M,) their radii.
         range_max: the sensor range (m).
-        work: scratch arrays to reuse (optional).
 
     Returns:
         (N, B) float32 distances in ``[0, range_max]`` (an origin inside a shape reads 0).
     """
     angles = np.asarray(angles, dtype=F32).T  # (B, N)
-    return _run(origins, angles, False, geometry, centers, radii, range_max, work)
+    return _run(origins, angles, False, geometry, centers, radii, range_max)
 
 
-def _run(origins, angles, paired, geometry, centers, radii, range_max, work) -> np.ndarray:
+def _run(origins, angles, paired, geometry, centers, radii, range_max) -> np.ndarray:
     """Cast the rays along ``angles`` (h, N) (and their opposites if ``paired``): (N, B) view."""
-    work = work if work is not None else Workspace()
     origins = np.asarray(origins, dtype=F32)
     ox, oy = np.ascontiguousarray(origins[:, 0]), np.ascontiguousarray(origins[:, 1])
     h, n = angles.shape
     out = np.full((2 * h if paired else h, n), range_max, dtype=F32)
-    fwd, bwd = (out[:h], out[h:]) if paired else (out, None)
-    dx, dy = np.cos(angles, out=work("dx", (h, n))), np.sin(angles, out=work("dy", (h, n)))
-    red = work("red", (h, n))
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if geometry is not None:
-            ix, iy = (
-                np.reciprocal(dx, out=work("ix", (h, n))),
-                np.reciprocal(dy, out=work("iy", (h, n))),
-            )
-            _arena(fwd, bwd, ox, oy, ix, iy, geometry.bounds.astype(F32), work)
-            if len(geometry.boxes):
-                _boxes(fwd, bwd, ox, oy, ix, iy, geometry.boxes.astype(F32), red, work)
-            if len(geometry.segments):
-                _segments(fwd, bwd, ox, oy, dx, dy, geometry.segments.astype(F32), red)
-        if centers is not None and np.shape(centers)[1]:
-            centers = np.asarray(centers, dtype=F32)
-            cx = np.ascontiguousarray(centers[:, :, 0].T) - ox  # (M, N)
-            cy = np.ascontiguousarray(centers[:, :, 1].T) - oy
-            _circles(fwd, bwd, cx, cy, dx, dy, np.asarray(radii, dtype=F32), red, work)
-        np.maximum(out, 0, out=out)
+    # the opposite rays of an unpaired cast go to scratch that is dropped
+    fwd, bwd = (out[:h], out[h:]) if paired else (out, np.empty_like(out))
+    dx, dy = np.cos(angles), np.sin(angles)
+    if geometry is not None:
+        bounds, boxes, segments = geometry.lidar_arrays()
+        with np.errstate(divide="ignore"):
+            ix, iy = np.reciprocal(dx), np.reciprocal(dy)
+        _arena(fwd, bwd, ox, oy, ix, iy, bounds)
+        _boxes(fwd, bwd, ox, oy, ix, iy, boxes)
+        _segments(fwd, bwd, ox, oy, dx, dy, segments)
+    if centers is not None and np.shape(centers)[1]:
+        centers = np.asarray(centers, dtype=F32)
+        cx = np.ascontiguousarray(centers[:, :, 0].T) - ox  # (M, N)
+        cy = np.ascontiguousarray(centers[:, :, 1].T) - oy
+        _circles(fwd, bwd, cx, cy, dx, dy, np.asarray(radii, dtype=F32))
+    np.maximum(out, 0, out=out)
     return out.T
 
 
-def _merge_backward(bwd: np.ndarray, neg_min: np.ndarray) -> None:
-    """``bwd = fmin(bwd, -neg_min)`` where ``neg_min`` holds minus the nearest backward hit."""
-    np.negative(neg_min, out=neg_min)
-    np.fmin(bwd, neg_min, out=bwd)
+@register_jitable
+def _slabs(x0, y0, x1, y1, px, py, ix, iy):  # pragma: no cover - numba
+    """Line parameters where the line from ``(px, py)`` along the direction whose components'
+    reciprocals are ``ix``, ``iy`` enters and leaves the box ``x0 y0 x1 y1`` (the slab method)."""
+    t1, t2 = (x0 - px) * ix, (x1 - px) * ix
+    t3, t4 = (y0 - py) * iy, (y1 - py) * iy
+    return max(min(t1, t2), min(t3, t4)), min(max(t1, t2), max(t3, t4))
 
 
-def _arena(fwd, bwd, ox, oy, ix, iy, bounds, work) -> None:
+@njit(cache=True, nogil=True)
+def _arena(fwd, bwd, ox, oy, ix, iy, bounds) -> None:  # pragma: no cover - numba
     """Exit distance from the arena rectangle (the origin is inside): its far slab planes.
 
     Along ``-d`` the slab distances change sign, so the far planes are the near ones negated.
     """
-    xmin, ymin, xmax, ymax = bounds
-    shape = ix.shape
-    tx1 = np.multiply(xmin - ox, ix, out=work("a1", shape))
-    tx2 = np.multiply(xmax - ox, ix, out=work("a2", shape))
-    ty1 = np.multiply(ymin - oy, iy, out=work("a3", shape))
-    ty2 = np.multiply(ymax - oy, iy, out=work("a4", shape))
-    far = np.minimum(
-        np.maximum(tx1, tx2, out=work("a5", shape)),
-        np.maximum(ty1, ty2, out=work("a6", shape)),
-        out=work("a5", shape),
-    )
-    np.fmin(fwd, far, out=fwd)
-    if bwd is not None:
-        near = np.maximum(np.minimum(tx1, tx2, out=tx1), np.minimum(ty1, ty2, out=ty1), out=tx1)
-        _merge_backward(bwd, near)
+    xmin, ymin, xmax, ymax = bounds[0], bounds[1], bounds[2], bounds[3]
+    h, n = ix.shape
+    for k in range(h):
+        for j in range(n):
+            near, far = _slabs(xmin, ymin, xmax, ymax, ox[j], oy[j], ix[k, j], iy[k, j])
+            fwd[k, j] = min(fwd[k, j], far)
+            bwd[k, j] = min(bwd[k, j], -near)
 
 
-def _boxes(fwd, bwd, ox, oy, ix, iy, boxes, red, work) -> None:
-    """Entry distance into axis-aligned boxes (slab method), (K, h, N) at once.
+@njit(cache=True, nogil=True)
+def _boxes(fwd, bwd, ox, oy, ix, iy, boxes) -> None:  # pragma: no cover - numba
+    """Entry distance into axis-aligned boxes.
 
     ``near``/``far`` are the parameters where the line enters/leaves the box. Forward the hit
     is at ``max(near, 0)`` if that is ``<= far``; backward (``-d``) the parameters are negated
-    and swapped, so the hit is at ``-min(far, 0)`` if ``near <= min(far, 0)``. The test yields
-    1.0 or 0.0, and dividing by it turns a miss into inf or NaN.
+    and swapped, so the hit is at ``-min(far, 0)`` if ``near <= min(far, 0)``.
     """
-    shape = (len(boxes),) + ix.shape
-    t1 = np.multiply((boxes[:, 0, None] - ox)[:, None, :], ix, out=work("b1", shape))
-    t2 = np.multiply((boxes[:, 2, None] - ox)[:, None, :], ix, out=work("b2", shape))
-    t3 = np.multiply((boxes[:, 1, None] - oy)[:, None, :], iy, out=work("b3", shape))
-    t4 = np.multiply((boxes[:, 3, None] - oy)[:, None, :], iy, out=work("b4", shape))
-    near = np.minimum(t1, t2, out=work("b5", shape))
-    np.maximum(near, np.minimum(t3, t4, out=work("b6", shape)), out=near)
-    far = np.minimum(np.maximum(t1, t2, out=t1), np.maximum(t3, t4, out=t3), out=t1)
-    hit = t3
-    dist = np.maximum(near, 0, out=t2)
-    np.less_equal(dist, far, out=hit, casting="unsafe")
-    np.divide(dist, hit, out=dist)
-    np.fmin(fwd, np.fmin.reduce(dist, axis=0, out=red), out=fwd)
-    if bwd is not None:
-        neg = np.minimum(far, 0, out=t4)
-        np.less_equal(near, neg, out=hit, casting="unsafe")
-        np.divide(neg, hit, out=neg)  # minus the distance, or -inf/NaN for a miss
-        _merge_backward(bwd, np.fmax.reduce(neg, axis=0, out=red))
+    h, n = ix.shape
+    for b in range(boxes.shape[0]):
+        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        for k in range(h):
+            for j in range(n):
+                near, far = _slabs(x0, y0, x1, y1, ox[j], oy[j], ix[k, j], iy[k, j])
+                hit, back = max(near, _ZERO), min(far, _ZERO)
+                f, g = fwd[k, j], bwd[k, j]
+                fwd[k, j] = hit if hit <= far and hit < f else f
+                bwd[k, j] = -back if near <= back and -back < g else g
 
 
-def _segments(fwd, bwd, ox, oy, dx, dy, segs, red) -> None:
+@njit(cache=True, nogil=True)
+def _segments(fwd, bwd, ox, oy, dx, dy, segments) -> None:  # pragma: no cover - numba
     """Ray-segment intersections: ``o + t d = p + u e``, a hit for ``0 <= u <= 1`` and ``t >= 0``.
 
-    Along ``-d``, ``u`` is the same and ``t`` changes sign.
+    Along ``-d``, ``u`` is the same and ``t`` changes sign. A ray parallel to the segment
+    (``denom`` 0) gives infinite or NaN ``t`` and ``u``, which no test passes.
     """
-    ex = (segs[:, 2] - segs[:, 0])[:, None, None]
-    ey = (segs[:, 3] - segs[:, 1])[:, None, None]
-    qx = (segs[:, 0, None] - ox)[:, None, :]
-    qy = (segs[:, 1, None] - oy)[:, None, :]
-    denom = dx * ey - dy * ex
-    t = (qx * ey - qy * ex) / denom
-    u = (qx * dy - qy * dx) / denom
-    inside = u * (1 - u)  # >= 0 exactly where 0 <= u <= 1
-    # t + 0 * sqrt(min(inside, t)) is t for a hit and NaN for a miss
-    np.fmin(fwd, np.fmin.reduce(t + 0 * np.sqrt(np.minimum(inside, t)), axis=0, out=red), out=fwd)
-    if bwd is not None:
-        hits = t + 0 * np.sqrt(np.minimum(inside, -t))
-        _merge_backward(bwd, np.fmax.reduce(hits, axis=0, out=red))
+    h, n = dx.shape
+    for s in range(segments.shape[0]):
+        px, py = segments[s, 0], segments[s, 1]
+        ex, ey = segments[s, 2] - px, segments[s, 3] - py
+        for k in range(h):
+            for j in range(n):
+                qx, qy = px - ox[j], py - oy[j]
+                denom = dx[k, j] * ey - dy[k, j] * ex
+                t = (qx * ey - qy * ex) / denom
+                u = (qx * dy[k, j] - qy * dx[k, j]) / denom
+                on = u * (_ONE - u) >= _ZERO  # 0 <= u <= 1
+                f, g = fwd[k, j], bwd[k, j]
+                fwd[k, j] = t if on and _ZERO <= t < f else f
+                bwd[k, j] = -t if on and _ZERO <= -t < g else g
 
 
-def _circles(fwd, bwd, cx, cy, dx, dy, radii, red, work) -> None:
+@njit(cache=True, nogil=True)
+def _circles(fwd, bwd, cx, cy, dx, dy, radii) -> None:  # pragma: no cover - numba
     """Ray-disc intersections, first root ``t = b - sqrt(b^2 - (|c|^2 - r^2))`` with ``b = c . d``.
 
-    ``b |b|`` stands in for ``b^2`` so that discs behind the origin (b < 0) give NaN. Along
-    ``-d``, ``b`` changes sign: ``t' = -(b + sqrt(-b |b| - (|c|^2 - r^2)))``.
+    ``b |b|`` stands in for ``b^2`` so that discs behind the origin (b < 0) give NaN, a miss.
+    Along ``-d``, ``b`` changes sign: ``t' = -(b + sqrt(-b |b| - (|c|^2 - r^2)))``.
     """
-    shape = (cx.shape[0],) + dx.shape
-    cc = (cx * cx + cy * cy - (radii * radii)[:, None])[:, None, :]
-    b = np.multiply(cx[:, None, :], dx, out=work("c1", shape))
-    b += np.multiply(cy[:, None, :], dy, out=work("c2", shape))
-    q = np.abs(b, out=work("c2", shape))
-    q *= b
-    t = np.subtract(q, cc, out=work("c3", shape))
-    np.sqrt(t, out=t)
-    np.subtract(b, t, out=t)
-    np.fmin(fwd, np.fmin.reduce(t, axis=0, out=red), out=fwd)
-    if bwd is not None:
-        np.subtract(-cc, q, out=t)
-        np.sqrt(t, out=t)
-        t += b
-        _merge_backward(bwd, np.fmax.reduce(t, axis=0, out=red))
+    h, n = dx.shape
+    for m in range(cx.shape[0]):
+        rr = radii[m] * radii[m]
+        for k in range(h):
+            for j in range(n):
+                cc = cx[m, j] * cx[m, j] + cy[m, j] * cy[m, j] - rr
+                b = cx[m, j] * dx[k, j] + cy[m, j] * dy[k, j]
+                q = abs(b) * b
+                t, u = b - np.sqrt(q - cc), -(np.sqrt(-cc - q) + b)  # NaN: a miss
+                f, g = fwd[k, j], bwd[k, j]
+                fwd[k, j] = t if t < f else f
+                bwd[k, j] = u if u < g else g

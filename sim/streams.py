@@ -5,7 +5,8 @@ Each world has a 64-bit key, derived from a seed and the world's index in its bl
 finalizer, Steele, Lea & Flood 2014, chained over the words), so world ``i``'s numbers never
 depend on how many worlds are stepped beside it, in which order they reset, or how often the
 others drew; and resuming needs only the episode counters, no generator state. Everything is
-vectorised over worlds (uint64 numpy arithmetic wraps modulo 2**64).
+vectorised over worlds (uint64 arithmetic wraps modulo 2**64); a draw's slots are hashed in one
+numba pass.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
+from numba.extending import register_jitable
 
 U64 = np.uint64
 _GOLDEN = U64(0x9E3779B97F4A7C15)
@@ -23,6 +26,7 @@ NOISE = 2  # purpose: LiDAR noise (counter: the step of the episode that is sens
 DENSE_NOISE = 3  # purpose: the noise of a dense scan (``Worlds.dense_scan``; counter: the step)
 
 
+@register_jitable
 def _mix(z: np.ndarray) -> np.ndarray:
     """SplitMix64's finalizer: a bijection of uint64 whose output bits all depend on every input
     bit."""
@@ -68,8 +72,15 @@ def counters(
     return _absorb(h, counter)
 
 
-def _slots(root: np.ndarray, count: int) -> np.ndarray:
-    return _mix(root[None, :] ^ (np.arange(1, count + 1, dtype=U64)[:, None] * _GOLDEN))
+@njit(cache=True, nogil=True)
+def _slots(root: np.ndarray, count: int) -> np.ndarray:  # pragma: no cover - numba
+    """(count, n) uint64: slot ``j`` of world ``i`` is ``mix(root[i] ^ (j + 1) * golden)``."""
+    out = np.empty((count, root.shape[0]), dtype=np.uint64)
+    for j in range(count):
+        salt = np.uint64(j + 1) * _GOLDEN
+        for i in range(root.shape[0]):
+            out[j, i] = _mix(root[i] ^ salt)
+    return out
 
 
 def uniform(root: np.ndarray, count: int) -> np.ndarray:
@@ -77,9 +88,15 @@ def uniform(root: np.ndarray, count: int) -> np.ndarray:
     return (_slots(root, count) >> U64(11)).astype(np.float64) * 2.0**-53
 
 
-def normal(root: np.ndarray, count: int) -> np.ndarray:
+@njit(cache=True, nogil=True)
+def normal(root: np.ndarray, count: int) -> np.ndarray:  # pragma: no cover - numba
     """(count, n) float32 standard normals (Box-Muller over the two 32-bit halves of a slot)."""
     bits = _slots(root, count)
-    u1 = ((bits >> U64(32)).astype(np.float64) + 0.5) * 2.0**-32  # in (0, 1): log is finite
-    u2 = (bits & U64(0xFFFFFFFF)).astype(np.float64) * 2.0**-32
-    return (np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)).astype(np.float32)
+    out = np.empty(bits.shape, dtype=np.float32)
+    for j in range(bits.shape[0]):
+        for i in range(bits.shape[1]):
+            # the halves as int64 (exact: below 2**32), which converts faster than uint64
+            u1 = (np.float64(np.int64(bits[j, i] >> np.uint64(32))) + 0.5) * 2.0**-32  # in (0, 1)
+            u2 = np.float64(np.int64(bits[j, i] & np.uint64(0xFFFFFFFF))) * 2.0**-32
+            out[j, i] = np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    return out

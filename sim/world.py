@@ -127,7 +127,6 @@ class Worlds:
         self.step_table = np.asarray(self.config.step_table(), dtype=np.float64)
         self._inc = kinematics.increments(self.step_table, self.config.dt)
         lid = self.config.lidar
-        self._work = lidar.Workspace()
         self._weights, self._penalty, self._scale, self._detect = self._reward_arrays()
         self.obs_dim = lid.n_beams + 3
         n, m = num_envs, self.scenario.moving.count
@@ -378,7 +377,6 @@ class Worlds:
             pos.transpose(2, 1, 0),
             sc.moving.radii,
             cfg.range_max,
-            self._work,
         ).T
         if cfg.noise_std > 0:  # on beams with a return only: "nothing within range" stays so
             noise = streams.normal(noise_roots, cfg.n_beams)

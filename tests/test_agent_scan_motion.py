@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agent.scan_motion import ScanMotion
+from agent.scan_motion import ScanMotion, _median
 from agent.shield import SHIELD_MARGIN, ArcCheck, Shield, shielded
 from sim import BatchedNavEnv, lidar
 from sim.config import EnvConfig
@@ -299,3 +299,16 @@ def test_the_tracker_matches_a_brute_force_nearest_point_search(full_turn):
         prev = np.stack([motion.prev_x, motion.prev_y], axis=2).copy()
         env.step(rng.integers(0, 10, 6))
     assert checked > 50  # moving points among them
+
+
+def test_the_median_by_selection_equals_numpys_with_ties_and_equal_values():
+    rng = np.random.default_rng(5)
+    cases = [np.zeros(7), np.ones(8), np.array([2.0]), np.array([3.0, -1.0])]
+    for n in range(1, 90):
+        cases += [rng.normal(size=n), rng.integers(-2, 3, n).astype(float)]
+        cases.append(np.sort(rng.normal(size=n))[::-1].copy())  # descending: a bad pivot order
+    for a in cases:
+        work = a.copy()
+        assert _median(work, len(a)) == np.median(a)
+        np.testing.assert_array_equal(np.sort(work), np.sort(a))  # reordered, nothing lost
+

@@ -1,5 +1,7 @@
 """Per-world random streams: a world behaves the same whatever worlds are stepped beside it."""
 
+import math
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -74,6 +76,27 @@ def test_draws_are_uniform_and_normal_and_keys_are_distinct():
     # another episode or counter gives other numbers
     assert not np.array_equal(u, streams.uniform(streams.counters(keys, 0, streams.NOISE, 3), 4))
     assert not np.array_equal(u, streams.uniform(streams.counters(keys, 0, streams.NOISE, 4), 4))
+
+
+def _splitmix64_slot(root: int, j: int) -> int:
+    """Slot ``j`` of a draw rooted at ``root``, in Python integers (SplitMix64's finalizer)."""
+    mask = 2**64 - 1
+    z = root ^ (((j + 1) * 0x9E3779B97F4A7C15) & mask)
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    return z ^ (z >> 31)
+
+
+def test_draws_are_splitmix64_slots_and_box_muller_of_their_halves():
+    root = streams.counters(streams.world_keys(3, 5), np.arange(5), streams.DENSE_NOISE, 7)
+    u, z = streams.uniform(root, 4), streams.normal(root, 4)
+    for i, r in enumerate(root):
+        for j in range(4):
+            bits = _splitmix64_slot(int(r), j)
+            assert u[j, i] == (bits >> 11) * 2.0**-53
+            u1, u2 = ((bits >> 32) + 0.5) * 2.0**-32, (bits & 0xFFFFFFFF) * 2.0**-32
+            expected = math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+            assert z[j, i] == pytest.approx(expected, rel=1e-6, abs=1e-7)
 
 
 def _jitter_room():
