@@ -1,12 +1,12 @@
 """Wall-time estimates of a study's jobs: one job on one worker, a pack of jobs trained together,
 and packs dispatched in run order to a pool of one-core workers.
 
-The constants were measured on the 2-core project machine (session 9, quiet): 1,913 steps/s of
-one agent alone at 300k steps (2,343 at 30k: bench/bench_estimate.py), each further agent of a
-pack adding 0.27-0.28 of that (packs of 8 and 17 at 300k, 8 at 30k), 447 evaluation episodes/s
-of a poorly trained agent (545 of a trained one); rounded toward longer times, so that estimates
-err long (a pack of 8 at 300k by x1.19, of 17 by x1.15). The machine's speed varies 2-3x between
-days.
+The constants were measured on the 2-core project machine, whose speed moves up to 1.7x between
+days (one agent alone at 30k steps: 2,343 steps/s in session 9, 4,081 in session 12;
+bench/bench_estimate.py), and set between its slow and fast days: `doe run studies/paper.yaml`
+took 37 min (session 11) and 27 min (session 12) where the estimate says 35 min. Each further
+agent of a pack adds 0.27-0.41 of one agent's time alone (packs of 8 and 17); a study's
+evaluations run at 450-770 episodes/s (a poorly trained agent's episodes last longer).
 """
 
 from __future__ import annotations
@@ -23,16 +23,16 @@ PACKED_SECTIONS = ("dqn", "train", "env")
 """The config sections that agents trained in one pack share (what ``agent.train_many`` needs)."""
 
 # Throughput of one agent trained alone on one worker (default dqn/train settings).
-TRAIN_STEPS_PER_SECOND = 1800
+TRAIN_STEPS_PER_SECOND = 2800
 # Each further agent of a pack adds this share of one agent's training time alone (a pack of 8
 # costs 1 + 7 x 0.3 = 3.1 trainings: the updates are one batched call, the worlds one env).
 PACK_AGENT_SHARE = 0.3
-EVAL_EPISODES_PER_SECOND = 400
+EVAL_EPISODES_PER_SECOND = 600
 JOB_OVERHEAD_SECONDS = 1.0
 # Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
 # and the simulator once, the workers in parallel) and the analysis with its plots at the end.
-START_SECONDS = 6.0
-ANALYSIS_SECONDS = 20.0
+START_SECONDS = 3.0
+ANALYSIS_SECONDS = 8.0
 
 
 def training_seconds(config: TrainConfig) -> tuple[float, float]:
