@@ -70,16 +70,17 @@ class ScanMotion:
         at ``pose`` (k, 3) in worlds ``rows`` (0 where a world has no previous scan); the scans
         become the worlds' previous ones."""
         velocity = np.zeros((*np.shape(ranges), 2))
-        self._track(rows, pose, ranges, velocity, np.zeros((0, 0), dtype=bool))
+        self._run(rows, pose, ranges, velocity, np.zeros((0, 0), dtype=bool))
         return velocity
 
     def moved(self, rows: np.ndarray, pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
-        """(k, P) bool: which points of :meth:`update`'s velocities are not 0 (without them)."""
+        """(k, P) bool: where :meth:`update` would give a velocity other than 0 (it gives none)."""
         moved = np.zeros(np.shape(ranges), dtype=bool)
-        self._track(rows, pose, ranges, np.zeros((0, 0, 2)), moved)
+        self._run(rows, pose, ranges, np.zeros((0, 0, 2)), moved)
         return moved
 
-    def _track(self, rows, pose, ranges, velocity, moved) -> None:
+    def _run(self, rows, pose, ranges, velocity, moved) -> None:
+        """Track the scans into ``velocity`` or, where that is empty, ``moved``."""
         _track(
             np.ascontiguousarray(ranges, dtype=np.float64), self.angles, self.step,
             self.range_max * 0.999, np.ascontiguousarray(pose, np.float64),
