@@ -129,11 +129,12 @@ class PackedDQN:
             cfg.double,
         )
         activations = self.online.activations(obs)
-        q = activations[-1].gather(-1, taken).squeeze(-1)
+        q_values = activations[-1][..., : self.n_actions]
+        q = q_values.gather(-1, taken).squeeze(-1)
         losses = F.smooth_l1_loss(q, target, reduction="none").mean(dim=1)
         # d losses.sum() / d q: the Huber loss's derivative (beta 1), over the batch's mean
         grad_taken = (q - target).clamp(-1.0, 1.0) * (torch.ones(()) / q.shape[1])
-        grad_q = torch.zeros_like(activations[-1]).scatter_(-1, taken, grad_taken[..., None])
+        grad_q = torch.zeros_like(q_values).scatter_(-1, taken, grad_taken[..., None])
         self.online.backward(activations, grad_q, out=self.grad)
         self._clip_gradients()
         self.optimizer.step([self.grad])

@@ -1,8 +1,11 @@
 """Q-networks: a plain MLP (evaluation, export) and a pack of A MLPs held as batched tensors.
 
 The packed network stores layer k of every agent as one ``(A, in, out)`` weight and one
-``(A, 1, out)`` bias and runs all agents with ``torch.baddbmm``. Agent ``i``'s numbers never mix
-with another agent's, so an agent trained alone (A = 1) and inside any pack gets the same bits.
+``(A, 1, out)`` bias and runs all agents with ``torch.baddbmm``; its head has ``HEAD_COLUMNS``
+columns, zeros past the actions' (MKL's batched products with 10 columns were 2-5x slower than
+with 16 on an AMD EPYC, and every width from 12 up gives the same bits). Agent ``i``'s numbers
+never mix with another agent's, so an agent trained alone (A = 1) and inside any pack gets the
+same bits.
 Its gradient is taken by hand (:meth:`PackedQNetwork.backward`), with the operations autograd
 would run, so with its bits, but without autograd's full-size gradient per weight view.
 """
@@ -13,7 +16,10 @@ from collections.abc import Sequence
 from itertools import pairwise
 
 import torch
+import torch.nn.functional as F
 from torch import nn
+
+HEAD_COLUMNS = 16  # the packed head's stored width, a multiple of it (zeros past the actions)
 
 
 def layer_sizes(obs_dim: int, hidden: Sequence[int], n_actions: int) -> list[int]:
@@ -57,28 +63,38 @@ class PackedQNetwork(nn.Module):
 
     All parameters live in one ``(A, P)`` tensor ``flat`` (row ``i``: agent ``i``); layer ``k``'s
     weight ``(A, in, out)`` and bias ``(A, 1, out)`` are views of it, so gradient clipping, Adam
-    and target updates are a few whole-tensor operations. ``forward`` maps observations
-    ``(A, B, obs_dim)`` to Q-values ``(A, B, n_actions)``; ``flat`` takes no part in autograd:
-    :meth:`activations` and :meth:`backward` give the gradient. Agent ``i`` is initialised from
-    ``torch.Generator().manual_seed(seeds[i])`` as ``nn.Linear`` initialises (uniform in
-    +-1/sqrt(fan_in)), so its start depends on its seed alone.
+    and target updates are a few whole-tensor operations. The head's ``out`` is ``n_actions``
+    rounded up to a multiple of ``head_columns`` (1: unpadded); its extra columns are zeros, get
+    zero gradients and so stay zeros under Adam and the target updates. ``forward`` maps
+    observations ``(A, B, obs_dim)`` to Q-values ``(A, B, n_actions)``; ``flat`` takes no part in
+    autograd: :meth:`activations` and :meth:`backward` give the gradient. Agent ``i`` is
+    initialised from ``torch.Generator().manual_seed(seeds[i])`` as ``nn.Linear`` initialises
+    (uniform in +-1/sqrt(fan_in)), so its start depends on its seed alone.
     """
 
     def __init__(
-        self, obs_dim: int, n_actions: int, hidden: Sequence[int], seeds: Sequence[int]
+        self,
+        obs_dim: int,
+        n_actions: int,
+        hidden: Sequence[int],
+        seeds: Sequence[int],
+        head_columns: int = HEAD_COLUMNS,
     ) -> None:
         super().__init__()
         sizes = layer_sizes(obs_dim, hidden, n_actions)
-        self.shapes = list(pairwise(sizes))
+        self.n_actions = n_actions
+        head = -(-n_actions // head_columns) * head_columns
+        self.shapes = list(pairwise([*sizes[:-1], head]))
         rows = []
         for seed in seeds:
             g = torch.Generator().manual_seed(int(seed))
             parts = []
-            for n_in, n_out in self.shapes:
+            for (n_in, n_out), (_, stored) in zip(pairwise(sizes), self.shapes, strict=True):
                 bound = n_in**-0.5
                 w = (torch.rand(n_out, n_in, generator=g) * 2 - 1) * bound
                 b = (torch.rand(n_out, generator=g) * 2 - 1) * bound
-                parts += [w.T.reshape(-1), b]
+                pad = stored - n_out  # the head's zero columns
+                parts += [F.pad(w, (0, 0, 0, pad)).T.reshape(-1), F.pad(b, (0, pad))]
             rows.append(torch.cat(parts))
         self.flat = nn.Parameter(torch.stack(rows), requires_grad=False)
         self._layers = self.layers()  # views: every change to flat is in place
@@ -101,10 +117,11 @@ class PackedQNetwork(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values ``(A, B, n_actions)`` of observations ``(A, B, obs_dim)``."""
-        return self.activations(obs)[-1]
+        return self.activations(obs)[-1][..., : self.n_actions]
 
     def activations(self, obs: torch.Tensor) -> list[torch.Tensor]:
-        """Every layer's input, then the Q-values: ``[obs, h_1, ..., Q]`` (what backward needs)."""
+        """Every layer's input, then the head's output: ``[obs, h_1, ..., Q]`` (what backward
+        needs; ``Q`` has the stored head's columns, its first ``n_actions`` the Q-values)."""
         out = [obs]
         for k, (w, b) in enumerate(self._layers):
             x = torch.baddbmm(b, out[-1], w)
@@ -117,8 +134,8 @@ class PackedQNetwork(nn.Module):
         self, activations: Sequence[torch.Tensor], grad_q: torch.Tensor, out: torch.Tensor
     ) -> None:
         """Write into ``out`` ``(A, P)`` the gradient of ``sum(grad_q * Q)`` with respect to
-        ``flat``, for ``activations`` of this network and ``grad_q`` shaped like ``Q``."""
-        g, grads = grad_q, self.layers(out)
+        ``flat``, for ``activations`` of this network and ``grad_q`` ``(A, B, n_actions)``."""
+        g, grads = F.pad(grad_q, (0, self.shapes[-1][1] - self.n_actions)), self.layers(out)
         for k in range(len(self._layers) - 1, -1, -1):
             (w, _), (grad_w, grad_b), x = self._layers[k], grads[k], activations[k]
             grad_w.copy_(torch.bmm(x.transpose(1, 2), g))
@@ -129,7 +146,7 @@ class PackedQNetwork(nn.Module):
     def agent_state_dict(self, i: int) -> dict[str, torch.Tensor]:
         """Agent ``i`` as a :class:`QNetwork` state dict (``net.0.weight``, ``net.0.bias``, ...)."""
         out = {}
-        for k, (w, b) in enumerate(self.layers(self.flat.detach()[i : i + 1])):
+        for k, (w, b) in enumerate(self._unpadded(self.flat.detach()[i : i + 1])):
             out[f"net.{2 * k}.weight"] = w[0].T.clone()
             out[f"net.{2 * k}.bias"] = b[0, 0].clone()
         return out
@@ -137,6 +154,11 @@ class PackedQNetwork(nn.Module):
     @torch.no_grad()
     def load_agent_state_dict(self, i: int, state: dict[str, torch.Tensor]) -> None:
         """Overwrite agent ``i`` with a :class:`QNetwork` state dict of the same shape."""
-        for k, (w, b) in enumerate(self.layers(self.flat.data[i : i + 1])):
+        for k, (w, b) in enumerate(self._unpadded(self.flat.data[i : i + 1])):
             w[0].copy_(state[f"net.{2 * k}.weight"].T)
             b[0, 0].copy_(state[f"net.{2 * k}.bias"])
+
+    def _unpadded(self, flat: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """:meth:`layers` with the head cut to its ``n_actions`` columns."""
+        *body, (w, b) = self.layers(flat)
+        return [*body, (w[..., : self.n_actions], b[..., : self.n_actions])]

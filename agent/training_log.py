@@ -162,6 +162,6 @@ def plot_learning_curve(log: pd.DataFrame, path: str | Path, title: str = "") ->
     for ax in axes.flat:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.93, bottom=0.08, top=0.93, wspace=0.25, hspace=0.08)
     write_with(path, lambda p: fig.savefig(p, format="png", dpi=100))
     plt.close(fig)

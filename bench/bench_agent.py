@@ -8,7 +8,8 @@ Prints:
 1. agent updates per second (batch 256, MLP 64-64) for one agent and packs of 8 and 32, with the
    speed-up per agent over one agent alone; beside it the baseline, the same update with its
    gradient from torch autograd (``AutogradDQN``, how updates ran before), which must give the
-   same bits: the speed-up of the gradient by hand;
+   same bits: the speed-up of the gradient by hand; and the same update with the head stored
+   with its 10 columns (``NarrowHeadDQN``, before session 13): the speed-up of the padded head;
 2. env steps per second of training collection (action selection, env step, replay; no updates);
 3. one training at the budget (reward weights of the issue's best prototype setting), its wall
    time and steps/s, and one 3 x 1000 evaluation on `test`, its wall time and success rate;
@@ -36,10 +37,10 @@ import torch.nn.functional as F
 
 import sim
 from agent.config import DQNConfig, TrainConfig, parse_set_options, resolve_config
-from agent.dqn import PackedDQN, td_target
+from agent.dqn import Adam, PackedDQN, td_target
 from agent.envs import batched_env
 from agent.evaluate import evaluate, greedy_policy
-from agent.network import QNetwork
+from agent.network import PackedQNetwork, QNetwork
 from agent.policy import POLICY_FILE
 from agent.replay import ReplayBuffer
 from agent.train import train, train_many
@@ -117,9 +118,25 @@ class AutogradDQN(PackedDQN):
         return losses.detach().numpy()
 
 
-def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, tuple[float, float]]:
-    """Seconds per update (sampling included) of packs of 1, 8 and 32 agents: by hand and the
-    autograd baseline, timed in turns; checks that both reach the same weights."""
+class NarrowHeadDQN(PackedDQN):
+    """The baseline network layout: the head stored with its ``n_actions`` columns alone, as
+    before session 13 (MKL's batched products with 10 columns are slow on some machines)."""
+
+    def __init__(self, obs_dim: int, n_actions: int, cfg: DQNConfig, seeds: list[int]) -> None:
+        super().__init__(obs_dim, n_actions, cfg, seeds)
+        self.online = PackedQNetwork(obs_dim, n_actions, cfg.hidden, seeds, head_columns=1)
+        self.target = PackedQNetwork(obs_dim, n_actions, cfg.hidden, seeds, head_columns=1)
+        self.target.load_state_dict(self.online.state_dict())
+        self.grad = torch.zeros_like(self.online.flat)
+        self.optimizer = Adam([self.online.flat], lr=cfg.lr)
+
+
+def bench_updates(
+    cfg: DQNConfig, obs_dim: int, n_actions: int
+) -> dict[int, tuple[float, float, float]]:
+    """Seconds per update (sampling included) of packs of 1, 8 and 32 agents: by hand, the
+    autograd baseline and the unpadded head's baseline, timed in turns; checks that the first
+    two reach the same weights."""
     if not cfg.double:
         raise SystemExit("the update benchmark's autograd baseline is Double DQN's")
     out = {}
@@ -136,9 +153,10 @@ def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, tup
                 np.zeros((agents, n), np.float32),
             )
         learners = [
-            cls(obs_dim, n_actions, cfg, list(range(agents))) for cls in (PackedDQN, AutogradDQN)
+            cls(obs_dim, n_actions, cfg, list(range(agents)))
+            for cls in (PackedDQN, AutogradDQN, NarrowHeadDQN)
         ]
-        times = [0.0, 0.0]
+        times = [0.0, 0.0, 0.0]
         n = max(30, 600 // agents)
         for turn in range(6):
             for k, learner in enumerate(learners):
@@ -149,7 +167,7 @@ def bench_updates(cfg: DQNConfig, obs_dim: int, n_actions: int) -> dict[int, tup
                 times[k] += (time.perf_counter() - start) * (turn > 0)
         if not learners[0].online.flat.equal(learners[1].online.flat):
             raise SystemExit("the update by hand and the autograd baseline reached other weights")
-        out[agents] = (times[0] / (5 * n), times[1] / (5 * n))
+        out[agents] = (times[0] / (5 * n), times[1] / (5 * n), times[2] / (5 * n))
     return out
 
 
@@ -233,12 +251,13 @@ def alone(config: TrainConfig, steps: int) -> tuple[float, float, Any]:
         config.dqn.hidden,
     )
     per_update = bench_updates(config.dqn, obs_dim, n_actions)
-    for agents, (sec, autograd) in per_update.items():
+    for agents, (sec, autograd, narrow) in per_update.items():
         print(
             f"   pack of {agents:2d}: {sec * 1e3:7.2f} ms/update  "
             f"{agents / sec:8.0f} agent-updates/s  "
             f"x{per_update[1][0] * agents / sec:.2f} per agent vs alone; "
-            f"autograd baseline {autograd * 1e3:.2f} ms: x{autograd / sec:.2f}, same weights"
+            f"autograd baseline {autograd * 1e3:.2f} ms: x{autograd / sec:.2f}, same weights; "
+            f"unpadded head {narrow * 1e3:.2f} ms: x{narrow / sec:.2f}"
         )
 
     collect = bench_collection(config, min(steps, 50_000))
@@ -278,8 +297,11 @@ def main() -> None:
         "--pack-only", action="store_true", help="skip sections 1-3 (updates, collection, alone)"
     )
     parser.add_argument(
-        "--pack-sizes", type=int, nargs="+", help="only train packs of these sizes, in this order "
-        "(seeds 0..n-1), and print each one's seconds per agent"
+        "--pack-sizes",
+        type=int,
+        nargs="+",
+        help="only train packs of these sizes, in this order "
+        "(seeds 0..n-1), and print each one's seconds per agent",
     )
     parser.add_argument("--sb3-seeds", type=int, default=3, help="SB3 trainings")
     parser.add_argument("--sb3-first", type=int, default=0, help="seed of the first SB3 training")
@@ -294,8 +316,11 @@ def main() -> None:
     if args.pack_sizes:
         for size in args.pack_sizes:
             wall, _ = train_pack(config, range(size))
-            print(f"pack of {size}, {args.steps:,} steps each: {wall:.1f} s training = "
-                  f"{wall / size:.2f} s per agent", flush=True)
+            print(
+                f"pack of {size}, {args.steps:,} steps each: {wall:.1f} s training = "
+                f"{wall / size:.2f} s per agent",
+                flush=True,
+            )
         return
     train_wall = ours_sps = ev = None
     if not args.pack_only:

@@ -4,7 +4,7 @@ depend on which agents share its pack."""
 import torch
 from torch import nn
 
-from agent.network import PackedQNetwork, QNetwork
+from agent.network import HEAD_COLUMNS, PackedQNetwork, QNetwork
 
 
 def test_packed_agent_equals_its_plain_mlp():
@@ -30,9 +30,13 @@ def test_an_agent_starts_from_its_seed_alone():
 def test_initialisation_follows_nn_linear_bounds():
     packed = PackedQNetwork(25, 5, [64], seeds=[0])
     (w0, b0), (w1, b1) = packed.layers()
-    assert w0.shape == (1, 25, 64) and b1.shape == (1, 1, 5)
+    assert w0.shape == (1, 25, 64) and b1.shape == (1, 1, HEAD_COLUMNS)
     assert w0.abs().max() <= 25**-0.5 and w0.abs().max() > 0.9 * 25**-0.5
     assert b0.abs().max() <= 25**-0.5 and w1.abs().max() <= 64**-0.5 and b1.abs().max() <= 64**-0.5
+    # the head's stored columns past the 5 actions are zeros, and its first 5 are nn.Linear's
+    assert not w1[..., 5:].any() and not b1[..., 5:].any() and w1[..., :5].abs().min() > 0
+    mlp = QNetwork.from_state_dict(packed.agent_state_dict(0))
+    assert [m.out_features for m in mlp.net if isinstance(m, nn.Linear)] == [64, 5]
 
 
 def test_state_dict_round_trip_through_plain_mlp():
@@ -67,9 +71,10 @@ def test_backward_gives_autograds_gradient():
     for k, (w, b) in enumerate(layers):
         h = torch.baddbmm(b, h, w)
         h = torch.relu(h) if k < len(layers) - 1 else h
-    (h * grad_q).sum().backward()
+    (h[..., :4] * grad_q).sum().backward()  # the head's 4 actions of its stored columns
     assert flat.grad is not None
     torch.testing.assert_close(out, flat.grad)
+    assert not out[:, -(HEAD_COLUMNS - 4) :].any()  # the padding's bias gets no gradient
     # agent 1's gradient depends on agent 1's numbers alone
     alone = PackedQNetwork(6, 4, [16, 8], seeds=[1])
     out1 = torch.empty_like(alone.flat)
