@@ -1,7 +1,9 @@
 """Checkpoint files of a training run: ``<out_dir>/checkpoints/step-<env steps>.pt``.
 
 A pack of agents writes one file per agent at the same step, then deletes older files, so the
-newest step that every agent holds is always complete. Files are written atomically.
+newest step that every agent holds is always complete. Files are written atomically. Numpy arrays
+are stored as tensors: ``torch.save`` writes a tensor's bytes as they are but pickles an array
+(an agent's 24 MB replay buffer: 0.60 s against 0.10 s with the fsync, BENCHMARKS.md).
 """
 
 from __future__ import annotations
@@ -12,12 +14,14 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from agent.files import checkpoint_dir, checkpoint_steps
 from navdoe.atomic import write_with
 
-FORMAT = 1
+FORMAT = 2  # 2: arrays as tensors, the packed head's 16 columns in the Adam moments
+_ARRAY = "__ndarray__"  # the key of a stored array's tensor
 
 
 def common_step(out_dirs: Sequence[str | Path]) -> int | None:
@@ -31,7 +35,7 @@ def save_checkpoints(
 ) -> None:
     """Write ``states[i]`` into ``out_dirs[i]`` at ``step``; then remove every older checkpoint."""
     for out_dir, state in zip(out_dirs, states):
-        payload = {"format": FORMAT, "step": step, **state}
+        payload = {"format": FORMAT, "step": step, **_stored(state)}
         write_with(
             checkpoint_dir(out_dir) / f"step-{step:012d}.pt",
             partial(torch.save, payload),
@@ -47,7 +51,33 @@ def load_checkpoint(out_dir: str | Path, step: int) -> dict[str, Any]:
     state = torch.load(path, weights_only=False)
     if state.get("format") != FORMAT:
         raise ValueError(f"{path}: checkpoint format {state.get('format')} is not {FORMAT}")
-    return state
+    return _restored(state)
+
+
+def _stored(obj: Any) -> Any:
+    """``obj`` with every numpy array (in dicts, lists and tuples) as a tensor (see above)."""
+    if isinstance(obj, np.ndarray) and obj.dtype in _TORCH_DTYPES:
+        return {_ARRAY: torch.from_numpy(np.require(obj, requirements=["C", "W"]))}
+    if isinstance(obj, dict):
+        return {k: _stored(v) for k, v in obj.items()}
+    if type(obj) in (list, tuple):
+        return type(obj)(_stored(v) for v in obj)
+    return obj
+
+
+def _restored(obj: Any) -> Any:
+    """The inverse of :func:`_stored`."""
+    if isinstance(obj, dict):
+        if obj.keys() == {_ARRAY}:
+            return obj[_ARRAY].numpy()
+        return {k: _restored(v) for k, v in obj.items()}
+    if type(obj) in (list, tuple):
+        return type(obj)(_restored(v) for v in obj)
+    return obj
+
+
+_TORCH_DTYPES = {np.dtype(t) for t in (np.bool_, np.uint8, np.int8, np.int16, np.int32, np.int64,
+                                       np.float16, np.float32, np.float64)}  # fmt: skip
 
 
 def remove_checkpoints(out_dir: str | Path) -> None:
