@@ -1,4 +1,4 @@
-"""Checkpoint files of a training run: ``<out_dir>/checkpoints/step-<env steps>.pt``.
+"""Checkpoint files of a training run: ``<out_dir>/checkpoints/step-<env steps>.f<format>.pt``.
 
 A pack of agents writes one file per agent at the same step, then deletes older files, so the
 newest step that every agent holds is always complete. Files are written atomically. Numpy arrays
@@ -17,10 +17,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from agent.files import checkpoint_dir, checkpoint_steps
+from agent.files import CHECKPOINT_FORMAT, checkpoint_dir, checkpoint_path, checkpoint_steps
 from navdoe.atomic import write_with
 
-FORMAT = 2  # 2: arrays as tensors, the packed head's 16 columns in the Adam moments
 _ARRAY = "__ndarray__"  # the key of a stored array's tensor
 
 
@@ -35,22 +34,24 @@ def save_checkpoints(
 ) -> None:
     """Write ``states[i]`` into ``out_dirs[i]`` at ``step``; then remove every older checkpoint."""
     for out_dir, state in zip(out_dirs, states):
-        payload = {"format": FORMAT, "step": step, **_stored(state)}
+        payload = {"format": CHECKPOINT_FORMAT, "step": step, **_stored(state)}
         write_with(
-            checkpoint_dir(out_dir) / f"step-{step:012d}.pt",
+            checkpoint_path(out_dir, step),
             partial(torch.save, payload),
         )
     for out_dir in out_dirs:
         for old in checkpoint_steps(out_dir) - {step}:
-            (checkpoint_dir(out_dir) / f"step-{old:012d}.pt").unlink(missing_ok=True)
+            checkpoint_path(out_dir, old).unlink(missing_ok=True)
 
 
 def load_checkpoint(out_dir: str | Path, step: int) -> dict[str, Any]:
     """The state saved by :func:`save_checkpoints` (a trusted file written by this program)."""
-    path = checkpoint_dir(out_dir) / f"step-{step:012d}.pt"
+    path = checkpoint_path(out_dir, step)
     state = torch.load(path, weights_only=False)
-    if state.get("format") != FORMAT:
-        raise ValueError(f"{path}: checkpoint format {state.get('format')} is not {FORMAT}")
+    if state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(
+            f"{path}: checkpoint format {state.get('format')} is not {CHECKPOINT_FORMAT}"
+        )
     return _restored(state)
 
 

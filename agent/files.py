@@ -9,7 +9,10 @@ from pathlib import Path
 POLICY_FILE = "policy.pt"  # the QNetwork's state dict (agent.policy)
 CONFIG_FILE = "config.yaml"  # the resolved TrainConfig beside it
 LOG_FILE = "train_log.csv"  # the training log (agent.train)
-CHECKPOINT_NAME = re.compile(r"step-(\d+)\.pt")  # checkpoints/step-<env steps>.pt
+# The checkpoints' format (agent.checkpoint) is in their names, checkpoints/step-<env
+# steps>.f<format>.pt: a navdoe that writes another format starts afresh, not misreading them.
+CHECKPOINT_FORMAT = 2  # 2: arrays stored as tensors, the packed head's 16 columns
+CHECKPOINT_NAME = re.compile(rf"step-(\d+)\.f{CHECKPOINT_FORMAT}\.pt")
 
 
 def checkpoint_dir(out_dir: str | Path) -> Path:
@@ -17,8 +20,13 @@ def checkpoint_dir(out_dir: str | Path) -> Path:
     return Path(out_dir) / "checkpoints"
 
 
+def checkpoint_path(out_dir: str | Path, step: int) -> Path:
+    """The checkpoint file of ``out_dir`` at ``step``."""
+    return checkpoint_dir(out_dir) / f"step-{step:012d}.f{CHECKPOINT_FORMAT}.pt"
+
+
 def checkpoint_steps(out_dir: str | Path) -> set[int]:
-    """Env steps of the checkpoints present in ``out_dir``."""
+    """Env steps of the checkpoints of this format present in ``out_dir``."""
     folder = checkpoint_dir(out_dir)
     if not folder.is_dir():
         return set()

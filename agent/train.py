@@ -7,7 +7,7 @@ batched, so every agent's results equal its results alone. ``train`` is a pack o
 writes into its folder::
 
     train_log.csv  learning_curve.png  policy.pt  config.yaml  eval.csv  episodes.csv
-    checkpoints/step-<n>.pt   (while training; removed once policy.pt is written)
+    checkpoints/step-<n>.f<format>.pt   (while training; removed once policy.pt is written)
 """
 
 from __future__ import annotations

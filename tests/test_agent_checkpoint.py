@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from agent import checkpoint as ckpt
+from agent.files import CHECKPOINT_FORMAT, checkpoint_dir, checkpoint_path
 
 
 def test_a_state_comes_back_exactly(tmp_path):
@@ -21,21 +22,26 @@ def test_a_state_comes_back_exactly(tmp_path):
     state["readonly"].flags.writeable = False
     ckpt.save_checkpoints([tmp_path], [state], step=10)
     back = ckpt.load_checkpoint(tmp_path, 10)
-    assert back["format"] == ckpt.FORMAT and back["step"] == 10
+    assert back["format"] == CHECKPOINT_FORMAT and back["step"] == 10
     for key in ("replay", "masks", "strided", "readonly", "names"):
         _assert_same(back[key], state[key])
     assert isinstance(back["weights"], torch.Tensor) and torch.equal(back["weights"],
                                                                        state["weights"])
     assert back["rng"] == state["rng"]
     # on disk the arrays are tensors, whose bytes torch.save writes as they are (fast)
-    raw = torch.load(next((tmp_path / "checkpoints").iterdir()), weights_only=False)
+    raw = torch.load(checkpoint_path(tmp_path, 10), weights_only=False)
     assert isinstance(raw["replay"]["data"][ckpt._ARRAY], torch.Tensor)
 
 
-def test_another_format_is_refused(tmp_path):
+def test_another_formats_checkpoints_are_not_resumed(tmp_path):
+    """An older navdoe's checkpoint (another name) is not a step to resume from; a file of
+    another format under this format's name is refused, not misread."""
+    checkpoint_dir(tmp_path).mkdir()
+    (checkpoint_dir(tmp_path) / "step-000000000005.pt").write_bytes(b"format 1")
+    assert ckpt.common_step([tmp_path]) is None
     ckpt.save_checkpoints([tmp_path], [{}], step=5)
-    path = next((tmp_path / "checkpoints").iterdir())
-    torch.save({"format": 1, "step": 5}, path)
+    assert ckpt.common_step([tmp_path]) == 5
+    torch.save({"format": 1, "step": 5}, checkpoint_path(tmp_path, 5))
     with pytest.raises(ValueError, match="format 1 is not"):
         ckpt.load_checkpoint(tmp_path, 5)
 

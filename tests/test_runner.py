@@ -22,6 +22,7 @@ import yaml
 from doe_cli import run
 
 import agent.train
+from agent.files import checkpoint_path
 from agent.train import train
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
@@ -310,7 +311,7 @@ def test_status_shows_every_state(study, reference, tmp_path, monkeypatch):
                         ["p001-r1"])
     (jobs["p002-r1"].path / "state.json").unlink()
     (jobs["p002-r1"].path / "checkpoints").mkdir()
-    (jobs["p002-r1"].path / "checkpoints" / "step-000000000800.pt").write_bytes(b"")
+    checkpoint_path(jobs["p002-r1"].path, 800).write_bytes(b"")
     (jobs["p003-r1"].path / "state.json").unlink()
     with study_lock(folder):
         jobs["p003-r1"].write_progress("train", 1600, 4000)
