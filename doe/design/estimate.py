@@ -4,7 +4,9 @@ and packs dispatched in run order to a pool of one-core workers.
 The constants were measured on the 2-core project machine, whose speed moves up to 1.7x between
 days (one agent alone at 30k steps: 2,343 steps/s in session 9, 4,081 in session 12;
 bench/bench_estimate.py), and set between its slow and fast days: `doe run studies/paper.yaml`
-took 37 min (session 11) and 27 min (session 12) where the estimate says 35 min. Each further
+took 37 min (session 11) and 27 min (session 12) where the estimate said 35 min; session 13's
+cheaper updates and checkpoints (x1.15-1.28, measured in turns with the code before) put the
+training rate 25 % up, and the same `doe run` took 22 min where the estimate says 30. Each further
 agent of a pack adds 0.27-0.41 of one agent's time alone (packs of 8 and 17); a study's
 evaluations run at 450-770 episodes/s (a poorly trained agent's episodes last longer).
 """
@@ -23,7 +25,7 @@ PACKED_SECTIONS = ("dqn", "train", "env")
 """The config sections that agents trained in one pack share (what ``agent.train_many`` needs)."""
 
 # Throughput of one agent trained alone on one worker (default dqn/train settings).
-TRAIN_STEPS_PER_SECOND = 2800
+TRAIN_STEPS_PER_SECOND = 3500
 # Each further agent of a pack adds this share of one agent's training time alone (a pack of 8
 # costs 1 + 7 x 0.3 = 3.1 trainings: the updates are one batched call, the worlds one env).
 PACK_AGENT_SHARE = 0.3
