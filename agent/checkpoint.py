@@ -21,6 +21,8 @@ from agent.files import CHECKPOINT_FORMAT, checkpoint_dir, checkpoint_path, chec
 from navdoe.atomic import write_with
 
 _ARRAY = "__ndarray__"  # the key of a stored array's tensor
+_TORCH_DTYPES = {np.dtype(t) for t in (np.bool_, np.uint8, np.int8, np.int16, np.int32, np.int64,
+                                       np.float16, np.float32, np.float64)}  # fmt: skip
 
 
 def common_step(out_dirs: Sequence[str | Path]) -> int | None:
@@ -76,9 +78,6 @@ def _restored(obj: Any) -> Any:
         return type(obj)(_restored(v) for v in obj)
     return obj
 
-
-_TORCH_DTYPES = {np.dtype(t) for t in (np.bool_, np.uint8, np.int8, np.int16, np.int32, np.int64,
-                                       np.float16, np.float32, np.float64)}  # fmt: skip
 
 
 def remove_checkpoints(out_dir: str | Path) -> None:
