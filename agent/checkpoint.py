@@ -3,7 +3,7 @@
 A pack of agents writes one file per agent at the same step, then deletes older files, so the
 newest step that every agent holds is always complete. Files are written atomically. Numpy arrays
 are stored as tensors: ``torch.save`` writes a tensor's bytes as they are but pickles an array
-(an agent's 24 MB replay buffer: 0.60 s against 0.10 s with the fsync, BENCHMARKS.md).
+(an agent's 23 MB replay buffer: 0.34 s against 0.074 s with the fsync, bench/bench_checkpoint.py).
 """
 
 from __future__ import annotations
