@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
 from pydantic import (
@@ -13,6 +13,7 @@ from pydantic import (
     NonNegativeInt,
     PositiveFloat,
     PositiveInt,
+    StringConstraints,
     ValidationError,
     model_validator,
 )
@@ -79,6 +80,30 @@ class EvalConfig(StrictModel):
     )
 
 
+PROBE_NAV = {"planner": "map", "shield": True}  # a probe's navigation unless it says otherwise
+ProbeName = Annotated[str, StringConstraints(pattern=r"^[a-z][a-z0-9]*$")]
+
+
+class ProbeConfig(StrictModel):
+    """A further evaluation of the trained agent: ``repeats`` x ``episodes`` on each of
+    ``scenarios`` under the navigation settings ``nav`` (its keys over ``PROBE_NAV``: the map
+    planner with the shield, as the robot drives), with the evaluation protocol's jitter and
+    noise. A study reads probe ``<name>``'s figures as the response columns ``<name>_success_rate``
+    (its episodes pooled over scenarios and repeats), ``<name>_spl``, ``<name>_successes``, ..."""
+
+    scenarios: list[str] = Field(min_length=1, description="scenario names or YAML files")
+    episodes: PositiveInt = Field(100, description="episodes per scenario and repeat")
+    repeats: PositiveInt = 1
+    nav: NavConfig = Field(default_factory=lambda: NavConfig.model_validate(PROBE_NAV))
+
+    @model_validator(mode="before")
+    @classmethod
+    def _nav_over_default(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and isinstance(data.get("nav"), Mapping):
+            return {**data, "nav": {**PROBE_NAV, **data["nav"]}}
+        return data
+
+
 class TrainConfig(StrictModel):
     """One training run, fully resolved."""
 
@@ -90,6 +115,11 @@ class TrainConfig(StrictModel):
     train: TrainBudget = Field(default_factory=TrainBudget)
     eval: EvalConfig = Field(default_factory=EvalConfig)
     nav: NavConfig = Field(default_factory=NavConfig)
+    probes: dict[ProbeName, ProbeConfig] = Field(
+        default_factory=dict,
+        description="further evaluations by name (lower-case letters and digits): probes.csv, "
+        "and results.csv columns <name>_success_rate, ...",
+    )
 
     @model_validator(mode="after")
     def _buffer_holds_one_step(self) -> TrainConfig:

@@ -7,7 +7,8 @@ world counts. An episode is a success (goal reached), a collision, or a timeout 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import zlib
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from agent.config import TrainConfig
+from agent.config import ProbeConfig, TrainConfig
 from agent.envs import EnvFactory, batched_env
 from agent.network import QNetwork
 from agent.seeding import Stream, derive_seed
@@ -240,17 +241,20 @@ def evaluate(
     scenario: str | None = None,
     make_env: EnvFactory = batched_env,
     progress: ProgressFn | None = None,
+    seeds: Sequence[int] | None = None,
 ) -> EvalResult:
     """Run the protocol of ``config.eval`` with ``policy`` on ``scenario`` (default: the
-    config's evaluation scenario)."""
+    config's evaluation scenario), repeat ``r`` seeded with ``seeds[r]`` (default: the run's
+    stream ``(EVAL_ENV, r)``)."""
     torch.set_num_threads(1)
     scenario = scenario or config.scenario.eval
     n, repeats = config.eval.episodes, config.eval.repeats
     env_config = eval_env_config(config)
     act = navigated(policy, config.nav, first_episode_only=True)  # only the first one counts
+    if seeds is None:
+        seeds = [derive_seed(config.seed, Stream.EVAL_ENV, r) for r in range(repeats)]
     rows, episodes = [], []
-    for r in range(repeats):
-        seed = derive_seed(config.seed, Stream.EVAL_ENV, r)
+    for r, seed in zip(range(repeats), seeds, strict=True):
         env = make_env(scenario, n, env_config, [config.reward], [seed])
         res = run_episodes(act(env), env, n, config.env.max_steps)
         metrics = {k: res.get(k, np.full(n, np.nan)) for k in METRICS}
@@ -284,3 +288,35 @@ def evaluate(
         if progress:
             progress("evaluate", r + 1, repeats)
     return EvalResult(pd.DataFrame(rows), pd.concat(episodes, ignore_index=True))
+
+
+
+def probe_config(config: TrainConfig, probe: ProbeConfig) -> TrainConfig:
+    """``config`` with the protocol and navigation of ``probe`` (its jitter and noise kept)."""
+    protocol = config.eval.model_copy(update={"episodes": probe.episodes,
+                                              "repeats": probe.repeats})
+    return config.model_copy(update={"eval": protocol, "nav": probe.nav})
+
+
+def evaluate_probes(
+    net: QNetwork, config: TrainConfig, make_env: EnvFactory = batched_env
+) -> pd.DataFrame:
+    """Every probe of ``config.probes`` with the trained ``net``: probes.csv's rows, one per
+    (probe, scenario, repeat), with eval.csv's columns. Repeat ``r`` of scenario ``i`` of probe
+    ``name`` is seeded from the run's stream ``(PROBE_ENV, crc32(name), i, r)``."""
+    tables = []
+    for name, probe in config.probes.items():
+        own = probe_config(config, probe)
+        act = agent_policy(net, own)
+        key = zlib.crc32(name.encode())
+        for i, scenario in enumerate(probe.scenarios):
+            seeds = [derive_seed(config.seed, Stream.PROBE_ENV, key, i, r)
+                     for r in range(probe.repeats)]
+            res = evaluate(act, own, scenario, make_env, seeds=seeds)
+            tables.append(res.repeats.assign(probe=name, scenario=scenario))
+    if not tables:
+        return pd.DataFrame(columns=["probe", "scenario"])
+    table = pd.concat(tables, ignore_index=True)
+    keys = ["probe", "scenario"]
+    return table[[*keys, *(c for c in table.columns if c not in keys)]]
+

@@ -6,9 +6,14 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 POLICY_FILE = "policy.pt"  # the QNetwork's state dict (agent.policy)
 CONFIG_FILE = "config.yaml"  # the resolved TrainConfig beside it
 LOG_FILE = "train_log.csv"  # the training log (agent.train)
+PROBES_FILE = "probes.csv"  # the probes' evaluations (agent.evaluate.evaluate_probes)
+PROBE_COUNTS = ("episodes", "successes", "collisions", "timeouts")  # summed over a probe's rows
 # The checkpoints' format (agent.checkpoint) is in their names, checkpoints/step-<env
 # steps>.f<format>.pt: a navdoe that writes another format starts afresh, not misreading them.
 CHECKPOINT_FORMAT = 2  # 2: arrays stored as tensors, the packed head's 16 columns
@@ -31,3 +36,16 @@ def checkpoint_steps(out_dir: str | Path) -> set[int]:
     if not folder.is_dir():
         return set()
     return {int(m.group(1)) for p in folder.iterdir() if (m := CHECKPOINT_NAME.fullmatch(p.name))}
+
+
+def probe_figures(table: pd.DataFrame) -> dict[str, float]:
+    """results.csv's columns of probes.csv's rows ``table``: per probe ``<name>_episodes``,
+    ``_successes``, ``_collisions``, ``_timeouts`` (sums over its scenarios and repeats),
+    ``_success_rate`` (100 x successes / episodes) and ``_spl`` (the mean over its episodes)."""
+    out: dict[str, float] = {}
+    for name, rows in table.groupby("probe", sort=False):
+        sums = {k: int(rows[k].sum()) for k in PROBE_COUNTS}
+        out |= {f"{name}_{k}": v for k, v in sums.items()}
+        out[f"{name}_success_rate"] = 100.0 * sums["successes"] / sums["episodes"]
+        out[f"{name}_spl"] = float(np.average(rows["spl"], weights=rows["episodes"]))
+    return out

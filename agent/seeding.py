@@ -15,6 +15,7 @@ class Stream(IntEnum):
     TRAIN_ENV = 2  # the training worlds
     EVAL_ENV = 3  # evaluation repeat r uses (EVAL_ENV, r)
     ROLLOUT = 4  # drawn episode k uses (ROLLOUT, k)
+    PROBE_ENV = 5  # probe evaluations (agent.evaluate.evaluate_probes)
 
 
 def derive_seed(seed: int, stream: IntEnum, *index: int) -> int:

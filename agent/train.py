@@ -7,6 +7,7 @@ batched, so every agent's results equal its results alone. ``train`` is a pack o
 writes into its folder::
 
     train_log.csv  learning_curve.png  policy.pt  config.yaml  eval.csv  episodes.csv
+    probes.csv   (with ``probes`` in the config: agent.evaluate.evaluate_probes)
     checkpoints/step-<n>.f<format>.pt   (while training; removed once policy.pt is written)
 """
 
@@ -15,6 +16,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +29,20 @@ from agent import checkpoint as ckpt
 from agent.config import TrainConfig
 from agent.dqn import PackedDQN, epsilon_greedy, linear_epsilon
 from agent.envs import EnvFactory, batched_env
-from agent.evaluate import EvalResult, ProgressFn, agent_policy, evaluate
-from agent.files import CONFIG_FILE, LOG_FILE, POLICY_FILE
+from agent.evaluate import (
+    EvalResult,
+    ProgressFn,
+    agent_policy,
+    evaluate,
+    evaluate_probes,
+)
+from agent.files import CONFIG_FILE, LOG_FILE, POLICY_FILE, PROBES_FILE
 from agent.network import QNetwork
 from agent.policy import save_policy
 from agent.replay import ReplayBuffer
 from agent.seeding import Stream, agent_rng, derive_seed
 from agent.training_log import TrainingLog, plot_learning_curve, write_log
+from navdoe.atomic import write_with
 from navdoe.errors import InputError
 from sim.outcome import outcome_codes
 
@@ -42,11 +51,13 @@ CURVE_FILE = "learning_curve.png"
 
 @dataclass
 class TrainResult:
-    """What one trained agent left in ``out_dir``: its training log and its evaluation."""
+    """What one trained agent left in ``out_dir``: its training log, its evaluation and its
+    probes' (probes.csv's rows; empty without probes)."""
 
     out_dir: Path
     log: pd.DataFrame
     evaluation: EvalResult
+    probes: pd.DataFrame
 
     @property
     def policy_path(self) -> Path:
@@ -228,7 +239,13 @@ def train_many(
             agent_policy(net.eval(), a.config), a.config, make_env=make_env, progress=progress
         )
         evaluation.write(a.out_dir)
-        results.append(TrainResult(a.out_dir, pd.read_csv(a.out_dir / LOG_FILE), evaluation))
+        table = evaluate_probes(net, a.config, make_env)
+        if a.config.probes:
+            write_with(a.out_dir / PROBES_FILE, partial(table.to_csv, index=False))
+        else:
+            (a.out_dir / PROBES_FILE).unlink(missing_ok=True)  # of an earlier config
+        log = pd.read_csv(a.out_dir / LOG_FILE)
+        results.append(TrainResult(a.out_dir, log, evaluation, table))
     return results
 
 

@@ -4,8 +4,13 @@
 # The error term is the seed-to-seed variance of the trained agents (evaluation repeats are
 # averaged within each agent, never counted as replicates); the centre points test for curvature.
 # Each agent trains on `train` and is evaluated on the unseen `test` scenario with TrainConfig's
-# protocol (3 repeats x 1000 episodes); budgets (dqn, train, eval) are TrainConfig's defaults.
-# The original one-seed study is studies/paper-1seed.yaml.
+# protocol (3 repeats x 1000 episodes: success_rate, the original study's response); budgets (dqn,
+# train, eval) are TrainConfig's defaults. The probe `maze` then drives it as the robot does (map
+# planner + shield) through the unseen mazes E1-1 (static) and E2-4 (with moving obstacles),
+# 100 episodes each: maze_success_rate, the response analysed and confirmed, since the weights
+# that do best on `test` alone can fail the mazes (a1 high with a2 low: the agent orbits the goal;
+# BENCHMARKS.md). The composite desirability of both responses is reported beside it.
+# The original one-seed study, on `test` alone, is studies/paper-1seed.yaml.
 name: paper
 seed: 2024
 factors:
@@ -22,8 +27,14 @@ design:
   randomize: true
 base:
   scenario: {train: train, eval: test}
+  probes:
+    maze: {scenarios: [E1-1, E2-4], episodes: 100}   # map planner + shield (the default)
 analysis:
   alpha: 0.05
+  response: maze_success_rate
+  responses:   # the composite desirability (Derringer-Suich): d = 0 at 50 %, 1 at 100 %
+    - {name: maze_success_rate, goal: maximize, lower: 50, upper: 100}
+    - {name: success_rate, goal: maximize, lower: 50, upper: 100}
 run:
   pack: 17   # agents trained together in one process: faster per agent, same results; 102 jobs
              # in 6 packs, 3 per worker on 2 cores (x1.10 per agent over packs of 8: BENCHMARKS.md)

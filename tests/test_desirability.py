@@ -5,6 +5,7 @@ against a brute-force grid, and bad response lists refused with one message."""
 from __future__ import annotations
 
 import itertools
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -17,7 +18,7 @@ from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
 from doe.stats.analysis import analyze
 from doe.stats.dataset import load_dataset
-from doe.stats.desirability import composite, individual
+from doe.stats.desirability import composite, individual, optimize
 from navdoe.errors import InputError
 
 SUCCESS = Response(name="success_rate", goal="maximize", lower=50, upper=100)
@@ -95,6 +96,13 @@ def test_desirability_maximizes_D_over_the_region_as_a_grid_search_does(tmp_path
                for p in itertools.product(grid, grid))
     assert best - 1e-9 <= row.D <= best + 0.02
     assert row.a2 == pytest.approx(1 + (row.a2_coded + 1) / 2 * 19)  # actual from coded
+
+
+def test_with_no_active_factor_the_optimum_is_the_centre():
+    # a model with no active factor predicts the same everywhere: D is its d, at mid-range
+    flat = lambda point: SimpleNamespace(fit=80.0)  # noqa: E731
+    best = optimize([flat, flat], [SUCCESS, SUCCESS], k=3, active=[])
+    assert best.coded.tolist() == [0.0, 0.0, 0.0] and best.D == pytest.approx(0.6)
 
 
 def test_an_unknown_response_exits_2_naming_the_key_and_the_columns(tmp_path):

@@ -55,11 +55,12 @@ def test_packs_of_groups_consecutive_standard_order_by_key() -> None:
 
 def test_default_study_estimate_by_hand() -> None:
     """studies/paper.yaml: 102 trainings of 300k steps in 6 packs of 17 (all with the same
-    settings) on 2 workers: 3 packs each."""
+    settings) on 2 workers: 3 packs each; each agent evaluated and probed in 2 mazes."""
     spec = StudySpec.load(ROOT / "studies" / "paper.yaml")
     assert spec.run.pack == 17
     train = 300_000 / estimate.TRAIN_STEPS_PER_SECOND + estimate.JOB_OVERHEAD_SECONDS
-    ev = 3 * 1000 / estimate.EVAL_EPISODES_PER_SECOND
+    probe = 2 * 100 / estimate.NAVIGATED_EPISODES_PER_SECOND  # maze: E1-1 and E2-4, navigated
+    ev = 3 * 1000 / estimate.EVAL_EPISODES_PER_SECOND + probe
     pack = train * (1 + 16 * estimate.PACK_AGENT_SHARE) + 17 * ev
     order = packs_of(spec.jobs(), 17, lambda j: 0, lambda j: j.std_order, lambda j: j.run_order)
     assert [len(p) for p in order] == [17] * 6

@@ -52,7 +52,14 @@ def test_first_study_is_a_small_fraction_at_the_paper_levels():
 def test_the_default_study_replicates_the_original_in_blocks():
     paper = StudySpec.load(STUDIES / "paper.yaml")
     original = StudySpec.load(STUDIES / "paper-1seed.yaml")
-    assert paper.factors == original.factors and paper.base == original.base
+    assert paper.factors == original.factors
+    # the same training and evaluation; the default study also probes each agent in two mazes
+    # under the navigator, and analyses that response
+    probes = paper.base_config.probes
+    assert {k: v for k, v in paper.base.items() if k != "probes"} == original.base
+    assert list(probes) == ["maze"] and probes["maze"].scenarios == ["E1-1", "E2-4"]
+    assert (probes["maze"].nav.planner, probes["maze"].nav.shield) == ("map", True)
+    assert paper.analysis.response == "maze_success_rate" and original.analysis.response is None
     assert paper.design.replicates == 3 and paper.design.center_points == 2 and paper.design.blocks
     assert paper.trainings == (32 + 2) * 3
     table = paper.design_table()

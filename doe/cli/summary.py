@@ -80,10 +80,15 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     if spec.trainer is not None:
         console.print(f"{trainings}, each one call of {escape(spec.trainer)}")
     else:
-        ev = spec.base_config.eval
-        console.print(f"{trainings} of {spec.base_config.train.total_steps:,} steps; "
+        base = spec.base_config
+        ev = base.eval
+        probes = "".join(
+            f"; probe {name}: {p.repeats} x {p.episodes} episodes on each of "
+            f"{', '.join(p.scenarios)} (nav.planner {p.nav.planner}"
+            f"{', shield' if p.nav.shield else ''})" for name, p in base.probes.items())
+        console.print(f"{trainings} of {base.train.total_steps:,} steps; "
                       f"evaluation {ev.repeats} x {ev.episodes} episodes each = "
-                      f"[bold]{spec.evaluation_episodes:,} episodes[/]")
+                      f"[bold]{spec.evaluation_episodes:,} episodes[/]{probes}", highlight=False)
         workers = cpu_count()
         console.print("Estimated wall time: about "
                       f"{format_seconds(spec.wall_time_estimate(workers))} on {workers} workers "

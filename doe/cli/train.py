@@ -96,13 +96,18 @@ def train_command(
     console.print(eval_table(f"{config.scenario.eval}: greedy policy, seed {config.seed}",
                              evaluation))
     console.print(evaluation.summary())
+    for row in result.probes.itertuples():
+        console.print(f"probe {row.probe}, {row.scenario} (repeat {row.repeat}): success "
+                      f"{row.success_rate:.1f}% [{row.wilson_low:.1f}, {row.wilson_high:.1f}]",
+                      highlight=False)
     for name, res in others.items():
         res.write(out / "baselines" / name)
     if others:
         console.print(comparison_table(f"{config.scenario.eval}: agent and baselines",
                                        {"agent": evaluation, **others}))
     console.print(f"wrote {out}/eval.csv, train_log.csv, learning_curve.png, policy.pt, "
-                  "config.yaml" + (", baselines/" if others else ""))
+                  "config.yaml" + (", probes.csv" if config.probes else "")
+                  + (", baselines/" if others else ""))
 
 
 def baseline_command(

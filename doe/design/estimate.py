@@ -30,6 +30,9 @@ TRAIN_STEPS_PER_SECOND = 3500
 # costs 1 + 7 x 0.3 = 3.1 trainings: the updates are one batched call, the worlds one env).
 PACK_AGENT_SHARE = 0.3
 EVAL_EPISODES_PER_SECOND = 600
+# Episodes per second under the map planner and the shield (a probe's default): a maze's episodes
+# are longer and the navigator maps and plans at every step (E1-1 and E2-4, session 14).
+NAVIGATED_EPISODES_PER_SECOND = 50
 JOB_OVERHEAD_SECONDS = 1.0
 # Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
 # and the simulator once, the workers in parallel) and the analysis with its plots at the end.
@@ -40,7 +43,15 @@ ANALYSIS_SECONDS = 8.0
 def training_seconds(config: TrainConfig) -> tuple[float, float]:
     """Estimated (training, evaluation) seconds of one job with ``config`` alone on one worker."""
     train = config.train.total_steps / TRAIN_STEPS_PER_SECOND + JOB_OVERHEAD_SECONDS
-    return train, config.eval.repeats * config.eval.episodes / EVAL_EPISODES_PER_SECOND
+    evaluation = config.eval.repeats * config.eval.episodes / _episode_rate(config.nav.planner)
+    for probe in config.probes.values():
+        episodes = probe.repeats * probe.episodes * len(probe.scenarios)
+        evaluation += episodes / _episode_rate(probe.nav.planner)
+    return train, evaluation
+
+
+def _episode_rate(planner: str) -> float:
+    return EVAL_EPISODES_PER_SECOND if planner == "none" else NAVIGATED_EPISODES_PER_SECOND
 
 
 def pack_seconds(jobs: Sequence[tuple[float, float]], share: float | None) -> float:

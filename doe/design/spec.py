@@ -289,13 +289,16 @@ class StudySpec(StrictModel):
         except InputError as err:
             key = f"base.{err.key}" if err.key else "base"
             raise InputError(source, key, err.expected) from None
-        for role in ("train", "eval"):
-            name = getattr(base.scenario, role)
+        scenarios = {f"base.scenario.{role}": getattr(base.scenario, role)
+                     for role in ("train", "eval")}
+        scenarios |= {f"base.probes.{name}.scenarios.{i}": scenario
+                      for name, probe in base.probes.items()
+                      for i, scenario in enumerate(probe.scenarios)}
+        for key, scenario in scenarios.items():
             try:
-                load_scenario(name, base.env.robot.radius)
+                load_scenario(scenario, base.env.robot.radius)
             except InputError as err:
-                raise InputError(source, f"base.scenario.{role}", f"a scenario that loads "
-                                 f"({err})") from None
+                raise InputError(source, key, f"a scenario that loads ({err})") from None
         for name, f in self.factors.items():
             value = get_path(base, f.path)
             if not _is_number(value):

@@ -68,7 +68,7 @@ from doe.report.tables import (
 )
 from doe.run.folder import ANALYSIS_DIR, CONFIRM_FILE, REPORT_DIR, StudyFolder
 from doe.run.study import analysis_model, ensure_analysis, study_response, training_logs
-from doe.stats.dataset import load_dataset
+from doe.stats.dataset import DEFAULT_RESPONSE, is_rate, load_dataset
 from doe.stats.plots import constant_response
 from doe.stats.quadratic import OPTIMUM, STATIONARY, nature
 from doe.stats.style import FORMATS, save_figure
@@ -406,17 +406,20 @@ def _confirmation(spec: StudySpec, folder: StudyFolder) -> list[Block]:
         return blocks + [Text(f"`{CONFIRM_FILE}` confirms another response than the analysis "
                               f"predicts ({response}): run `doe confirm` again.")]
     summary = table[table.row != "repeat"].drop(columns=["repeat"], errors="ignore")
-    what = ("mean success rate (%) over their evaluation repeats" if spec.trainer is None
-            else f"{response}, one call of {spec.trainer} each")
+    probe = response.removesuffix(DEFAULT_RESPONSE) if is_rate(response) else ""
+    what = (f"{response}, one call of {spec.trainer} each" if spec.trainer is not None
+            else f"{response} (%) over the episodes of probe {probe[:-1]}" if probe
+            else "mean success rate (%) over their evaluation repeats")
+    counts = {f"{probe}{c}": c.capitalize() for c in ("episodes", "successes", "collisions",
+                                                     "timeouts")}
     return blocks + [
         *(Text(v.message()) for v in verdict_of(table, level, response)),
         TableBlock(Table("confirm", f"Confirmation agents at the recommended settings: {what}, "
                          "against the one-agent prediction interval, and the mean of the agents "
                          "against the interval for a mean of that many agents, with its t "
                          "interval over their seeds", summary.reset_index(drop=True),
-                         {"row": "", "agent": "Agent", "seed": "Seed", "episodes": "Episodes",
-                          "successes": "Successes", "collisions": "Collisions",
-                          "timeouts": "Timeouts", "success_rate": "Success (%)",
+                         {"row": "", "agent": "Agent", "seed": "Seed", **counts,
+                          "success_rate": "Success (%)",
                           "predicted": "Predicted", "low": "Low", "high": "High",
                           "inside": "Inside", "t_low": "t low", "t_high": "t high",
                           "goal": "Goal", "constant": "Constant"})),

@@ -52,7 +52,7 @@ from doe.run.route import ROUTE_DIR, doe_route
 from doe.run.trainer import Trainer, study_trainer
 from doe.run.tune import tune
 from doe.run.worker import Task, pool_outcomes
-from doe.stats.dataset import DEFAULT_RESPONSE
+from doe.stats.dataset import is_rate
 from doe.stats.style import save_figure, size, styled
 from doe.stats.verdict import mean_interval
 from navdoe.atomic import write_with
@@ -83,7 +83,7 @@ class Method:
         y = np.asarray(self.confirmed, float)
         n, mean = len(y), float(y.mean())
         sd = float(y.std(ddof=1)) if n > 1 else float("nan")
-        low, high = mean_interval(self.confirmed, LEVEL, response == DEFAULT_RESPONSE)
+        low, high = mean_interval(self.confirmed, LEVEL, is_rate(response))
         return {"method": self.name, "trainings": self.trainings, **self.settings,
                 "response": response, "expected": self.expected, "agents": n,
                 "confirmed_mean": mean, "confirmed_sd": sd, "ci_low": low,

@@ -50,7 +50,7 @@ from doe.run.lock import study_lock
 from doe.run.study import ensure_analysis, study_response
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Outcome, Task, pool_outcomes, run_pack
-from doe.stats.dataset import read_csv
+from doe.stats.dataset import DEFAULT_RESPONSE, is_rate, read_csv
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED
 from doe.stats.verdict import Verdict, judge, read_predictions
 from navdoe.atomic import write_with
@@ -111,20 +111,26 @@ def confirm_table(tasks: list[Task], rows: list[list[dict[str, Any]]], verdict: 
     """confirm.csv's rows of one point: a row per (agent, evaluation repeat) when the trainer
     gives a row per repeat (``key_column`` ``repeat``: the built-in navigator), a row per agent
     (its mean; the one-agent PI) and a row for the mean of the agents (the interval for a mean of
-    N, and its t interval over the agents). The response's column is named after it."""
-    response, repeated = verdict.response, key_column == "repeat"
-    counts = [c for c in COUNTS if all(c in r for job in rows for r in job)]
+    N, and its t interval over the agents). The response's column is named after it; the counts
+    are those behind it (a probe's rate: the probe's counts, the agent's, and no repeat rows)."""
+    response = verdict.response
+    probe = response.removesuffix(DEFAULT_RESPONSE) if is_rate(response) else ""
+    repeated = key_column == "repeat" and not probe
+    counts = [f"{probe}{c}" for c in COUNTS if all(f"{probe}{c}" in r for job in rows for r in job)]
     out: list[dict[str, Any]] = []
     point = {"point": verdict.point, "goal": verdict.goal, "constant": verdict.constant}
-    for task, job, value, inside in zip(tasks, rows, verdict.values, verdict.inside):
+    agent_totals = [{c: int(job[0][c] if probe else sum(r[c] for r in job)) for c in counts}
+                    for job in rows]
+    for task, job, own, value, inside in zip(tasks, rows, agent_totals, verdict.values,
+                                             verdict.inside):
         agent = {**point, "agent": task.job["agent"], "seed": task.job["seed"]}
         for r in job if repeated else ():
             out.append({"row": "repeat", **agent, "repeat": r["repeat"],
                         **{c: r[c] for c in counts}, response: r[response]})
-        out.append({"row": "agent", **agent, **{c: int(sum(r[c] for r in job)) for c in counts},
-                    response: value, "predicted": verdict.predicted, "low": verdict.pi[0],
+        out.append({"row": "agent", **agent, **own, response: value,
+                    "predicted": verdict.predicted, "low": verdict.pi[0],
                     "high": verdict.pi[1], "inside": inside})
-    totals = {c: int(sum(r[c] for job in rows for r in job)) for c in counts}
+    totals = {c: sum(a[c] for a in agent_totals) for c in counts}
     holds = verdict.holds
     out.append({"row": "mean", **point, **totals, response: verdict.mean,
                 "predicted": verdict.predicted, "low": verdict.interval[0],

@@ -6,11 +6,12 @@
     rows = trainer.rows(JobFolder(out_dir))  # the job's rows of results.csv
 
 ``DQNTrainer`` trains packs of agents with ``agent.train.train_many`` and gives a row per
-evaluation repeat (key column ``repeat``). ``FunctionTrainer`` calls the spec's
-``trainer: "package.module:function"`` as ``function(config, out_dir, seed)`` once per job (packs
-of one) and gives one row (key column ``replicate``) with a column per returned key; every job
-must return the same keys, each a finite number. Trainers are small picklable values, sent to the
-pool workers with each pack.
+evaluation repeat (key column ``repeat``), the agent's probes' columns (``<name>_success_rate``,
+...: ``agent.files.probe_figures``) the same on each of its rows. ``FunctionTrainer`` calls the
+spec's ``trainer: "package.module:function"`` as ``function(config, out_dir, seed)`` once per job
+(packs of one) and gives one row (key column ``replicate``) with a column per returned key; every
+job must return the same keys, each a finite number. Trainers are small picklable values, sent to
+the pool workers with each pack.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import TYPE_CHECKING, Any, cast
 import pandas as pd
 
 from agent.config import TrainConfig, resolve_config
+from agent.files import PROBES_FILE, probe_figures
 from doe.design.estimate import PACK_AGENT_SHARE, PACKED_SECTIONS, training_seconds
 from doe.design.hook import TrainerFunction, load_function
 from doe.design.spec import RESERVED_COLUMNS, Job, StudySpec, set_paths
@@ -96,16 +98,21 @@ class DQNTrainer(Trainer):
 
         results = train_many([TrainConfig.model_validate(c) for c in configs], out_dirs,
                              resume=True, progress=progress)
-        return [f"success {r.evaluation.repeats['success_rate'].mean():.1f}%" for r in results]
+        return [f"success {r.evaluation.repeats['success_rate'].mean():.1f}%"
+                + "".join(f", {k} {v:.1f}%" for k, v in probe_figures(r.probes).items()
+                          if k.endswith("_success_rate"))
+                for r in results]
 
     def rows(self, folder: JobFolder) -> list[dict[str, Any]]:
         evaluation = pd.read_csv(folder.path / "eval.csv")
         per_repeat = pd.read_csv(folder.path / "episodes.csv").groupby("repeat").agg(
             mean_steps=("steps", "mean"), mean_path_length=("path_length", "mean"))
         train_rate = folder.train_success_rate()
+        probes = folder.path / PROBES_FILE
+        agent = {"train_success_rate": train_rate,
+                 **(probe_figures(pd.read_csv(probes)) if probes.is_file() else {})}
         records = cast(list[dict[str, Any]], evaluation.to_dict("records"))  # str column names
-        return [{**r, **per_repeat.loc[r["repeat"]].to_dict(), "train_success_rate": train_rate}
-                for r in records]
+        return [{**r, **per_repeat.loc[r["repeat"]].to_dict(), **agent} for r in records]
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ from scipy import stats
 
 from doe.design.spec import AnalysisSpec as Options  # the spec's section; CLI flags override it
 from doe.design.terms import Term, candidate_terms, term_label
-from doe.stats.dataset import DEFAULT_RESPONSE, Dataset
+from doe.stats.dataset import Dataset, is_rate
 from doe.stats.model import Fit, Frame, block_columns, closure
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
 from doe.stats.prediction import back_transform as back_transform  # re-exported
@@ -342,7 +342,7 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
                                   df=float(res.df_resid), constant=False, **common)
             return at_glm
         how = "logit"
-    elif how == "none" and data.response == DEFAULT_RESPONSE:
+    elif how == "none" and is_rate(data.response):
         how = "arcsine"
     if how != options.transform:
         y, _ = transform_response(data, how)

@@ -26,6 +26,24 @@ from navdoe.errors import InputError
 
 RESULTS_KEYS = ("std_order", "seed")  # and repeat (DQN) or replicate (a trainer: function)
 DEFAULT_RESPONSE = "success_rate"
+RATE_SUFFIX = "_success_rate"  # a probe's success rate, <probe>_success_rate (agent.files)
+
+
+def is_rate(response: str) -> bool:
+    """Whether ``response`` is a success rate in percent: ``success_rate`` or a probe's."""
+    return response == DEFAULT_RESPONSE or response.endswith(RATE_SUFFIX)
+
+
+def count_columns(response: str) -> tuple[str, str] | None:
+    """The columns of successes and episodes behind the success rate ``response`` (a probe's
+    ``<probe>_successes`` and ``<probe>_episodes``, the agent's own, repeated on each of its
+    rows); None for a response that is no success rate."""
+    if response == DEFAULT_RESPONSE:
+        return "successes", "episodes"
+    if response.endswith(RATE_SUFFIX):
+        probe = response.removesuffix(RATE_SUFFIX)
+        return f"{probe}_successes", f"{probe}_episodes"
+    return None
 
 
 @dataclass(frozen=True)
@@ -132,13 +150,24 @@ def from_results(
         if unknown:
             raise InputError("--factors", unknown[0], f"factors of study {spec.name} "
                              f"({', '.join(spec.factor_names)})")
-    counts = {"successes", "episodes"} <= set(table.columns) and response == DEFAULT_RESPONSE
-    numeric = [*RESULTS_KEYS, *factors, response, *(["successes", "episodes"] if counts else [])]
+    pair = count_columns(response)
+    counts = pair if pair is not None and set(pair) <= set(table.columns) else None
+    numeric = [*RESULTS_KEYS, *factors, response, *(counts or ())]
     numeric += [c for c in ("run_order", "block") if c in table.columns]
     _check_numeric(table, source, numeric)
     if counts:
-        _check_counts(table, source, response)
+        _check_counts(table, source, response, counts)
     groups = table.groupby(["std_order", "seed"], sort=True)
+    successes = trials = None
+    if counts:
+        if response == DEFAULT_RESPONSE:  # a count per evaluation repeat
+            successes, trials = (groups[c].sum().to_numpy(float) for c in counts)
+        else:  # the agent's, on each of its rows
+            for c in counts:
+                if (groups[c].nunique() > 1).any():
+                    raise InputError(source, c, "the agent's count, the same on each of its rows "
+                                     "(std_order, seed)")
+            successes, trials = (groups[c].first().to_numpy(float) for c in counts)
     first = groups.first()
     for f in factors:
         if (groups[f].nunique() > 1).any():
@@ -172,11 +201,11 @@ def from_results(
         response=response,
         order=order,
         block=_blocks_or_none(block),
-        successes=groups["successes"].sum().to_numpy(float) if counts else None,
-        trials=groups["episodes"].sum().to_numpy(float) if counts else None,
+        successes=successes,
+        trials=trials,
         repeats=repeats,
         within_ss=float((resid**2).sum()),
-        percent=response == DEFAULT_RESPONSE or bool(np.nanmax(y) > 1),
+        percent=is_rate(response) or bool(np.nanmax(y) > 1),
         trainings=True,
         planned=spec.trainings if spec else None,
     )
@@ -253,23 +282,26 @@ def _check_numeric(table: pd.DataFrame, source: str, columns: list[str]) -> None
         table[col] = values
 
 
-def _check_counts(table: pd.DataFrame, source: str, response: str) -> None:
-    """successes within 0..episodes, and a success_rate of 100 successes / episodes."""
-    s, n = table["successes"].to_numpy(float), table["episodes"].to_numpy(float)
+def _check_counts(table: pd.DataFrame, source: str, response: str,
+                  counts: tuple[str, str] = ("successes", "episodes")) -> None:
+    """successes within 0..episodes (the columns ``counts``), and a success rate ``response`` of
+    100 successes / episodes."""
+    s_col, n_col = counts
+    s, n = table[s_col].to_numpy(float), table[n_col].to_numpy(float)
     for bad, col, expected in (
-            ((n <= 0) | (n != np.round(n)), "episodes", "a positive whole number of episodes"),
-            ((s < 0) | (s > n) | (s != np.round(s)), "successes",
-             "a whole number of successes between 0 and episodes")):
+            ((n <= 0) | (n != np.round(n)), n_col, "a positive whole number of episodes"),
+            ((s < 0) | (s > n) | (s != np.round(s)), s_col,
+             f"a whole number of successes between 0 and {n_col}")):
         if bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise InputError(source, col, f"{expected} (row {row + 2} of the file: "
                              f"{s[row]:g} successes of {n[row]:g} episodes)")
-    if response == DEFAULT_RESPONSE:
+    if is_rate(response):
         rate = table[response].to_numpy(float)
         off = ~np.isclose(rate, 100 * s / n, rtol=0, atol=0.051)  # allows rates rounded to 0.1
         if off.any():
             row = int(np.flatnonzero(off)[0])
-            raise InputError(source, response, f"100 x successes / episodes in percent (row "
+            raise InputError(source, response, f"100 x {s_col} / {n_col} in percent (row "
                              f"{row + 2} of the file holds {rate[row]:g}, but {s[row]:g} of "
                              f"{n[row]:g} episodes is {100 * s[row] / n[row]:g})")
 

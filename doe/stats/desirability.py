@@ -85,8 +85,8 @@ def optimize(predictors: Sequence[Predictor], responses: Sequence[Response], k: 
         return float(composite(d, importance))
 
     m = len(active)
-    corners = (np.array(list(itertools.product((-1.0, 1.0), repeat=m))).reshape(-1, m)
-               if m <= MAX_CORNERS else np.empty((0, m)))
+    corners = (np.array(list(itertools.product((-1.0, 1.0), repeat=m)), float).reshape(-1, m)
+               if 0 < m <= MAX_CORNERS else np.zeros((1 if m == 0 else 0, m)))  # m = 0: centre
     candidates, scores = list(corners), [value(c) for c in corners]
     if m:
         best_corners = corners[np.argsort(-np.array(scores), kind="stable")[:3]]

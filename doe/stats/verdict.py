@@ -23,7 +23,7 @@ import pandas as pd
 import statsmodels.api as sm
 from scipy import stats
 
-from doe.stats.dataset import DEFAULT_RESPONSE
+from doe.stats.dataset import DEFAULT_RESPONSE, is_rate
 from doe.stats.prediction import RECOMMENDED, Prediction
 from navdoe.errors import InputError
 
@@ -85,7 +85,7 @@ class Verdict:
     @property
     def spread(self) -> tuple[float, float]:
         """The interval of the mean over the runs (``mean_interval``; NaN for fewer than 2)."""
-        return mean_interval(self.values, self.level, self.response == DEFAULT_RESPONSE)
+        return mean_interval(self.values, self.level, is_rate(self.response))
 
     @property
     def inside(self) -> list[bool]:
@@ -103,8 +103,9 @@ class Verdict:
     def message(self) -> str:
         """The verdict in plain words."""
         n, pct = len(self.values), f"{100 * self.level:g}%"
-        rate = self.response == DEFAULT_RESPONSE
-        what, unit, noun = ("success rate", "%", "agent") if rate else (self.response, "", "run")
+        rate = is_rate(self.response)
+        what = "success rate" if self.response == DEFAULT_RESPONSE else self.response
+        unit, noun = ("%", "agent") if rate else ("", "run")
         nouns = f"{noun}{'s' * (n > 1)}"
         at = "recommended settings" if self.point == RECOMMENDED else f"{self.point} design point"
         how = "logit t interval" if rate else "t interval"
