@@ -66,6 +66,58 @@ def test_mean_of_n_interval_is_fit_plus_minus_t_sqrt_se2_plus_s2_over_n():
         assert pred.mean_interval(n) == pytest.approx((20 - half, 20 + half))
 
 
+def beta_prediction(fit_logit: float, se: float, spread: float, df: float = 20) -> Prediction:
+    """A quasi-binomial GLM's prediction: one agent's rate has variance spread x mu (1 - mu)
+    (spread = phi / episodes), written as the model's logit-scale unit variance."""
+    mu = 1 / (1 + math.exp(-fit_logit))
+    return Prediction(RECOMMENDED, "success_rate", "logit(success_rate)", "binomial GLM",
+                      "logit", True, fit_logit, se, spread / (mu * (1 - mu)), df, 0.95, False,
+                      "a", new_unit="beta")
+
+
+def simulated_interval(fit_logit, se, spread, df, n, draws=400_000, seed=0):
+    """Monte Carlo of the model behind a beta interval: the fit's logit drawn with its t
+    uncertainty, then n agents' rates, each a beta of mean mu and variance spread mu (1 - mu)
+    (beta-binomial moments); the 2.5 and 97.5 % quantiles of their mean, in percent."""
+    rng = np.random.default_rng(seed)
+    mu = 1 / (1 + np.exp(-(fit_logit + se * rng.standard_t(df, draws))))
+    c = 1 / spread - 1
+    rates = rng.beta(mu[:, None] * c, (1 - mu[:, None]) * c, size=(draws, n)).mean(axis=1)
+    return tuple(100 * np.quantile(rates, [0.025, 0.975]))
+
+
+@pytest.mark.parametrize("fit_logit, se, spread, of_three", [
+    (0.5, 0.3, 0.05, 0.5),   # mid-range
+    (2.0, 0.5, 0.2, 1.0),    # 88 %, strongly overdispersed
+    (4.9, 1.4, 0.427, 2.0),  # 99.3 %, phi = 85 over 200 episodes: the default study's optimum
+])
+def test_a_glm_agent_interval_is_the_beta_mixture_a_simulation_of_its_model_gives(
+        fit_logit, se, spread, of_three):
+    pred = beta_prediction(fit_logit, se, spread)
+    # (the simulation's 2.5 % quantile has a Monte Carlo error near 0.1 point in the long tail)
+    assert pred.pi == pytest.approx(simulated_interval(fit_logit, se, spread, 20, 1,
+                                                       draws=2_000_000), abs=0.4)
+    low, high = pred.mean_interval(1)
+    assert 0 <= low < pred.fit < high <= 100
+    # the mean of 3 agents: the beta of the mean's two moments, an approximation of the
+    # simulated mean of 3 (within 2 points in the long tail of a rate near 100 %)
+    assert pred.mean_interval(3) == pytest.approx(
+        simulated_interval(fit_logit, se, spread, 20, 3), abs=of_three)
+    assert pred.mean_interval(3)[0] > pred.pi[0]
+
+
+def test_near_100_percent_a_glm_agent_interval_is_informative():
+    # the delta method's logit-normal interval of the same model spans 0.002-100 %
+    pred = beta_prediction(4.9, 0.0001, 0.427, df=84)
+    logit_normal = ols_prediction(4.9, 0.0001 * stats.t.ppf(0.975, 84),
+                                  stats.t.ppf(0.975, 84) * math.sqrt(pred.unit_var_scale),
+                                  df=84, link="logit")
+    assert logit_normal.pi[0] < 0.01
+    assert pred.pi[0] > 90 and pred.pi[1] == pytest.approx(100)
+    # an overdispersion no beta has (variance above mu (1 - mu)): the whole range
+    assert beta_prediction(2.0, 0.1, 1.2).pi == (0.0, 100.0)
+
+
 def test_verdict_holds_when_the_mean_is_inside_its_interval():
     # half-width for 3 agents: sqrt(5^2 + (20^2 - 5^2) / 3) = sqrt(150) = 12.247
     v = judge([52.0, 48.0, 55.0], PRED)
@@ -207,11 +259,12 @@ def test_prediction_and_its_intervals_match_statsmodels_glm_on_hand_made_results
     assert prediction.ci == pytest.approx((100 * frame.mean_ci_lower, 100 * frame.mean_ci_upper))
     eta, mu = math.log(frame["mean"] / (1 - frame["mean"])), frame["mean"]
     se_eta = frame.mean_se / (mu * (1 - mu))
-    t = stats.t.ppf(0.975, glm.df_resid)
-    expit = lambda x: 100 / (1 + math.exp(-x))  # noqa: E731
-    for n in (1, 2):
-        half = t * math.sqrt(se_eta**2 + phi / (200 * mu * (1 - mu)) / n)
-        assert prediction.mean_interval(n) == pytest.approx((expit(eta - half), expit(eta + half)))
+    assert (prediction.fit_scale, prediction.se_fit_scale) == pytest.approx((eta, se_eta))
+    assert prediction.unit_var_scale == pytest.approx(phi / (200 * mu * (1 - mu)))
+    assert prediction.new_unit == "beta"
+    for n in (1, 2):  # new agents: the beta mixture of the GLM's moments, simulated
+        assert prediction.mean_interval(n) == pytest.approx(
+            simulated_interval(eta, se_eta, phi / 200, glm.df_resid, n), abs=1.0)
     low, high = prediction.mean_interval(2)
     assert judge([high - 0.01] * 2, prediction).holds is True
     assert judge([high + 0.01] * 2, prediction).holds is False

@@ -329,7 +329,8 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
             episodes = float(np.mean(data.trials))
             cov = np.asarray(res.cov_params())
             method = (f"binomial GLM (logit link), dispersion {dispersion:.4g} = max(1, Pearson "
-                      f"chi2 / df), t on {int(res.df_resid)} df")
+                      f"chi2 / df), t on {int(res.df_resid)} df; new agents: beta of the model's "
+                      "mean and variance")
 
             def at_glm(point: np.ndarray, name: str) -> Prediction:
                 x = final.rows(point)[0]
@@ -339,7 +340,8 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
                                   link="logit", fit_scale=eta,
                                   se_fit_scale=math.sqrt(float(x @ cov @ x)),
                                   unit_var_scale=dispersion / (episodes * mu * (1 - mu)),
-                                  df=float(res.df_resid), constant=False, **common)
+                                  df=float(res.df_resid), constant=False, new_unit="beta",
+                                  **common)
             return at_glm
         how = "logit"
     elif how == "none" and is_rate(data.response):

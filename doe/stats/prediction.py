@@ -13,6 +13,18 @@ one new unit there: the error mean square for OLS; for the quasi-binomial GLM th
 phi times the binomial variance of one agent's rate, phi / (m mu (1 - mu)) on the logit scale
 (delta method; m the episodes per agent). Back on the rate scale the limits lie inside 0-100 %.
 For an untransformed OLS, this is exactly statsmodels' ``get_prediction`` CI and PI.
+
+The quasi-binomial GLM's new agents (``new_unit`` ``beta``) are not normal on the logit scale:
+near 0 or 100 % the delta method's v grows without bound (an agent at 99 % with phi = 85 and
+m = 200 episodes: v = 61, so eta +- t sqrt(v) spans 0.002-100 %), while the model says one
+agent's rate varies by phi mu (1 - mu) / m on the rate scale (6.6 points there). Their interval
+is taken from the distribution with the model's two moments that stays in [0, 1], a beta (the
+beta-binomial's, Williams 1982), mixed over mu = expit(eta + se T) with T Student's t on the
+model's df (the CI's uncertainty), by Gauss-Legendre quadrature over T's quantiles. One agent:
+a beta of mean mu and variance phi mu (1 - mu) / m, precision m / phi - 1. The mean of n agents:
+the beta of its two moments, precision n m / phi - 1 (an approximation: within 0.5-2 points of
+a simulation of n agents, the most near 100 %). No beta has a precision of 0 or less: the
+interval is then 0-100 %.
 """
 
 from __future__ import annotations
@@ -22,12 +34,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
+from scipy import optimize, special, stats
 
 from doe.stats.dataset import read_csv
 from navdoe.errors import InputError
 
 RECOMMENDED, BEST_OBSERVED = "recommended", "best observed"
+QUADRATURE = 48  # Gauss-Legendre nodes over the fit's uncertainty (beta new units)
 
 
 def back_transform(value: np.ndarray | float, how: str, percent: bool) -> np.ndarray | float:
@@ -55,6 +68,7 @@ class Prediction:
     level: float
     constant: bool  # the response is the same in every run: nothing to predict
     terms: str
+    new_unit: str = "normal"  # a new unit's law: normal on the model's scale, or beta (rates)
 
     def _back(self, value: float) -> float:
         return float(back_transform(value, self.link, self.percent)) + 0.0
@@ -82,7 +96,31 @@ class Prediction:
 
     def mean_interval(self, n: int) -> tuple[float, float]:
         """The interval for the mean of ``n`` new units at the point."""
+        if self.new_unit == "beta":
+            return self._beta_interval(n)
         return self._interval(self.se_fit_scale**2 + self.unit_var_scale / n)
+
+    def _beta_interval(self, n: int) -> tuple[float, float]:
+        """The interval of the mean of ``n`` new agents' rates, a beta mixture (see above)."""
+        if self.constant or not self.df > 0 or math.isnan(self.unit_var_scale):
+            return math.nan, math.nan
+        mu_fit = special.expit(self.fit_scale)
+        spread = self.unit_var_scale * mu_fit * (1 - mu_fit)  # phi / m: var = spread mu (1 - mu)
+        precision = n / spread - 1
+        scale = 100.0 if self.percent else 1.0
+        if not precision > 0:
+            return 0.0, scale
+        nodes, weights = np.polynomial.legendre.leggauss(QUADRATURE)
+        mu = special.expit(self.fit_scale + self.se_fit_scale
+                           * stats.t.ppf((nodes + 1) / 2, self.df))
+        a, b, w = mu * precision, (1 - mu) * precision, weights / 2
+
+        def quantile(q: float) -> float:
+            cdf = lambda x: float(w @ stats.beta.cdf(x, a, b)) - q  # noqa: E731
+            return scale * float(optimize.brentq(cdf, 0.0, 1.0, xtol=1e-12)) + 0.0
+
+        tail = (1 - self.level) / 2
+        return quantile(tail), quantile(1 - tail)
 
     def row(self) -> dict[str, object]:
         """This prediction as a row of prediction.csv (intervals on the response's scale)."""
