@@ -290,7 +290,6 @@ def evaluate(
     return EvalResult(pd.DataFrame(rows), pd.concat(episodes, ignore_index=True))
 
 
-
 def probe_config(config: TrainConfig, probe: ProbeConfig) -> TrainConfig:
     """``config`` with the protocol and navigation of ``probe`` (its jitter and noise kept)."""
     protocol = config.eval.model_copy(update={"episodes": probe.episodes,
@@ -319,4 +318,3 @@ def evaluate_probes(
     table = pd.concat(tables, ignore_index=True)
     keys = ["probe", "scenario"]
     return table[[*keys, *(c for c in table.columns if c not in keys)]]
-

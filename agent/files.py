@@ -13,7 +13,7 @@ POLICY_FILE = "policy.pt"  # the QNetwork's state dict (agent.policy)
 CONFIG_FILE = "config.yaml"  # the resolved TrainConfig beside it
 LOG_FILE = "train_log.csv"  # the training log (agent.train)
 PROBES_FILE = "probes.csv"  # the probes' evaluations (agent.evaluate.evaluate_probes)
-PROBE_COUNTS = ("episodes", "successes", "collisions", "timeouts")  # summed over a probe's rows
+COUNT_COLUMNS = ("episodes", "successes", "collisions", "timeouts")  # eval.csv's, probes.csv's
 # The checkpoints' format (agent.checkpoint) is in their names, checkpoints/step-<env
 # steps>.f<format>.pt: a navdoe that writes another format starts afresh, not misreading them.
 CHECKPOINT_FORMAT = 2  # 2: arrays stored as tensors, the packed head's 16 columns
@@ -44,7 +44,7 @@ def probe_figures(table: pd.DataFrame) -> dict[str, float]:
     ``_success_rate`` (100 x successes / episodes) and ``_spl`` (the mean over its episodes)."""
     out: dict[str, float] = {}
     for name, rows in table.groupby("probe", sort=False):
-        sums = {k: int(rows[k].sum()) for k in PROBE_COUNTS}
+        sums = {k: int(rows[k].sum()) for k in COUNT_COLUMNS}
         out |= {f"{name}_{k}": v for k, v in sums.items()}
         out[f"{name}_success_rate"] = 100.0 * sums["successes"] / sums["episodes"]
         out[f"{name}_spl"] = float(np.average(rows["spl"], weights=rows["episodes"]))

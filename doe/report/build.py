@@ -31,6 +31,7 @@ from pathlib import Path
 import pandas as pd
 
 from agent.evaluate import ProgressFn
+from agent.files import COUNT_COLUMNS
 from agent.policy import POLICY_FILE
 from doe.design.properties import block_counts, describe, design_properties
 from doe.design.spec import StudySpec
@@ -68,7 +69,7 @@ from doe.report.tables import (
 )
 from doe.run.folder import ANALYSIS_DIR, CONFIRM_FILE, REPORT_DIR, StudyFolder
 from doe.run.study import analysis_model, ensure_analysis, study_response, training_logs
-from doe.stats.dataset import DEFAULT_RESPONSE, is_rate, load_dataset
+from doe.stats.dataset import count_prefix, load_dataset
 from doe.stats.plots import constant_response
 from doe.stats.quadratic import OPTIMUM, STATIONARY, nature
 from doe.stats.style import FORMATS, save_figure
@@ -406,12 +407,11 @@ def _confirmation(spec: StudySpec, folder: StudyFolder) -> list[Block]:
         return blocks + [Text(f"`{CONFIRM_FILE}` confirms another response than the analysis "
                               f"predicts ({response}): run `doe confirm` again.")]
     summary = table[table.row != "repeat"].drop(columns=["repeat"], errors="ignore")
-    probe = response.removesuffix(DEFAULT_RESPONSE) if is_rate(response) else ""
+    probe = count_prefix(response) or ""
     what = (f"{response}, one call of {spec.trainer} each" if spec.trainer is not None
             else f"{response} (%) over the episodes of probe {probe[:-1]}" if probe
             else "mean success rate (%) over their evaluation repeats")
-    counts = {f"{probe}{c}": c.capitalize() for c in ("episodes", "successes", "collisions",
-                                                     "timeouts")}
+    counts = {f"{probe}{c}": c.capitalize() for c in COUNT_COLUMNS}
     return blocks + [
         *(Text(v.message()) for v in verdict_of(table, level, response)),
         TableBlock(Table("confirm", f"Confirmation agents at the recommended settings: {what}, "

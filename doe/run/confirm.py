@@ -38,6 +38,7 @@ import pandas as pd
 from rich.console import Console
 from rich.live import Live
 
+from agent.files import COUNT_COLUMNS
 from agent.seeding import derive_seed
 from doe.design.estimate import spread_packs
 from doe.design.seeding import StudyStream
@@ -50,14 +51,11 @@ from doe.run.lock import study_lock
 from doe.run.study import ensure_analysis, study_response
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Outcome, Task, pool_outcomes, run_pack
-from doe.stats.dataset import DEFAULT_RESPONSE, is_rate, read_csv
+from doe.stats.dataset import count_prefix, read_csv
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED
 from doe.stats.verdict import Verdict, judge, read_predictions
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
-
-COUNTS = ("episodes", "successes", "collisions", "timeouts")
-
 
 # per confirmed point: recommended.csv's column of coded levels, the agents' folder prefix and
 # the extra index of their seed stream
@@ -114,9 +112,10 @@ def confirm_table(tasks: list[Task], rows: list[list[dict[str, Any]]], verdict: 
     N, and its t interval over the agents). The response's column is named after it; the counts
     are those behind it (a probe's rate: the probe's counts, the agent's, and no repeat rows)."""
     response = verdict.response
-    probe = response.removesuffix(DEFAULT_RESPONSE) if is_rate(response) else ""
+    probe = count_prefix(response) or ""
     repeated = key_column == "repeat" and not probe
-    counts = [f"{probe}{c}" for c in COUNTS if all(f"{probe}{c}" in r for job in rows for r in job)]
+    counts = [f"{probe}{c}" for c in COUNT_COLUMNS
+              if all(f"{probe}{c}" in r for job in rows for r in job)]
     out: list[dict[str, Any]] = []
     point = {"point": verdict.point, "goal": verdict.goal, "constant": verdict.constant}
     agent_totals = [{c: int(job[0][c] if probe else sum(r[c] for r in job)) for c in counts}

@@ -34,16 +34,18 @@ def is_rate(response: str) -> bool:
     return response == DEFAULT_RESPONSE or response.endswith(RATE_SUFFIX)
 
 
+def count_prefix(response: str) -> str | None:
+    """The prefix of the count columns (``successes``, ``episodes``, ...) behind the success rate
+    ``response``: "" for ``success_rate``, ``"<probe>_"`` for a probe's (the agent's counts,
+    repeated on each of its rows); None for a response that is no success rate."""
+    return response.removesuffix(DEFAULT_RESPONSE) if is_rate(response) else None
+
+
 def count_columns(response: str) -> tuple[str, str] | None:
-    """The columns of successes and episodes behind the success rate ``response`` (a probe's
-    ``<probe>_successes`` and ``<probe>_episodes``, the agent's own, repeated on each of its
-    rows); None for a response that is no success rate."""
-    if response == DEFAULT_RESPONSE:
-        return "successes", "episodes"
-    if response.endswith(RATE_SUFFIX):
-        probe = response.removesuffix(RATE_SUFFIX)
-        return f"{probe}_successes", f"{probe}_episodes"
-    return None
+    """The columns of successes and episodes behind the success rate ``response``; None for a
+    response that is no success rate."""
+    prefix = count_prefix(response)
+    return None if prefix is None else (f"{prefix}successes", f"{prefix}episodes")
 
 
 @dataclass(frozen=True)
