@@ -7,7 +7,7 @@
 # protocol (3 repeats x 1000 episodes: success_rate, the original study's response); budgets (dqn,
 # train, eval) are TrainConfig's defaults. The probe `maze` then drives it as the robot does (map
 # planner + shield) through the unseen mazes E1-1 (static) and E2-4 (with moving obstacles),
-# 100 episodes each: maze_success_rate, the response analysed and confirmed, since the weights
+# 50 episodes each: maze_success_rate, the response analysed and confirmed, since the weights
 # that do best on `test` alone can fail the mazes (a1 high with a2 low: the agent orbits the goal;
 # BENCHMARKS.md). The composite desirability of both responses is reported beside it.
 # The original one-seed study, on `test` alone, is studies/paper-1seed.yaml.
@@ -28,10 +28,13 @@ design:
 base:
   scenario: {train: train, eval: test}
   probes:
-    maze: {scenarios: [E1-1, E2-4], episodes: 100}   # map planner + shield (the default)
+    maze: {scenarios: [E1-1, E2-4], episodes: 50}   # map planner + shield (the default); the
+      # binomial SD of 100 pooled episodes (<= 5 points) is small beside the seed SD (~27)
 analysis:
   alpha: 0.05
   response: maze_success_rate
+  sigma: 27.5   # the seed-to-seed SD of maze_success_rate in session 14's run: `doe plan`'s power
+  target_effect: 20
   responses:   # the composite desirability (Derringer-Suich): d = 0 at 50 %, 1 at 100 %
     - {name: maze_success_rate, goal: maximize, lower: 50, upper: 100}
     - {name: success_rate, goal: maximize, lower: 50, upper: 100}

@@ -59,7 +59,7 @@ def test_default_study_estimate_by_hand() -> None:
     spec = StudySpec.load(ROOT / "studies" / "paper.yaml")
     assert spec.run.pack == 17
     train = 300_000 / estimate.TRAIN_STEPS_PER_SECOND + estimate.JOB_OVERHEAD_SECONDS
-    probe = 2 * 100 / estimate.NAVIGATED_EPISODES_PER_SECOND  # maze: E1-1 and E2-4, navigated
+    probe = 2 * 50 / estimate.NAVIGATED_EPISODES_PER_SECOND  # maze: E1-1 and E2-4, navigated
     ev = 3 * 1000 / estimate.EVAL_EPISODES_PER_SECOND + probe
     pack = train * (1 + 16 * estimate.PACK_AGENT_SHARE) + 17 * ev
     order = packs_of(spec.jobs(), 17, lambda j: 0, lambda j: j.std_order, lambda j: j.run_order)
