@@ -4,17 +4,21 @@
     .venv/bin/python bench/learning.py --only a10-best a10-mid  # a few of them
     .venv/bin/python bench/learning.py --out runs/learning      # keep the trained runs
     .venv/bin/python bench/learning.py --only defaults te16 b128 --seeds 8   # 8 seeds each
+    .venv/bin/python bench/learning.py --only h64-best h48-best --seeds 5 --maze   # + the probe
 
 Variants that share their dqn/train settings and action/observation sizes are trained as one
 pack (``train_many``), the cheapest way to run several; a pack's wall time is shared by its
 agents, so the table prints the pack's time and the time per agent. Every variant starts from
-TrainConfig's defaults and changes only the keys it lists.
+TrainConfig's defaults and changes only the keys it lists; ``--maze`` gives each agent the
+default study's probe (E1-1 and E2-4 under the map planner and the shield) and prints its
+success beside `test`'s.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import tempfile
 import time
@@ -64,7 +68,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "defaults": {},
     "te16": {"dqn.train_every": 16},
     "b128": {"dqn.batch_size": 128},
+    # narrower networks (fewer FLOPs per update) at the default study's recommendation and at
+    # the midpoint
+    **{f"h{h}-{name}": {**weights, "dqn.hidden": [h, h]}
+       for h in (64, 48, 32) for name, weights in (("best", BEST), ("mid", MIDPOINT))},
 }
+MAZE = {"probes": {"maze": {"scenarios": ["E1-1", "E2-4"], "episodes": 100}}}  # --maze
 
 
 def _pack_key(config: TrainConfig) -> str:
@@ -74,13 +83,16 @@ def _pack_key(config: TrainConfig) -> str:
     return json.dumps([config.dqn.model_dump(), config.train.model_dump(), shape])
 
 
-def run(names: list[str], out: Path, seeds: int | None = None) -> list[dict[str, Any]]:
-    """Train every named variant (over seeds 0..``seeds``-1 if given; packed where possible) and
-    return one table row per trained agent."""
+def run(names: list[str], out: Path, seeds: int | None = None, maze: bool = False
+        ) -> list[dict[str, Any]]:
+    """Train every named variant (over seeds 0..``seeds``-1 if given; packed where possible; with
+    ``maze``, probed in the mazes) and return one table row per trained agent."""
+    base = MAZE if maze else {}
     if seeds is None:
-        configs = {n: resolve_config({}, VARIANTS[n], source="bench/learning.py") for n in names}
+        configs = {n: resolve_config(base, VARIANTS[n], source="bench/learning.py") for n in names}
     else:
-        configs = {f"{n}-s{k}": resolve_config({}, {**VARIANTS[n], "seed": k}, "bench/learning.py")
+        configs = {f"{n}-s{k}": resolve_config(base, {**VARIANTS[n], "seed": k},
+                                               "bench/learning.py")
                    for n in names for k in range(seeds)}
     packs: dict[str, list[str]] = {}
     for n, c in configs.items():
@@ -102,6 +114,8 @@ def run(names: list[str], out: Path, seeds: int | None = None) -> list[dict[str,
                     "steps": c.train.total_steps,
                     "repeats": " / ".join(f"{r:.1f}" for r in rates),
                     "success": float(rates.mean()),
+                    "maze": (float(100 * res.probes.successes.sum() / res.probes.episodes.sum())
+                             if maze else math.nan),
                     "pack": len(members),
                     "pack_wall_s": wall,
                     "wall_per_agent_s": wall / len(members),
@@ -117,24 +131,28 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None, help="keep the runs here")
     parser.add_argument("--seeds", type=int, default=None, help="train each variant at seeds "
                         "0..N-1 (instead of its own seed) and print mean and spread")
+    parser.add_argument("--maze", action="store_true", help="probe every agent in E1-1 and "
+                        "E2-4 (100 episodes each, map planner + shield)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        rows = run(args.only, args.out or Path(tmp), args.seeds)
-    print("\n| variant | seed | a | steps | success % (repeats) | pack | wall s (per agent) |")
-    print("|---|---:|---|---:|---|---:|---:|")
+        rows = run(args.only, args.out or Path(tmp), args.seeds, args.maze)
+    print("\n| variant | seed | a | steps | success % (repeats) | maze % | pack | wall s (per "
+          "agent) |")
+    print("|---|---:|---|---:|---|---:|---:|---:|")
     for r in rows:
         print(
             f"| {r['variant']} | {r['seed']} | {r['a']} | {r['steps']:,} | "
-            f"**{r['success']:.1f}** ({r['repeats']}) | {r['pack']} | "
+            f"**{r['success']:.1f}** ({r['repeats']}) | {r['maze']:.1f} | {r['pack']} | "
             f"{r['pack_wall_s']:.0f} ({r['wall_per_agent_s']:.0f}) |"
         )
     if args.seeds:
-        print("\n| variant | success % over seeds (mean +- sd) | per seed |\n|---|---:|---|")
+        print("\n| variant | response | over seeds (mean +- sd) | per seed |\n|---|---|---:|---|")
         for name in args.only:
-            rates = [r["success"] for r in rows if r["variant"] == name]
-            print(f"| {name} | **{statistics.mean(rates):.1f} +- "
-                  f"{statistics.stdev(rates) if len(rates) > 1 else float('nan'):.1f}** | "
-                  f"{', '.join(f'{x:.1f}' for x in rates)} |")
+            for response in ("success", "maze") if args.maze else ("success",):
+                rates = [r[response] for r in rows if r["variant"] == name]
+                sd = statistics.stdev(rates) if len(rates) > 1 else float("nan")
+                print(f"| {name} | {response} % | **{statistics.mean(rates):.1f} +- {sd:.1f}** | "
+                      f"{', '.join(f'{x:.1f}' for x in rates)} |")
 
 
 if __name__ == "__main__":

@@ -45,24 +45,31 @@ def test_outside_its_bounds_a_response_is_0_or_1_as_in_minitab():
     assert float(composite([1.0, 0.0, 0.9], [1, 1, 1])) == 0.0
 
 
-def responses_study(tmp_path):
-    """The handmade tiny study with a second response, cost = 10 + 4 x (coded a2) + 0.5 x
-    (coded a3) + small agent noise: success wants a2 high, cost wants it low."""
+def two_response_study(tmp_path, name, value, second):
+    """The handmade tiny study with a second response column ``name``: agent k's value is
+    ``value(coded a2, coded a3, k)``; its desirability ``second`` (goal, bounds, ...) listed
+    after success_rate's."""
     path, agents = handmade_study(tmp_path)
     folder = StudyFolder(path)
     table = folder.read_results()
-    noise = {s: 0.1 * ((i % 3) - 1) for i, s in enumerate(agents.seed)}
+    k = {s: i for i, s in enumerate(agents.seed)}
     coded = agents.set_index("seed")
-    table["cost"] = [10 + 4 * coded.loc[s, "a2"] + 0.5 * coded.loc[s, "a3"] + noise[s]
-                     for s in table.seed]
+    table[name] = [value(coded.loc[s, "a2"], coded.loc[s, "a3"], k[s]) for s in table.seed]
     folder.write_results(table)
-    spec_file = tmp_path / "tiny.yaml"
-    data = yaml.safe_load(spec_file.read_text())
+    data = yaml.safe_load((tmp_path / "tiny.yaml").read_text())
     data["analysis"] = {"responses": [
         {"name": "success_rate", "goal": "maximize", "lower": 20, "upper": 85},
-        {"name": "cost", "goal": "minimize", "lower": 6, "upper": 14, "importance": 2}]}
+        {"name": name, **second}]}
     folder.study_file.write_text(yaml.safe_dump(data, sort_keys=False))
     return folder
+
+
+def responses_study(tmp_path):
+    """The study with a cost = 10 + 4 x (coded a2) + 0.5 x (coded a3) + small agent noise:
+    success wants a2 high, cost wants it low."""
+    return two_response_study(
+        tmp_path, "cost", lambda a2, a3, k: 10 + 4 * a2 + 0.5 * a3 + 0.1 * ((k % 3) - 1),
+        {"goal": "minimize", "lower": 6, "upper": 14, "importance": 2})
 
 
 def test_desirability_maximizes_D_over_the_region_as_a_grid_search_does(tmp_path):
@@ -140,3 +147,69 @@ def test_a_response_listed_twice_is_refused():
             "analysis": {"responses": twice}}
     with pytest.raises(InputError, match="analysis.responses.1.name.*listed once"):
         StudySpec.from_yaml(yaml.safe_dump(base), source="s.yaml")
+
+
+def clearance_study(tmp_path):
+    """The study with a response a trained agent also gives, its mean_min_clearance (m) = 0.2 -
+    0.05 x (coded a2) + small agent noise: success wants a2 high, clearance low."""
+    return two_response_study(
+        tmp_path, "mean_min_clearance", lambda a2, a3, k: 0.2 - 0.05 * a2 + 0.002 * (k % 3),
+        {"goal": "maximize", "lower": 0.1, "upper": 0.3})
+
+
+def test_confirm_desirability_trains_at_the_optimum_and_judges_every_response(tmp_path):
+    folder = clearance_study(tmp_path)
+    code, text = run("analyze", folder.path)
+    assert code == 0, text
+    row = pd.read_csv(folder.analysis_dir / "desirability.csv").iloc[0]
+    assert -1 < row.a2_coded < 1  # a compromise between the design's levels
+    # each response's prediction at the optimum joins its prediction.csv, as desirability.csv
+    # gives it
+    for where, name in ((folder.analysis_dir, "success_rate"),
+                        (folder.analysis_dir / "responses" / "mean_min_clearance",
+                         "mean_min_clearance")):
+        at = pd.read_csv(where / "prediction.csv").set_index("point").loc["desirability"]
+        assert at.response == name and at.fit == pytest.approx(row[f"{name}_fit"])
+        assert (at.pi_low, at.pi_high) == pytest.approx((row[f"{name}_pi_low"],
+                                                         row[f"{name}_pi_high"]))
+    code, text = run("confirm", folder.path, "--seeds", "2", "--desirability")
+    assert code == 0, text
+    assert "settings of the largest composite desirability" in text, text
+    spec = StudySpec.load(folder.study_file)
+    seeds = set()
+    for k in (1, 2):
+        agent = folder.path / "confirm" / f"desirable-{k}"
+        config = yaml.safe_load((agent / "config.yaml").read_text())
+        assert config["reward"]["a2"] == pytest.approx(row.a2)  # not a design level
+        assert config["reward"]["a3"] == pytest.approx(row.a3)
+        seeds.add(config["seed"])
+    others = {int(yaml.safe_load((folder.path / "confirm" / f"{p}-{k}" / "config.yaml")
+                                 .read_text())["seed"])
+              for p in ("agent", "best") for k in (1, 2)
+              if (folder.path / "confirm" / f"{p}-{k}").is_dir()}
+    assert len(seeds) == 2 and not seeds & (others | {job.seed for job in spec.jobs()})
+    confirmed = pd.read_csv(folder.path / "confirm.csv")
+    assert "desirability" in set(confirmed.point)
+    table = pd.read_csv(folder.path / "confirm_desirability.csv")
+    assert set(table.response) == {"mean_min_clearance"}
+    agents = table[table.row == "agent"].set_index("agent")
+    for k in (1, 2):  # each agent's clearance: the mean over its evaluation repeats
+        evaluation = pd.read_csv(folder.path / "confirm" / f"desirable-{k}" / "eval.csv")
+        assert agents.loc[k, "mean_min_clearance"] == pytest.approx(
+            evaluation.mean_min_clearance.mean())
+        assert agents.loc[k, "predicted"] == pytest.approx(row.mean_min_clearance_fit)
+    mean = table[table.row == "mean"].iloc[0]
+    assert mean.mean_min_clearance == pytest.approx(agents.mean_min_clearance.mean())
+    code, text = run("report", folder.path)
+    assert code == 0, text
+    report = (folder.path / "report" / "report.md").read_text()
+    assert "composite desirability's optimum: mean_min_clearance" in report
+
+
+def test_confirm_desirability_without_responses_exits_2_naming_the_file(tmp_path):
+    path, _ = handmade_study(tmp_path)
+    code, text = run("analyze", path)
+    assert code == 0, text
+    code, text = run("confirm", path, "--desirability")
+    assert code == 2 and "prediction.csv" in text and "analysis.responses" in text, text
+    assert not (path / "confirm").exists() and not (path / "confirm.csv").exists()

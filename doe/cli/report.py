@@ -4,6 +4,7 @@ doe.run.confirm and doe.report.figures."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
@@ -12,6 +13,11 @@ from rich.table import Table
 from doe.cli.pool import BACKEND, JOBS, SCHEDULER
 from doe.cli.progress import progress_bar, rich_progress
 from doe.cli.run import STUDY_HELP
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from doe.stats.verdict import Verdict
 
 
 def report_command(
@@ -46,6 +52,9 @@ def report_command(
 def confirm_command(
     source: Path = typer.Argument(..., help=STUDY_HELP),
     seeds: int = typer.Option(3, "--seeds", help="Agents (training seeds) to train."),
+    desirability: bool = typer.Option(False, "--desirability", help="Also confirm the settings "
+                                      "of the largest composite desirability (analysis."
+                                      "responses), for every response it combines."),
     jobs: int | None = JOBS,
     backend: str = BACKEND,
     scheduler: str | None = SCHEDULER,
@@ -53,8 +62,9 @@ def confirm_command(
     """Train agents at the recommended settings and at the best observed design point and check
     them against the prediction intervals (one pack per point, on the pool).
 
-    Writes DIR/confirm.csv, DIR/confirm/agent-<k>/ and best-<k>/ (resumable). Exit status 1 when
-    agents failed to train.
+    Writes DIR/confirm.csv, DIR/confirm/agent-<k>/ and best-<k>/ (resumable; with
+    --desirability also desirable-<k>/ and confirm_desirability.csv). Exit status 1 when agents
+    failed to train.
     """
     from doe.run.backends import pool_spec
     from doe.run.confirm import confirm
@@ -63,32 +73,44 @@ def confirm_command(
     pool = pool_spec(backend, jobs, scheduler)
     spec, folder = StudyFolder.open(source)
     console = Console(emoji=False)
-    result = confirm(spec, folder, seeds, console, pool)
+    result = confirm(spec, folder, seeds, console, pool, desirability)
     if result.failed:
         for job_id, error in result.failed.items():
             console.print(f"[red]failed[/] {job_id}: {error} (see {folder.path}/confirm/"
                           f"{job_id}/error.txt)", highlight=False)
         raise typer.Exit(1)
-    rows = result.table
-    assert rows is not None  # confirm.csv is written unless an agent failed
+    assert result.table is not None  # confirm.csv is written unless an agent failed
     for verdict in result.verdicts:
-        table = Table(title=f"Confirmation of study {spec.name} at the {verdict.point} settings",
-                      title_justify="left")
-        name = "success %" if verdict.response == "success_rate" else verdict.response
-        repeated = "repeat" in rows.columns
-        for col in ("agent", "seed", *([f"{name} per repeat"] if repeated else []),
-                    f"mean {name}" if repeated else name, "in PI"):
-            table.add_column(col, justify="right")
-        at = rows[rows.point == verdict.point]
-        for agent in at[at.row == "agent"].to_dict("records"):
-            repeats = at[(at.row == "repeat") & (at.agent == agent["agent"])][verdict.response]
-            table.add_row(str(agent["agent"]), str(agent["seed"]),
-                          *([", ".join(f"{r:.4g}" for r in repeats)] if repeated else []),
-                          f"{agent[verdict.response]:.4g}", "yes" if agent["inside"] else "no")
-        console.print(table)
-        color = {True: "green", False: "red", None: "yellow"}[verdict.holds]
-        console.print(f"[{color}]{verdict.message()}[/]", highlight=False)
+        _print_verdict(console, spec.name, verdict, result.table[result.table.point
+                                                                 == verdict.point])
+    for verdict in result.responses:
+        assert result.responses_table is not None  # written with the verdicts
+        rows = result.responses_table
+        _print_verdict(console, spec.name, verdict, rows[rows.response == verdict.response])
     console.print(f"Wrote {result.path}", highlight=False)
+
+
+def _print_verdict(console: Console, study: str, verdict: Verdict, at: pd.DataFrame) -> None:
+    """A table of the confirmation agents' values of ``verdict``'s response (rows ``at`` of
+    confirm.csv) and the verdict."""
+    from doe.stats.prediction import DESIRABILITY
+
+    table = Table(title=f"Confirmation of study {study} at the {verdict.point} settings"
+                  + (f": {verdict.response}" if verdict.point == DESIRABILITY else ""),
+                  title_justify="left")
+    name = "success %" if verdict.response == "success_rate" else verdict.response
+    repeated = (at.row == "repeat").any()
+    for col in ("agent", "seed", *([f"{name} per repeat"] if repeated else []),
+                f"mean {name}" if repeated else name, "in PI"):
+        table.add_column(col, justify="right")
+    for agent in at[at.row == "agent"].to_dict("records"):
+        repeats = at[(at.row == "repeat") & (at.agent == agent["agent"])][verdict.response]
+        table.add_row(str(agent["agent"]), str(agent["seed"]),
+                      *([", ".join(f"{r:.4g}" for r in repeats)] if repeated else []),
+                      f"{agent[verdict.response]:.4g}", "yes" if agent["inside"] else "no")
+    console.print(table)
+    color = {True: "green", False: "red", None: "yellow"}[verdict.holds]
+    console.print(f"[{color}]{verdict.message()}[/]", highlight=False)
 
 
 def trajectories_command(

@@ -411,19 +411,33 @@ def _confirmation(spec: StudySpec, folder: StudyFolder) -> list[Block]:
     what = (f"{response}, one call of {spec.trainer} each" if spec.trainer is not None
             else f"{response} (%) over the episodes of probe {probe[:-1]}" if probe
             else "mean success rate (%) over their evaluation repeats")
+    blocks += [*(Text(v.message()) for v in verdict_of(table, level, response)),
+               _agents_table("confirm", f"Confirmation agents at each confirmed point: {what}",
+                             summary, probe)]
+    others = folder.read_confirmation(desirability=True)
+    for name, rows in () if others is None else others.groupby("response", sort=False):
+        rows = rows.dropna(axis=1, how="all")
+        rows = rows[rows.row != "repeat"].drop(columns=["response", "repeat"], errors="ignore")
+        own = count_prefix(str(name)) or ""
+        blocks += [*(Text(v.message()) for v in verdict_of(rows, level, str(name))),
+                   _agents_table(f"confirm_{name}", f"The same agents at the composite "
+                                 f"desirability's optimum: {name}", rows, own)]
+    return blocks
+
+
+def _agents_table(name: str, what: str, rows: pd.DataFrame, probe: str) -> TableBlock:
+    """A table of confirmation agents (rows of confirm.csv): ``what`` they measured, against the
+    intervals; ``probe``: the prefix of the counts' columns."""
     counts = {f"{probe}{c}": c.capitalize() for c in COUNT_COLUMNS}
-    return blocks + [
-        *(Text(v.message()) for v in verdict_of(table, level, response)),
-        TableBlock(Table("confirm", f"Confirmation agents at the recommended settings: {what}, "
-                         "against the one-agent prediction interval, and the mean of the agents "
-                         "against the interval for a mean of that many agents, with its t "
-                         "interval over their seeds", summary.reset_index(drop=True),
-                         {"row": "", "agent": "Agent", "seed": "Seed", **counts,
-                          "success_rate": "Success (%)",
-                          "predicted": "Predicted", "low": "Low", "high": "High",
-                          "inside": "Inside", "t_low": "t low", "t_high": "t high",
-                          "goal": "Goal", "constant": "Constant"})),
-    ]
+    return TableBlock(Table(name, f"{what}, against the one-agent prediction interval, and the "
+                            "mean of the agents against the interval for a mean of that many "
+                            "agents, with its t interval over their seeds",
+                            rows.reset_index(drop=True),
+                            {"row": "", "agent": "Agent", "seed": "Seed", **counts,
+                             "success_rate": "Success (%)",
+                             "predicted": "Predicted", "low": "Low", "high": "High",
+                             "inside": "Inside", "t_low": "t low", "t_high": "t high",
+                             "goal": "Goal", "constant": "Constant"}))
 
 
 def _trajectories(policy: Path, staging: Path, gif: bool) -> list[Block]:

@@ -1,5 +1,6 @@
 """`doe confirm`: train new agents at the recommended settings (and at the best observed design
-point) and check the model's predictions there.
+point, and on request at the settings of the largest composite desirability) and check the
+model's predictions there.
 
     spec, folder = StudyFolder.open(Path("runs/paper"))
     result = confirm(spec, folder, agents=3)
@@ -8,12 +9,16 @@ point) and check the model's predictions there.
 
 The settings come from ``analysis/recommended.csv`` (coded levels, turned into the factors'
 actual levels), set on the study's base config: column ``coded`` for the recommendation,
-``best_observed_coded`` for the best observed point (confirmed too where it differs). Agent ``k``
+``best_observed_coded`` for the best observed point (confirmed too where it differs). With
+``desirability``, the coded levels of ``analysis/desirability.csv`` (``analysis.responses``:
+levels between the design's, as the optimizer found them) are confirmed too, for the study's
+response and for each listed response (their own analyses' predictions there). Agent ``k``
 (1, 2, ...) at the recommendation is trained with the seed of stream
 ``(StudyStream.CONFIRMATION, k)`` of the study seed, at the best observed point with
-``(StudyStream.CONFIRMATION, k, 1)``: apart from the run order, the study's trainings and each
-other, and the same for agent k whatever N is. Each agent is a runner job in
-``DIR/confirm/agent-<k>/`` (``best-<k>/`` for the best observed point;
+``(StudyStream.CONFIRMATION, k, 1)``, at the desirability's with ``(..., k, 2)``: apart from the
+run order, the study's trainings and each other, and the same for agent k whatever N is. Each
+agent is a runner job in ``DIR/confirm/agent-<k>/`` (``best-<k>/`` for the best observed point,
+``desirable-<k>/`` for the desirability's;
 ``doe.run.worker.run_pack``): finished agents are reused, interrupted ones resume, and changed
 settings retrain. Agents are trained by the study's trainer (``doe.run.trainer``): the built-in
 navigator is evaluated with the study's protocol (``eval`` of its config), a ``trainer:``
@@ -21,7 +26,10 @@ function is called at the settings with the agent's seed.
 
 The verdicts (``doe.stats.verdict``) compare each agent's value of the study's response
 (``doe.run.study.study_response``: its mean over the agent's rows of results, as results.csv
-would hold them) with ``analysis/prediction.csv``, following the analysis goal.
+would hold them) with ``analysis/prediction.csv``, following the analysis goal; confirm.csv holds
+them. The desirability's other responses are judged against
+``analysis/responses/<name>/prediction.csv`` into confirm_desirability.csv (confirm.csv's
+columns, a ``response`` column first, each response's values in its own column).
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,18 +56,22 @@ from doe.run.display import StudyProgress
 from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder, State, config_hash
 from doe.run.lock import study_lock
-from doe.run.study import ensure_analysis, study_response
+from doe.run.study import DESIRABILITY_FILE, RESPONSES_DIR, ensure_analysis, study_response
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Outcome, Task, pool_outcomes, run_pack
 from doe.stats.dataset import count_prefix, read_csv
-from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED
+from doe.stats.prediction import BEST_OBSERVED, DESIRABILITY, RECOMMENDED
 from doe.stats.verdict import Verdict, judge, read_predictions
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
 
-# per confirmed point: recommended.csv's column of coded levels, the agents' folder prefix and
-# the extra index of their seed stream
-POINTS = {RECOMMENDED: ("coded", "agent", ()), BEST_OBSERVED: ("best_observed_coded", "best", (1,))}
+# per confirmed point: recommended.csv's column of coded levels (none: desirability.csv's), the
+# agents' folder prefix and the extra index of their seed stream
+POINTS: dict[str, tuple[str | None, str, tuple[int, ...]]] = {
+    RECOMMENDED: ("coded", "agent", ()),
+    BEST_OBSERVED: ("best_observed_coded", "best", (1,)),
+    DESIRABILITY: (None, "desirable", (2,)),
+}
 
 
 def confirmation_seed(spec: StudySpec, agent: int, point: str = RECOMMENDED) -> int:
@@ -86,6 +98,23 @@ def recommended_levels(spec: StudySpec, recommended: pd.DataFrame, source: Path,
         if c not in (-1.0, 0.0, 1.0):
             raise InputError(source, name, f"a coded level of -1, 0 or 1 (got {c:g})")
         levels[name] = factor.actual(int(c))
+    return levels
+
+
+def desirability_levels(spec: StudySpec, folder: StudyFolder) -> dict[str, float | int]:
+    """Actual levels of every factor at desirability.csv's coded optimum (between the design's
+    levels: the factors' actual scale is linear in the coded one)."""
+    source = folder.analysis_dir / DESIRABILITY_FILE
+    if not source.is_file():
+        raise InputError(source, None, "the composite desirability's optimum: list "
+                         "analysis.responses in the study spec and run `doe analyze`")
+    row = read_csv(source).iloc[0]
+    levels = {}
+    for name, factor in spec.factors.items():
+        coded = float(row.get(f"{name}_coded", 0.0))
+        if not -1.0 <= coded <= 1.0:
+            raise InputError(source, f"{name}_coded", f"a coded level in [-1, 1] (got {coded:g})")
+        levels[name] = factor.actual(coded)
     return levels
 
 
@@ -160,6 +189,9 @@ class Confirmation:
     table: pd.DataFrame | None
     path: Path | None
     failed: dict[str, str]
+    # the desirability's other responses at its settings (confirm_desirability.csv)
+    responses: list[Verdict] = field(default_factory=list)
+    responses_table: pd.DataFrame | None = None
 
 
 def _train(packs: list[list[Task]], trainer: Trainer, pool: PoolSpec | None) -> Iterator[Outcome]:
@@ -171,11 +203,14 @@ def _train(packs: list[list[Task]], trainer: Trainer, pool: PoolSpec | None) -> 
 
 
 def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
-            console: Console | None = None, pool: PoolSpec | None = None) -> Confirmation:
-    """Train and evaluate ``agents`` agents at the recommended settings and, where it differs, at
-    the best observed design point (resumable), judge them and write ``folder/confirm.csv``.
-    Analyses the study first if its analysis is missing. The agents train on ``pool`` (one pack
-    per point, split while a worker would idle), or in this process without one."""
+            console: Console | None = None, pool: PoolSpec | None = None,
+            desirability: bool = False) -> Confirmation:
+    """Train and evaluate ``agents`` agents at the recommended settings and, where they differ,
+    at the best observed design point and (with ``desirability``) at the composite
+    desirability's optimum (resumable), judge them and write ``folder/confirm.csv`` (and
+    confirm_desirability.csv). Analyses the study first if its analysis is missing. The agents
+    train on ``pool`` (one pack per point, split while a worker would idle), or in this process
+    without one."""
     if agents < 1:
         raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
     console = console or Console()
@@ -187,16 +222,31 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
         predictions = read_predictions(folder.analysis_dir / "prediction.csv", response)
         source = folder.analysis_dir / "recommended.csv"
         recommended = read_csv(source)
-        points = {p: recommended_levels(spec, recommended, source, POINTS[p][0])
-                  for p in POINTS if p in predictions and POINTS[p][0] in recommended}
+        points = {p: recommended_levels(spec, recommended, source, column)
+                  for p, (column, _, _) in POINTS.items()
+                  if column is not None and p in predictions and column in recommended}
         if points.get(BEST_OBSERVED) == points[RECOMMENDED]:
             del points[BEST_OBSERVED]
+        desirable = None  # the point whose agents stand at the desirability's settings
+        if desirability:
+            if DESIRABILITY not in predictions:
+                raise InputError(folder.analysis_dir / "prediction.csv", DESIRABILITY,
+                                 "a prediction at the composite desirability's optimum: list "
+                                 "analysis.responses in the study spec and run `doe analyze`")
+            levels = desirability_levels(spec, folder)
+            desirable = next((p for p, at in points.items() if at == levels), DESIRABILITY)
+            if desirable == DESIRABILITY:
+                points[DESIRABILITY] = levels
         tasks = {p: confirmation_tasks(spec, folder, levels, agents, trainer, p)
                  for p, levels in points.items()}
         for p, levels in points.items():
-            settings = ", ".join(f"{k}={v:g}" for k, v in levels.items())
+            settings = ", ".join(f"{k}={v:.4g}" for k, v in levels.items())
+            where = folder.analysis_dir / DESIRABILITY_FILE if p == DESIRABILITY else source
             console.print(f"[bold]Confirming study {spec.name}[/] at the {p} settings: {agents} "
-                          f"agent(s) at {settings} (from {source})", highlight=False)
+                          f"agent(s) at {settings} (from {where})", highlight=False)
+        if desirable not in (None, DESIRABILITY):
+            console.print(f"The composite desirability's optimum is the {desirable} point: its "
+                          "agents confirm it too.", highlight=False)
         every = [t for ts in tasks.values() for t in ts]
         folders = {t.job_id: JobFolder(Path(t.folder)) for t in every}
         costs = {t.job_id: trainer.seconds(t.job["config"]) or UNKNOWN_COST for t in every}
@@ -218,5 +268,40 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
             verdicts.append(verdict)
             tables.append(confirm_table(ts, rows, verdict, trainer.key_column))
         table = pd.concat(tables, ignore_index=True)
+        others: list[Verdict] = []
+        others_table: pd.DataFrame | None = None
+        if desirable is not None:
+            others, others_table = _judge_responses(spec, folder, response, tasks[desirable],
+                                                    [trainer.rows(folders[t.job_id])
+                                                     for t in tasks[desirable]],
+                                                    trainer.key_column)
         write_with(folder.confirm_file, lambda p: table.to_csv(p, index=False))
-    return Confirmation(verdicts, table, folder.confirm_file, {})
+        if others_table is not None:
+            write_with(folder.desirability_confirm_file,
+                       lambda p: others_table.to_csv(p, index=False))
+    return Confirmation(verdicts, table, folder.confirm_file, {}, others, others_table)
+
+
+def _judge_responses(spec: StudySpec, folder: StudyFolder, response: str, tasks: list[Task],
+                     rows: list[list[dict[str, Any]]], key_column: str
+                     ) -> tuple[list[Verdict], pd.DataFrame | None]:
+    """Verdicts on the desirability's responses other than the study's ``response``, of the
+    agents ``tasks`` (their ``rows`` of results) at its settings, and their table."""
+    options = spec.analysis_settings
+    verdicts, tables = [], []
+    for r in options.responses or []:
+        if r.name == response:
+            continue
+        path = folder.analysis_dir / RESPONSES_DIR / r.name / "prediction.csv"
+        predictions = read_predictions(path, r.name)
+        if DESIRABILITY not in predictions:
+            raise InputError(path, DESIRABILITY, "a prediction at the composite desirability's "
+                             "optimum: run `doe analyze` again")
+        values = [agent_value(job, r.name, t.job_id) for job, t in zip(rows, tasks)]
+        goal = r.goal if r.goal != "target" else options.goal
+        verdict = judge(values, predictions[DESIRABILITY], goal)
+        verdicts.append(verdict)
+        table = confirm_table(tasks, rows, verdict, key_column)
+        table.insert(0, "response", r.name)
+        tables.append(table)
+    return verdicts, pd.concat(tables, ignore_index=True) if tables else None

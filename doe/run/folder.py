@@ -35,6 +35,7 @@ RESULTS_FILE = "results.csv"
 ANALYSIS_DIR = "analysis"
 CONFIRM_DIR = "confirm"
 CONFIRM_FILE = "confirm.csv"
+DESIRABILITY_CONFIRM_FILE = "confirm_desirability.csv"  # `doe confirm --desirability`
 REPORT_DIR = "report"
 
 
@@ -85,6 +86,10 @@ class StudyFolder:
     @property
     def confirm_file(self) -> Path:
         return self.path / CONFIRM_FILE
+
+    @property
+    def desirability_confirm_file(self) -> Path:
+        return self.path / DESIRABILITY_CONFIRM_FILE
 
     @property
     def report_dir(self) -> Path:
@@ -142,6 +147,8 @@ class StudyFolder:
         path = self.analysis_dir / f"{name}.csv"
         return read_csv(path) if path.is_file() else None
 
-    def read_confirmation(self) -> pd.DataFrame | None:
-        """confirm.csv, or None before `doe confirm`."""
-        return read_csv(self.confirm_file) if self.confirm_file.is_file() else None
+    def read_confirmation(self, desirability: bool = False) -> pd.DataFrame | None:
+        """confirm.csv (with ``desirability``: confirm_desirability.csv), or None before `doe
+        confirm` (with --desirability)."""
+        path = self.desirability_confirm_file if desirability else self.confirm_file
+        return read_csv(path) if path.is_file() else None

@@ -10,6 +10,7 @@ The statistics stack (scipy, statsmodels, matplotlib) is imported when an analys
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,6 +22,7 @@ from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, Job, StudySpec
 from doe.run.folder import StudyFolder
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import DEFAULT_RESPONSE, Dataset, load_dataset
+from doe.stats.prediction import DESIRABILITY, Prediction
 from navdoe.atomic import atomic_folder, write_with
 from navdoe.errors import InputError
 
@@ -34,6 +36,7 @@ ANALYSIS_FILES = ("anova.csv", "model_summary.csv", "recommended.csv", "predicti
 MODEL_FILES = {"factorial": ("effects.csv",), "quadratic": ("coefficients.csv", "stationary.csv")}
 RESPONSES_DIR = "responses"  # analysis/responses/<name>/: each of analysis.responses
 DESIRABILITY_FILE = "desirability.csv"
+PREDICTION_FILE = "prediction.csv"
 # results.csv columns that are no response
 NOT_RESPONSES = {"std_order", "run_order", "seed", "repeat", "replicate", "block", "center_point"}
 
@@ -102,7 +105,7 @@ def analyze_study(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec | 
                  for r in listed_responses(spec, folder, options)]
     result, written = write_analysis(data, options, target)
     if responses:
-        written += write_desirability(responses, options, target)
+        written += write_desirability(responses, options, target, result)
     return result, written
 
 
@@ -121,11 +124,14 @@ def listed_responses(spec: StudySpec, folder: StudyFolder, options: AnalysisSpec
     return responses
 
 
-def write_desirability(datasets: list[Dataset], options: AnalysisSpec,
-                       target: Path) -> list[Path]:
+def write_desirability(datasets: list[Dataset], options: AnalysisSpec, target: Path,
+                       primary: Analysis | SurfaceAnalysis) -> list[Path]:
     """Analyse each of ``options.responses`` (its data in ``datasets``) into
     ``target/responses/<name>/`` and write ``target/desirability.csv``: the settings that
-    maximize the composite desirability, each response's prediction and d there, and D."""
+    maximize the composite desirability, each response's prediction and d there, and D. The
+    prediction there of the study's response (by ``primary``, the analysis in ``target``) and
+    of each listed response joins their prediction.csv as point ``desirability``, for `doe
+    confirm --desirability`."""
     from doe.stats.desirability import optimize, optimum_table
 
     responses = options.responses or []
@@ -143,7 +149,19 @@ def write_desirability(datasets: list[Dataset], options: AnalysisSpec,
     table = optimum_table(best, responses, first.factors, first.data.actual)
     path = target / DESIRABILITY_FILE
     write_with(path, lambda p: table.to_csv(p, index=False))
+    theirs = [(a, target / RESPONSES_DIR / r.name) for r, a in zip(responses, analyses)]
+    for model, folder in [(primary, target), *theirs]:
+        at = replace(model.predictor(best.coded), point=DESIRABILITY)
+        _add_prediction(folder / PREDICTION_FILE, at)
     return [*written, path]
+
+
+def _add_prediction(path: Path, prediction: Prediction) -> None:
+    """Put ``prediction`` into the prediction.csv at ``path`` in place of one at its point."""
+    table = pd.read_csv(path)
+    table = pd.concat([table[table.point != prediction.point], pd.DataFrame([prediction.row()])],
+                      ignore_index=True)
+    write_with(path, lambda p: table.to_csv(p, index=False))
 
 
 def study_response(spec: StudySpec, folder: StudyFolder) -> str:

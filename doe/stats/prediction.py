@@ -40,6 +40,7 @@ from doe.stats.dataset import read_csv
 from navdoe.errors import InputError
 
 RECOMMENDED, BEST_OBSERVED = "recommended", "best observed"
+DESIRABILITY = "desirability"  # the settings of the largest composite desirability
 QUADRATURE = 48  # Gauss-Legendre nodes over the fit's uncertainty (beta new units)
 
 
@@ -55,7 +56,7 @@ def back_transform(value: np.ndarray | float, how: str, percent: bool) -> np.nda
 class Prediction:
     """The prediction at one point (one row of analysis/prediction.csv)."""
 
-    point: str  # RECOMMENDED or BEST_OBSERVED
+    point: str  # RECOMMENDED, BEST_OBSERVED or DESIRABILITY
     response: str
     scale: str  # the scale the model is linear in, e.g. logit(success_rate)
     method: str  # how the intervals are computed, in words

@@ -24,7 +24,7 @@ import statsmodels.api as sm
 from scipy import stats
 
 from doe.stats.dataset import DEFAULT_RESPONSE, is_rate
-from doe.stats.prediction import RECOMMENDED, Prediction
+from doe.stats.prediction import DESIRABILITY, RECOMMENDED, Prediction
 from navdoe.errors import InputError
 
 
@@ -107,7 +107,9 @@ class Verdict:
         what = "success rate" if self.response == DEFAULT_RESPONSE else self.response
         unit, noun = ("%", "agent") if rate else ("", "run")
         nouns = f"{noun}{'s' * (n > 1)}"
-        at = "recommended settings" if self.point == RECOMMENDED else f"{self.point} design point"
+        at = {RECOMMENDED: "recommended settings",
+              DESIRABILITY: "settings of the largest composite desirability"}.get(
+            self.point, f"{self.point} design point")
         how = "logit t interval" if rate else "t interval"
         spread = "" if n < 2 else (f" ({pct} {how} over the {n} seeds "
                                    f"[{self.spread[0]:.4g}, {self.spread[1]:.4g}])")
