@@ -213,3 +213,25 @@ def test_confirm_desirability_without_responses_exits_2_naming_the_file(tmp_path
     code, text = run("confirm", path, "--desirability")
     assert code == 2 and "prediction.csv" in text and "analysis.responses" in text, text
     assert not (path / "confirm").exists() and not (path / "confirm.csv").exists()
+
+
+def test_an_optimum_at_the_recommendation_is_confirmed_by_its_agents(tmp_path):
+    # the clearance rises with a2 as success does: D is largest at the recommended corner
+    folder = two_response_study(
+        tmp_path, "mean_min_clearance", lambda a2, a3, k: 0.2 + 0.05 * a2 + 0.002 * (k % 3),
+        {"goal": "maximize", "lower": 0.1, "upper": 0.3})
+    code, text = run("analyze", folder.path)
+    assert code == 0, text
+    row = pd.read_csv(folder.analysis_dir / "desirability.csv").iloc[0]
+    recommended = pd.read_csv(folder.analysis_dir / "recommended.csv").set_index("factor")
+    assert [row[f"{f}_coded"] for f in recommended.index] == list(recommended.coded)
+    code, text = run("confirm", folder.path, "--seeds", "2", "--desirability")
+    assert code == 0, text
+    assert "optimum is the recommended point" in text, text
+    assert not (folder.path / "confirm" / "desirable-1").exists()  # no agents of its own
+    table = pd.read_csv(folder.path / "confirm_desirability.csv")
+    agents = table[table.row == "agent"].set_index("agent")
+    for k in (1, 2):  # the recommendation's agents, judged on the clearance
+        evaluation = pd.read_csv(folder.path / "confirm" / f"agent-{k}" / "eval.csv")
+        assert agents.loc[k, "mean_min_clearance"] == pytest.approx(
+            evaluation.mean_min_clearance.mean())
