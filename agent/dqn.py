@@ -119,14 +119,7 @@ class PackedDQN:
         next_obs = torch.from_numpy(batch["next_obs"])
         taken = torch.from_numpy(batch["action"]).long().unsqueeze(-1)
         next_q_target = self.target(next_obs)
-        rows = obs.shape[1]
-        if cfg.double:  # the online network on both halves in one product per layer
-            both = self.online.activations(torch.cat([obs, next_obs], dim=1))
-            activations = [a[:, :rows] for a in both]
-            next_q_online = both[-1][:, rows:, : self.n_actions]
-        else:
-            activations = self.online.activations(obs)
-            next_q_online = next_q_target
+        next_q_online = self.online(next_obs) if cfg.double else next_q_target
         target = td_target(
             torch.from_numpy(batch["reward"]),
             torch.from_numpy(batch["done"]),
@@ -135,6 +128,7 @@ class PackedDQN:
             next_q_target,
             cfg.double,
         )
+        activations = self.online.activations(obs)
         q_values = activations[-1][..., : self.n_actions]
         q = q_values.gather(-1, taken).squeeze(-1)
         losses = F.smooth_l1_loss(q, target, reduction="none").mean(dim=1)

@@ -61,15 +61,13 @@ class ReplayBuffer:
     def sample(self, rngs: Sequence[np.random.Generator], batch_size: int) -> dict[str, np.ndarray]:
         """Draw ``batch_size`` rows uniformly (with replacement) per agent, ``i`` from ``rngs[i]``.
 
-        Returns contiguous float32 arrays ``(A, B, ...)`` (the networks' products run faster on
-        them than on views of the records); ``action`` holds whole numbers.
+        Returns float32 arrays ``(A, B, ...)``; ``action`` holds whole numbers.
         """
         idx = np.stack([rng.integers(0, self.size, batch_size) for rng in rngs])
         idx += np.arange(len(rngs))[:, None] * self.capacity
         records = np.take(self.data.reshape(-1, self.data.shape[-1]), idx.ravel(), axis=0)
         records = records.reshape(len(rngs), batch_size, -1)
-        fields = map(np.ascontiguousarray, self._fields(records))
-        return dict(zip(("obs", "next_obs", "action", "reward", "done"), fields))
+        return dict(zip(("obs", "next_obs", "action", "reward", "done"), self._fields(records)))
 
     def agent_state(self, i: int) -> dict[str, Any]:
         """Agent ``i``'s stored rows and the write position (copies, for a checkpoint)."""

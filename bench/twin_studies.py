@@ -32,10 +32,12 @@ def load(folder: Path) -> dict:
     effects["active"] = effects.p_value < alpha
     results = pd.read_csv(folder / "results.csv")
     factors = [c for c in ("a1", "a2", "a3", "a4", "a5") if c in results]
-    trainings = results.groupby([*factors, "seed"]).success_rate.mean().reset_index()
-    points = trainings.groupby(factors).success_rate.mean()  # over the point's training seeds
+    response = str(pd.read_csv(analysis / "prediction.csv").response.iloc[0])  # the analysed
+    trainings = results.groupby([*factors, "seed"])[response].mean().reset_index()
+    points = trainings.groupby(factors)[response].mean()  # over the point's training seeds
     confirm = pd.read_csv(folder / "confirm.csv")
     means = confirm[confirm.row == "mean"].set_index("point")
+    means["confirmed"] = means[response]
     return {
         "seed": spec.get("seed"),
         "effects": effects,
@@ -103,7 +105,7 @@ def main() -> None:
         for s in (a, b):
             c = s["confirm"].loc[s_name]
             cells.append(
-                f"predicted {c.predicted:.1f}, confirmed **{c.success_rate:.1f}** "
+                f"predicted {c.predicted:.1f}, confirmed **{c.confirmed:.1f}** "
                 f"[{c.t_low:.1f}, {c.t_high:.1f}]"
             )
         print(f"| {s_name}: prediction, confirmation | {cells[0]} | {cells[1]} |")
