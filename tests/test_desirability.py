@@ -204,6 +204,10 @@ def test_confirm_desirability_trains_at_the_optimum_and_judges_every_response(tm
     assert code == 0, text
     report = (folder.path / "report" / "report.md").read_text()
     assert "composite desirability's optimum: mean_min_clearance" in report
+    code, text = run("confirm", folder.path, "--seeds", "2")  # without: its table goes
+    assert code == 0, text
+    assert not (folder.path / "confirm_desirability.csv").exists()
+    assert "desirability" not in set(pd.read_csv(folder.path / "confirm.csv").point)
 
 
 def test_confirm_desirability_without_responses_exits_2_naming_the_file(tmp_path):

@@ -279,6 +279,8 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
         if others_table is not None:
             write_with(folder.desirability_confirm_file,
                        lambda p: others_table.to_csv(p, index=False))
+        else:  # one of an earlier --desirability would not match confirm.csv
+            folder.desirability_confirm_file.unlink(missing_ok=True)
     return Confirmation(verdicts, table, folder.confirm_file, {}, others, others_table)
 
 
