@@ -24,6 +24,7 @@ SEGMENT_JUMP = 0.06  # m: a range step this large between neighbouring samples s
 MIN_SHIFT = 0.01  # m per control period: a segment moving less is static (LiDAR noise ~0.01 m)
 MAX_SHIFT = 0.12  # m per control period: the farthest a point is matched (0.24 m/s at 0.5 s)
 MIN_POINTS = 8  # tracked points a segment needs for a velocity
+WINDOW = 2  # rays each side of a point's nearest ray whose previous points are always compared
 
 
 class ScanMotion:
@@ -119,9 +120,12 @@ def _track(
     A point's match is the nearest previous point within :data:`MAX_SHIFT`; a point without
     one is not counted. The previous points lie on the rays of ``angles`` (evenly ``step``
     apart) from ``qpose``: one on a ray is no nearer to the point than the ray's line is, or,
-    on a ray more than a right angle off, than ``qpose`` is. So the search walks out both ways
-    from the ray nearest the point's bearing until that bound passes the nearest so far (4.4
-    rays a point in E2-4, against 25-50 points in a grid of MAX_SHIFT cells)."""
+    on a ray more than a right angle off, than ``qpose`` is. So the search compares the points
+    of the :data:`WINDOW` rays each side of the ray nearest the point's bearing (a loop without
+    branches), and walks out beyond them, both ways, only while that bound, which grows with
+    the angle, is below the nearest so far (rarely: the window's edge is WINDOW + 1/2 rays off
+    the bearing). The same match as walking from the nearest ray (4.4 rays a point in E2-4,
+    against 25-50 points in a grid of MAX_SHIFT cells), in about two thirds of the time."""
     k, p = r.shape
     cos_a, sin_a = np.cos(angles), np.sin(angles)
     # the samples' rays on a full turn of ``circle`` samples (past the last one: rays without one)
@@ -130,6 +134,13 @@ def _track(
     ray_c[:p], ray_s[:p] = cos_a, sin_a
     for i in range(p, circle):
         ray_c[i], ray_s[i] = np.cos(angles[0] + i * step), np.sin(angles[0] + i * step)
+    w = WINDOW
+    windowed = circle > 2 * w + 1 and (w + 0.5) * step < np.pi / 2
+    # a previous point beyond the window is at least sqrt(rho2 * edge2) from a point at rho
+    edge2 = np.sin((w + 0.5) * step) ** 2 * (1.0 - 1e-6) if windowed else 0.0
+    # the previous points by ray, w rays of the turn repeated on each side (NaN: no point)
+    wx, wy = np.full(circle + 2 * w, np.nan), np.full(circle + 2 * w, np.nan)
+    near2 = np.empty(2 * w + 1)
     dx, dy = np.empty(p), np.empty(p)
     matched = np.zeros(p, dtype=np.bool_)
     bx, by = np.empty(p), np.empty(p)
@@ -149,6 +160,10 @@ def _track(
             qpose[row] = pose[g]
             continue
         ox, oy = qpose[row, 0], qpose[row, 1]
+        if windowed:
+            wx[w : w + p], wy[w : w + p] = qx[row], qy[row]
+            wx[:w], wy[:w] = wx[circle : circle + w], wy[circle : circle + w]
+            wx[w + circle :], wy[w + circle :] = wx[w : 2 * w], wy[w : 2 * w]
         co, so = np.cos(qpose[row, 2]), np.sin(qpose[row, 2])
         guess, guessed_at = -1, 0  # the last tracked point's nearest ray, and its sample
         for j in range(p):  # match the tracked points
@@ -165,9 +180,18 @@ def _track(
                 f = np.mod(np.arctan2(uy, ux) - angles[0], 2 * np.pi) / step
                 i0 = int(np.floor(f + 0.5)) % circle
             guess, guessed_at = i0, j
-            best = MAX_SHIFT * MAX_SHIFT
+            best, found, beyond = MAX_SHIFT * MAX_SHIFT, -w - 1, 0  # found: a ray, -w .. circle + w
+            if windowed:  # rays i0 - w .. i0 + w: wx[i0 .. i0 + 2 w]
+                for t in range(2 * w + 1):
+                    fx, fy = x[j] - wx[i0 + t], y[j] - wy[i0 + t]
+                    near2[t] = fx * fx + fy * fy
+                for t in range(2 * w + 1):  # in the walk's order: i0, i0 + 1 .., i0 - 1 ..
+                    u = w + t if t <= w else 2 * w - t
+                    if near2[u] < best:
+                        best, found = near2[u], i0 + u - w
+                beyond = circle if best <= rho2 * edge2 else w + 1
             for way in (1, -1):  # out from the nearest ray: the bound grows, past it stop
-                for t in range(0 if way == 1 else 1, circle // 2 + 1):
+                for t in range(max(beyond, 0 if way == 1 else 1), circle // 2 + 1):
                     i = i0 + way * t  # t <= circle / 2: one turn at most (% is slow)
                     i = i - circle if i >= circle else (i + circle if i < 0 else i)
                     cross = ray_c[i] * uy - ray_s[i] * ux
@@ -179,7 +203,10 @@ def _track(
                     fx, fy = x[j] - qx[row, i], y[j] - qy[row, i]
                     d = fx * fx + fy * fy
                     if d < best:
-                        best, dx[j], dy[j], matched[j] = d, fx, fy, True
+                        best, found = d, i
+            if found >= -w:
+                i = found - circle if found >= circle else (found + circle if found < 0 else found)
+                dx[j], dy[j], matched[j] = x[j] - qx[row, i], y[j] - qy[row, i], True
         # segments: runs of returns without a range step, walked from a break so none wraps
         start = 0
         for j in range(p if closed else 0):
