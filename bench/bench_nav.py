@@ -13,6 +13,11 @@ moving returns and planning, measured around ``Navigator.rewrite``), less the si
 dense scans it asks for (a robot's scanner gives them for free; shown beside it, and shared with
 the shield, which would take most of them anyway).
 
+``--parts`` adds the navigator's time by part: the map's tracker of moving returns
+(``MovingReturns.flags``), the map's scan update, the plans' cell costs, their searches, the
+rest of planning (paths traced, kept or not), path following (progress, waypoint, strayed and
+blocked tests), and what is left (the observation rewritten, bookkeeping).
+
 ``--train-waypoints DIR`` trains agents (seeds 0-2 at the recommended weights, default budget)
 whose observations carry the map planner's waypoint in place of the goal during training too
 (:class:`WaypointEnv`; the reward still counts progress to the goal), to compare with agents
@@ -34,12 +39,51 @@ from agent.envs import batched_env
 from agent.evaluate import agent_policy, evaluate
 from agent.policy import load_policy
 from agent.train import train_many
-from nav import NavConfig, navigator
+from nav import NavConfig, moving, navigator, occupancy
+from nav.planner import GridGraph
 
 SCENARIOS = ["test", "E1-1", "E1-2", "E1-3", "E1-4", "E2-1", "E2-2", "E2-3", "E2-4", "lab"]
 NAV_SECONDS = [0.0]
 SCAN_SECONDS = [0.0]  # of the navigator's: the simulated scanner's dense scans it asked for
 IN_NAV = [False]
+PARTS: dict[str, float] = {}  # --parts: seconds by part of the navigator
+PART_METHODS: dict[str, list[tuple[type, str]]] = {  # part: methods timed (inside the navigator)
+    "tracker": [(moving.MovingReturns, "flags")],
+    "map": [(occupancy.OccupancyMap, "update")],
+    "costs": [(navigator.MapNavigator, "_cost")],
+    "search": [(GridGraph, "search")],
+    "plan": [(navigator.MapNavigator, "_plan")],
+    "following": [(navigator.MapNavigator, m) for m in ("_strayed", "_advance", "_on_path")],
+}
+
+
+def _timed_part(original, part: str):
+    def timed(*args, **kwargs):
+        if not IN_NAV[0]:
+            return original(*args, **kwargs)
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            PARTS[part] = PARTS.get(part, 0.0) + time.perf_counter() - start
+
+    return timed
+
+
+def time_parts() -> None:
+    """Time the navigator's parts into :data:`PARTS` from now on."""
+    for part, methods in PART_METHODS.items():
+        for cls, name in methods:
+            setattr(cls, name, _timed_part(getattr(cls, name), part))
+
+
+def parts_row(m: dict[str, float]) -> dict[str, float]:
+    """The parts of one measurement, in seconds, the plan's own rest and the navigator's rest
+    apart (the plan holds the costs and the search)."""
+    p = {k: m.get(k, 0.0) for k in PART_METHODS}
+    p["plan"] -= p["costs"] + p["search"]
+    p["rest"] = m["nav"] - sum(p.values())
+    return p
 
 
 def _timed_rewrite(original):
@@ -71,6 +115,7 @@ def _timed_scan(original):
 def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
     """Evaluate once; success (mean over repeats), SPL, wall time and the navigator's time."""
     NAV_SECONDS[0] = SCAN_SECONDS[0] = 0.0
+    PARTS.clear()
     start = time.perf_counter()
     res = evaluate(policy, config, scenario)
     wall = time.perf_counter() - start
@@ -80,6 +125,7 @@ def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
         "wall": wall,
         "nav": NAV_SECONDS[0] - SCAN_SECONDS[0],
         "scan": SCAN_SECONDS[0],
+        **PARTS,
     }
 
 
@@ -127,6 +173,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=None, help="override eval.episodes")
     parser.add_argument("--repeats", type=int, default=None, help="override eval.repeats")
     parser.add_argument("--set", nargs="*", default=[], help="more key=value overrides (nav.*)")
+    parser.add_argument("--parts", action="store_true", help="the navigator's time by part")
     parser.add_argument("--train-waypoints", type=Path, default=None, help="train into DIR")
     args = parser.parse_args()
     if args.train_waypoints:
@@ -134,6 +181,8 @@ def main() -> None:
         return
     navigator.Navigator.rewrite = _timed_rewrite(navigator.Navigator.rewrite)
     sim.world.Worlds._dense_scan = _timed_scan(sim.world.Worlds._dense_scan)
+    if args.parts:
+        time_parts()
     overrides = parse_set_options(args.set)
     if args.episodes:
         overrides["eval.episodes"] = args.episodes
@@ -188,6 +237,18 @@ def main() -> None:
             f"| {kind} | {planner} | {scenario} | {spl:.3f} | {wall:.1f} | "
             f"{nav:.1f} ({100 * nav / wall:.0f} %) | {scan:.1f} ({100 * scan / wall:.0f} %) |"
         )
+    if args.parts:
+        names = [*PART_METHODS, "rest"]
+        print("\nThe navigator's seconds by part (share of the evaluation's wall time):\n")
+        print("| local planner | nav.planner | scenario | " + " | ".join(names) + " |")
+        print("|---|---|---|" + "---:|" * len(names))
+        for (kind, planner_name, scenario), ms in rows.items():
+            if planner_name == "none":
+                continue
+            wall = np.mean([m["wall"] for m in ms])
+            part = {k: np.mean([parts_row(m)[k] for m in ms]) for k in names}
+            cells = [f"{part[k]:.2f} ({100 * part[k] / wall:.0f} %)" for k in names]
+            print(f"| {kind} | {planner_name} | {scenario} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
