@@ -14,6 +14,13 @@ replan's inputs (cost grids, goal, robot cells). Then times, on exactly those re
 
 Prints microseconds per replanning world for each part and the speed-up (a ratio measured in the
 same run), after checking that both give the same cost to go at every robot cell.
+
+``--incremental`` measures instead what an incremental planner (D* Lite, LPA*) could save: between
+a world's consecutive replans in one episode, how many cells' cost to go (a Dijkstra over each
+whole map) changed among those no farther from the goal than the robot (the cells a search
+toward the robot needs), against how many cells the A* settles afresh. An incremental planner
+must at least revisit the changed cells, each dearer than an A* settle (its neighbours' costs
+recomputed).
 """
 
 from __future__ import annotations
@@ -64,7 +71,8 @@ class ScipyGrid:
 
 
 def record(scenario: str, worlds: int, steps: int) -> tuple[Navigator, list]:
-    """Replans of DWA under the map planner: (occupied grids, cost grids, goals, starts)."""
+    """Replans of DWA under the map planner: (occupied grids, cost grids, goals, starts, worlds,
+    the worlds' episode counts)."""
     config = resolve_config({}, {"nav.planner": "map"}, source="bench_planner")
     env_config = eval_env_config(config)
     env = sim.BatchedNavEnv(scenario, num_envs=worlds, config=env_config, seed=7)
@@ -76,7 +84,8 @@ def record(scenario: str, worlds: int, steps: int) -> tuple[Navigator, list]:
         cost = nav._cost(idx)
         start = nav.graph.cells(pose[idx, 0], pose[idx, 1])
         cost[np.arange(len(idx)), start] = 1.0
-        replans.append((nav.map.occupied[idx], cost, np.full(len(idx), nav.goal_cell), start))
+        replans.append((nav.map.occupied[idx], cost, np.full(len(idx), nav.goal_cell), start,
+                        idx.copy(), nav._episodes[idx].copy()))
         plan(idx, pose, keep_cheap)
 
     nav._plan = keep
@@ -86,19 +95,47 @@ def record(scenario: str, worlds: int, steps: int) -> tuple[Navigator, list]:
     return nav, replans
 
 
+def incremental(graph, replans: list) -> None:
+    """Print how much of the cost to go changes between a world's consecutive replans."""
+    last: dict[int, tuple[int, np.ndarray]] = {}  # world: (episode, cost to go of its last plan)
+    changed, needed, settled = [], [], []
+    for _, cost, goals, start, worlds, episodes in replans:
+        full, _ = graph.search(cost, goals)
+        ahead, _ = graph.search(cost, goals, targets=start)
+        settled += list(np.isfinite(ahead).sum(axis=1))
+        for q, (w, e) in enumerate(zip(worlds, episodes)):
+            before = last.get(int(w))
+            if before is not None and before[0] == e:
+                near = full[q] <= full[q, start[q]]
+                same = (full[q] == before[1]) | (np.isinf(full[q]) & np.isinf(before[1]))
+                changed.append(int((near & ~same).sum()))
+                needed.append(int(near.sum()))
+            last[int(w)] = (int(e), full[q])
+    print(f"  {len(changed)} replans after one in the same episode: cells no farther from the "
+          f"goal than the robot {np.mean(needed):.0f}, of them with a new cost to go "
+          f"{np.mean(changed):.0f} (median {np.median(changed):.0f}, "
+          f"{100 * np.sum(changed) / np.sum(needed):.0f} %); the A* reaches {np.mean(settled):.0f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="E2-2")
     parser.add_argument("--worlds", type=int, default=100)
     parser.add_argument("--steps", type=int, default=120)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--incremental", action="store_true",
+                        help="what an incremental planner could save, instead of timings")
     args = parser.parse_args()
     nav, replans = record(args.scenario, args.worlds, args.steps)
     graph, old = nav.graph, ScipyGrid(nav.graph)
+    if args.incremental:
+        print(f"{args.scenario}: {args.worlds} worlds x {args.steps} steps")
+        incremental(graph, replans)
+        return
     reach = nav.blocked_radius + nav.config.safety_margin
     count = sum(len(r[3]) for r in replans)
     rows = np.concatenate([np.arange(len(r[3])) for r in replans])
-    for occupied, cost, goals, start in replans:  # the same cost to go at every robot cell
+    for occupied, cost, goals, start, *_ in replans:  # the same cost to go at every robot cell
         ours, _ = graph.search(cost, goals, targets=start)
         ref = old.search(cost, goals)
         k = np.arange(len(start))
