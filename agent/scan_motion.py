@@ -135,9 +135,10 @@ def _track(
     for i in range(p, circle):
         ray_c[i], ray_s[i] = np.cos(angles[0] + i * step), np.sin(angles[0] + i * step)
     w = WINDOW
-    windowed = circle > 2 * w + 1 and (w + 0.5) * step < np.pi / 2
+    edge = window_edge(step, circle, w)
+    windowed = edge > 0
     # a previous point beyond the window is at least sqrt(rho2 * edge2) from a point at rho
-    edge2 = np.sin((w + 0.5) * step) ** 2 * (1.0 - 1e-6) if windowed else 0.0
+    edge2 = np.sin(edge) ** 2 * (1.0 - 1e-6)
     # the previous points by ray, w rays of the turn repeated on each side (NaN: no point)
     wx, wy = np.full(circle + 2 * w, np.nan), np.full(circle + 2 * w, np.nan)
     near2 = np.empty(2 * w + 1)
@@ -239,6 +240,16 @@ def _track(
                 bx[n], by[n] = dx[j], dy[j]
                 n += 1
         qx[row], qy[row], qpose[row] = x, y, pose[g]
+
+
+@njit(cache=True, nogil=True)
+def window_edge(step: float, circle: int, w: int) -> float:
+    """The least angle (rad) between a bearing and the rays more than ``w`` rays from its nearest
+    one, of ``circle`` rays ``step`` apart round a turn whose last step, to the first ray, may be
+    short (a scan that does not divide the turn): ``w + 1/2`` steps less that shortfall; 0 where
+    the window would not do (too few rays, or its edge a right angle off or more)."""
+    edge = (w + 0.5) * step - abs(circle * step - 2 * np.pi)
+    return edge if circle > 2 * w + 1 and 0 < edge < np.pi / 2 else 0.0
 
 
 @njit(cache=True, nogil=True)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agent.scan_motion import ScanMotion, _median
+from agent.scan_motion import WINDOW, ScanMotion, _median, window_edge
 from agent.shield import SHIELD_MARGIN, ArcCheck, Shield, shielded
 from sim import BatchedNavEnv, lidar
 from sim.config import EnvConfig
@@ -299,6 +299,73 @@ def test_the_tracker_matches_a_brute_force_nearest_point_search(full_turn):
         prev = np.stack([motion.prev_x, motion.prev_y], axis=2).copy()
         env.step(rng.integers(0, 10, 6))
     assert checked > 50  # moving points among them
+
+
+def circle_ranges(pose: np.ndarray, angles: np.ndarray, centres: np.ndarray,
+                  radii: np.ndarray) -> np.ndarray:
+    """Ranges (P,) of the rays at ``angles`` from ``pose`` (x, y, yaw) to the nearest circle
+    (from inside one, its far side); inf where none within RANGE_MAX."""
+    d = np.stack([np.cos(angles + pose[2]), np.sin(angles + pose[2])], axis=1)
+    o = centres - pose[:2]
+    b = d @ o.T
+    disc = b**2 - ((o**2).sum(axis=1) - radii**2)
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t = np.where(b - root > 0, b - root, b + root)
+    r = np.where((disc >= 0) & (t > 0), t, np.inf).min(axis=1)
+    return np.where(r < RANGE_MAX, r, np.inf)
+
+
+def test_the_tracker_matches_a_brute_force_search_on_rays_that_do_not_divide_a_turn():
+    """500 samples over 229 degrees (a turn is 783.8 of their steps, so the blind sector's last
+    step is short): a round room, posts and walkers drawn at random, the robot driving and
+    turning between the two scans; the velocities equal the brute force's."""
+    angles = np.linspace(-2.0, 2.0, 500)
+    rng, checked, moving = np.random.default_rng(8), 0, 0
+    motion = ScanMotion(1, angles, RANGE_MAX, CONFIG.dt, track_range=1.5)
+    assert not motion.closed
+    for _ in range(300):
+        centres = np.vstack([[0.0, 0.0], rng.uniform(-0.9, 0.9, (6, 2))])
+        radii = np.r_[1.3, rng.uniform(0.05, 0.2, 6)]
+        pose = np.r_[rng.uniform(-0.4, 0.4, 2), rng.uniform(-np.pi, np.pi)]
+        before = circle_ranges(pose, angles, centres, radii)
+        step = rng.uniform(-0.08, 0.08, (7, 2)) * (rng.random((7, 1)) < 0.5)
+        step[0] = 0.0  # the room stands still
+        after_pose = pose + np.r_[rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.4, 0.4)]
+        after = circle_ranges(after_pose, angles, centres + step, radii)
+        after = after + rng.normal(0, 0.004, after.shape)
+        motion.forget(np.array([0]))
+        motion.update(np.array([0]), pose[None], before[None])
+        prev = np.stack([motion.prev_x[0], motion.prev_y[0]], axis=1).copy()
+        velocity = motion.update(np.array([0]), after_pose[None], after[None])[0]
+        ref = brute_force_velocities(prev, after_pose, after, angles, False, 1.5)
+        np.testing.assert_allclose(velocity, ref, rtol=0, atol=1e-12)
+        checked += int(np.isfinite(after).sum())
+        moving += int((ref != 0).any(axis=1).sum())
+    assert checked > 50_000 and moving > 1_000
+
+
+@pytest.mark.parametrize("angles", [
+    DENSE,  # a full turn
+    np.radians(np.linspace(-135, 135, 271)),  # 270 degrees, 1 degree apart: divides the turn
+    np.linspace(-2.0, 2.0, 500),  # a turn is 783.8 steps: the blind sector's last step is short
+    np.linspace(-2.086, 2.086, 681),  # the Hokuyo bag's layout
+])
+def test_no_ray_outside_a_points_window_is_nearer_than_the_window_edge(angles):
+    """Brute force over random bearings: every ray more than WINDOW rays (round the turn) from
+    the bearing's nearest ray lies at least window_edge from it."""
+    motion = ScanMotion(1, angles, RANGE_MAX, CONFIG.dt)
+    step = motion.step
+    circle = len(angles) if motion.closed else int(np.ceil(2 * np.pi / step - 1e-9))
+    rays = angles[0] + step * np.arange(circle)
+    edge = window_edge(step, circle, WINDOW)
+    assert edge > 0
+    bearing = np.random.default_rng(9).uniform(-np.pi, np.pi, 20_000)
+    off = np.abs(np.angle(np.exp(1j * (bearing[:, None] - rays[None]))))  # (B, circle)
+    nearest = off.argmin(axis=1)
+    apart = np.abs((np.arange(circle)[None] - nearest[:, None] + circle // 2) % circle
+                   - circle // 2)  # rays between, round the turn
+    outside = np.where(apart > WINDOW, off, np.inf).min(axis=1)
+    assert (outside >= edge).all() and outside.min() < edge + 0.6 * step  # a bound, and tight
 
 
 def test_the_median_by_selection_equals_numpys_with_ties_and_equal_values():
