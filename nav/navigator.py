@@ -209,15 +209,12 @@ class MapNavigator:
             idx, cost, start, nxt = idx[~keep], cost[~keep], start[~keep], nxt[~keep]
             rows = np.arange(len(idx))
         cells = self.graph.trace(nxt, start, self.max_cells)
-        px, py = self.graph.centres(cells)
-        at_goal = cells == self.goal_cell  # the path ends exactly at the goal
-        px[at_goal], py[at_goal] = self.goal[0], self.goal[1]
-        path = np.stack([px, py], axis=-1)
-        path[:, 0] = pose[idx, :2]
-        self.path[idx] = path
-        self._open[idx] = cost[rows[:, None], cells] < BLOCKED_COST
-        seg = np.hypot(*np.diff(path, axis=1).transpose(2, 0, 1))
-        self._arc[idx] = np.concatenate([np.zeros((len(idx), 1)), np.cumsum(seg, axis=1)], axis=1)
+        (x0, y0), res = self.graph.origin, self.graph.cell
+        _store_paths(
+            cells, cost, np.asarray(idx, np.int64), pose[idx, 0], pose[idx, 1], self.goal_cell,
+            self.goal[0], self.goal[1], x0, y0, res, self.graph.shape[1], self.path, self._open,
+            self._arc,
+        )  # fmt: skip
         self._progress[idx] = 0
 
     def _remaining_cost(self, idx: np.ndarray, cost: np.ndarray) -> np.ndarray:
@@ -235,13 +232,17 @@ class MapNavigator:
     def _strayed(self, idx: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Which robots of worlds ``idx`` (at ``pose``) are farther than ``lookahead`` from
         their path ahead."""
-        pts = self.path[idx[:, None], self._ahead(idx)]
-        gap = np.hypot(pts[..., 0] - pose[:, 0:1], pts[..., 1] - pose[:, 1:2]).min(axis=1)
-        return gap > self.config.lookahead
+        return self._nearest_ahead(idx, pose)[1] > self.config.lookahead
 
-    def _ahead(self, idx: np.ndarray) -> np.ndarray:
-        """Indices (k, window) of the path points ahead of the robots of worlds ``idx``."""
-        return np.minimum(self._progress[idx, None] + np.arange(self._window), self.max_cells - 1)
+    def _nearest_ahead(self, idx: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The path index (k,) nearest the robots of worlds ``idx`` (at ``pose``) among the
+        ``_window`` points from their progress on (the first of equals), and its distance."""
+        at, gap = np.empty(len(idx), dtype=np.int64), np.empty(len(idx))
+        _nearest_ahead(
+            self.path, self._progress, self._window, np.asarray(idx, np.int64),
+            np.ascontiguousarray(pose[:, 0]), np.ascontiguousarray(pose[:, 1]), at, gap,
+        )  # fmt: skip
+        return at, gap
 
     def _on_path(self, pos: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """Which newly occupied cells (in worlds ``pos``) lie within the robot's radius of the
@@ -258,13 +259,94 @@ class MapNavigator:
     def _advance(self, idx: np.ndarray, pose: np.ndarray) -> None:
         """Move the progress of worlds ``idx`` to their path point nearest the robot (never
         back) and put their waypoints ``lookahead`` metres further along the path."""
-        ahead = self._ahead(idx)
-        pts = self.path[idx[:, None], ahead]
-        gap = np.hypot(pts[..., 0] - pose[:, 0:1], pts[..., 1] - pose[:, 1:2])
-        self._progress[idx] = ahead[np.arange(len(idx)), gap.argmin(axis=1)]
-        target = self._arc[idx, self._progress[idx]] + self.config.lookahead
-        k = np.minimum((self._arc[idx] < target[:, None]).sum(axis=1), self.max_cells - 1)
-        self.waypoint[idx] = self.path[idx, k]
+        self._progress[idx] = self._nearest_ahead(idx, pose)[0]
+        _waypoints(self.path, self._arc, self._progress, np.asarray(idx, np.int64),
+                   self.config.lookahead, self.waypoint)  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _nearest_ahead(
+    path: np.ndarray,
+    progress: np.ndarray,
+    window: int,
+    idx: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    at: np.ndarray,
+    gap: np.ndarray,
+) -> None:
+    """Into ``at[q]`` the index of the point of world ``idx[q]``'s ``path`` (N, P, 2) nearest
+    (``x[q]``, ``y[q]``) among the ``window`` from its ``progress`` on (the last point repeated
+    past the end; the first of equals), into ``gap[q]`` its distance."""
+    last = path.shape[1] - 1
+    for q in range(len(idx)):
+        w = idx[q]
+        best, nearest = np.inf, progress[w]
+        for t in range(window):
+            i = min(progress[w] + t, last)
+            d = np.hypot(path[w, i, 0] - x[q], path[w, i, 1] - y[q])
+            if d < best:
+                best, nearest = d, i
+        at[q], gap[q] = nearest, best
+
+
+@njit(cache=True, nogil=True)
+def _waypoints(
+    path: np.ndarray,
+    arc: np.ndarray,
+    progress: np.ndarray,
+    idx: np.ndarray,
+    lookahead: float,
+    waypoint: np.ndarray,
+) -> None:
+    """Set the waypoint of each world ``idx[q]`` to its first path point at least ``lookahead``
+    further along the path (``arc`` (N, P), never decreasing) than its ``progress``, or the
+    path's last point."""
+    last = path.shape[1] - 1
+    for w in idx:
+        target = arc[w, progress[w]] + lookahead
+        k = 0
+        while k < last and arc[w, k] < target:
+            k += 1
+        waypoint[w, 0], waypoint[w, 1] = path[w, k, 0], path[w, k, 1]
+
+
+@njit(cache=True, nogil=True)
+def _store_paths(
+    cells: np.ndarray,
+    cost: np.ndarray,
+    idx: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    goal_cell: int,
+    gx: float,
+    gy: float,
+    x0: float,
+    y0: float,
+    res: float,
+    width: int,
+    path: np.ndarray,
+    clear: np.ndarray,
+    arc: np.ndarray,
+) -> None:
+    """Store the planned ``cells`` (k, P) of worlds ``idx`` as their ``path`` (cell centres from
+    the robot at (``x``, ``y``), exactly the goal (``gx``, ``gy``) at ``goal_cell``), which of
+    its cells were ``clear`` (below :data:`BLOCKED_COST` on the grids ``cost`` (k, H * W)), and
+    the ``arc`` length along it."""
+    for q in range(len(idx)):
+        w = idx[q]
+        for t in range(cells.shape[1]):
+            v = cells[q, t]
+            if t == 0:
+                px, py = x[q], y[q]
+            elif v == goal_cell:
+                px, py = gx, gy
+            else:
+                px, py = x0 + (v % width + 0.5) * res, y0 + (v // width + 0.5) * res
+            clear[w, t] = cost[q, v] < BLOCKED_COST
+            arc[w, t] = 0.0 if t == 0 else arc[w, t - 1] + np.hypot(px - path[w, t - 1, 0],
+                                                                     py - path[w, t - 1, 1])
+            path[w, t, 0], path[w, t, 1] = px, py
 
 
 @njit(cache=True, nogil=True)
