@@ -193,9 +193,8 @@ class MapNavigator:
         ``keep_cheap`` (per world of ``idx``), the current path stays unless the new one is
         cheaper by ``HYSTERESIS`` on the new map."""
         cost = self._cost(idx)
-        rows = np.arange(len(idx))
         start = self.graph.cells(pose[idx, 0], pose[idx, 1])
-        cost[rows, start] = 1.0  # the robot stands where it stands
+        cost[np.arange(len(idx)), start] = 1.0  # the robot stands where it stands
         dist, nxt = self.graph.search(cost, np.full(len(idx), self.goal_cell), targets=start)
         self.replans[idx] += 1
         self._since[idx] = 0
@@ -207,7 +206,6 @@ class MapNavigator:
                 <= dist[cheap, start[cheap]] + HYSTERESIS
             )
             idx, cost, start, nxt = idx[~keep], cost[~keep], start[~keep], nxt[~keep]
-            rows = np.arange(len(idx))
         cells = self.graph.trace(nxt, start, self.max_cells)
         (x0, y0), res = self.graph.origin, self.graph.cell
         _store_paths(
