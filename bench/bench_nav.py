@@ -130,7 +130,7 @@ def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
 
 
 RECOMMENDED = {"reward.a1": 0.255, "reward.a2": 10.5, "reward.a3": 0.01, "reward.a4": 1.5,
-               "reward.a5": 1.05}  # `make study`'s recommendation (BENCHMARKS.md)
+               "reward.a5": 1.05}  # the first `make study`'s recommendation (waypoint runs)
 
 
 class WaypointEnv:
