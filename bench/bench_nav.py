@@ -11,7 +11,8 @@ map planner; the table gives the mean success over repeats (and its spread over 
 SPL, the evaluation's wall time and the navigator's share of it (time spent in mapping, tracking
 moving returns and planning, measured around ``Navigator.rewrite``), less the simulated scanner's
 dense scans it asks for (a robot's scanner gives them for free; shown beside it, and shared with
-the shield, which would take most of them anyway).
+the shield, which would take most of them anyway), and both per world-step (the episodes' steps
+summed).
 
 ``--parts`` adds the navigator's time by part: the map's tracker of moving returns
 (``MovingReturns.flags``), the map's scan update, the plans' cell costs, their searches, the
@@ -125,6 +126,7 @@ def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
         "wall": wall,
         "nav": NAV_SECONDS[0] - SCAN_SECONDS[0],
         "scan": SCAN_SECONDS[0],
+        "steps": float(res.episodes.steps.sum()),  # world-steps the navigator saw
         **PARTS,
     }
 
@@ -228,14 +230,16 @@ def main() -> None:
             if cells:
                 print(f"| {kind} | {planner} | " + " | ".join(cells) + " |")
     print("\n| local planner | nav.planner | scenario | SPL | eval wall s | navigator s (share) "
-          "| its scanner's s (share) |")
-    print("|---|---|---|---:|---:|---:|---:|")
+          "| its scanner's s (share) | world-steps | us a step: eval, navigator |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|")
     for (kind, planner, scenario), ms in rows.items():
         wall, nav = np.mean([m["wall"] for m in ms]), np.mean([m["nav"] for m in ms])
         scan, spl = np.mean([m["scan"] for m in ms]), np.mean([m["spl"] for m in ms])
+        steps = np.mean([m["steps"] for m in ms])
         print(
             f"| {kind} | {planner} | {scenario} | {spl:.3f} | {wall:.1f} | "
-            f"{nav:.1f} ({100 * nav / wall:.0f} %) | {scan:.1f} ({100 * scan / wall:.0f} %) |"
+            f"{nav:.1f} ({100 * nav / wall:.0f} %) | {scan:.1f} ({100 * scan / wall:.0f} %) | "
+            f"{steps:,.0f} | {1e6 * wall / steps:.1f}, {1e6 * nav / steps:.1f} |"
         )
     if args.parts:
         names = [*PART_METHODS, "rest"]
