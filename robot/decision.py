@@ -21,6 +21,10 @@ policy ranks highest. ``Decision.shielded`` says when that replaced the greedy a
 ``nav.foresight`` (the default) the arcs are checked against where the scan's points will be,
 their motion tracked from the scan of the decision before at its odometry pose
 (:class:`agent.scan_motion.ScanMotion`), as in the simulator.
+
+With ``scan_match`` the odometry is corrected by matching each scan to the one before
+(:class:`robot.scan_match.ScanMatcher`, imported only then: it needs scipy): the goal, the map,
+the shield's foresight and the goal check all use the corrected pose (``Decision.pose``).
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ class Decision:
     observation: np.ndarray | None = None
     waypoint: tuple[float, float] | None = None
     shielded: bool = False
+    pose: Pose | None = None  # the pose it was made at (corrected with scan_match; None: none)
 
 
 class Decider:
@@ -76,6 +81,7 @@ class Decider:
     scanner's x axis, counterclockwise from the robot's straight ahead (a scanner mounted
     backwards: pi), for the policy's beams, the map and the shield alike. ``shield``: whether the
     collision shield vets the policy's actions (default: the training config's ``nav.shield``).
+    ``scan_match``: whether the odometry is corrected by matching each scan to the one before.
     """
 
     def __init__(
@@ -91,6 +97,7 @@ class Decider:
         map_margin: float = MAP_MARGIN,
         scan_yaw: float = 0.0,
         shield: bool | None = None,
+        scan_match: bool = False,
     ) -> None:
         if policy.sizes != meta.layers:
             raise ValueError(
@@ -138,6 +145,17 @@ class Decider:
         self._scan: tuple[Scan, float] | None = None
         self._pose: tuple[Pose, float] | None = None
         self._motion: Any = None  # agent.scan_motion.ScanMotion of the shield's foresight
+        self.matcher: Any = None  # robot.scan_match.ScanMatcher, with scan_match
+        self._matched: tuple[Scan, float] | None = None  # the scan the matcher saw last
+        if scan_match:
+            try:
+                from robot.scan_match import ScanMatcher
+            except ImportError as err:
+                raise ImportError(
+                    "scan matching needs the navdoe package (scipy) installed, not just an "
+                    f"export's runtime/ (or turn it off) ({err})"
+                ) from err
+            self.matcher = ScanMatcher()
 
     def set_goal(self, goal: tuple[float, float] | None) -> None:
         """The goal ``(x, y)`` in the odometry frame, or None (stop)."""
@@ -150,6 +168,23 @@ class Decider:
     def on_odometry(self, pose: Pose, t: float) -> None:
         """The latest odometry pose, received at time ``t``."""
         self._pose = (pose, t)
+
+    def pose(self) -> Pose:
+        """The latest odometry pose (there must be one), corrected by the scan matcher if there
+        is one."""
+        assert self._pose is not None
+        return self._pose[0] if self.matcher is None else self.matcher.pose(self._pose[0])
+
+    def _match_scan(self) -> None:
+        """Match the latest scan, if the matcher has not seen it, at the latest odometry pose."""
+        if self.matcher is None or self._scan is None or self._pose is None:
+            return
+        if self._matched is self._scan:
+            return
+        scan = self._scan[0]
+        angles = sample_angles(scan.angle_min, scan.angle_increment, len(scan.ranges))
+        self.matcher.update(self._pose[0], sample_ranges(scan), angles + self.scan_yaw)
+        self._matched = self._scan
 
     def twist(self, action: int) -> tuple[float, float]:
         """``(v, w)`` of an action (the policy's, or one of the shield's motions after them),
@@ -167,7 +202,7 @@ class Decider:
         ``target`` (a waypoint) in place of the goal if given."""
         assert self._scan is not None and self._pose is not None and self.goal is not None
         m = self.meta
-        distance, bearing = goal_in_robot_frame(self._pose[0], target or self.goal)
+        distance, bearing = goal_in_robot_frame(self.pose(), target or self.goal)
         ranges = beam_ranges(self._scan[0], self._beam_angles, self.sector)
         return observation.build(
             ranges, distance, bearing, m.range_min, m.range_max, m.goal_distance_max
@@ -175,11 +210,13 @@ class Decider:
 
     def decide(self, now: float) -> Decision:
         """The command for the control period that starts at ``now``."""
+        self._match_scan()
         reason = self._stop_reason(now)
         if reason is not None:
             if self._motion is not None:  # the next scan has no previous one to compare with
                 self._motion.forget(np.array([0]))
-            return Decision(STOP, 0.0, 0.0, reason)
+            pose = None if self._pose is None else self.pose()
+            return Decision(STOP, 0.0, 0.0, reason, pose=pose)
         waypoint = self.plan() if self.planner == "map" else None
         obs = self.observation(waypoint)
         q = self.policy.q_values(obs)
@@ -191,7 +228,8 @@ class Decider:
             velocity = self.scan_motion(ranges, angles) if self.nav_config.foresight else None
             action = int(shielded(self.shield_arcs, q[None], ranges, angles, velocity)[0])
         return Decision(
-            action, *self.twist(action), "policy", obs, waypoint, shielded=action != greedy
+            action, *self.twist(action), "policy", obs, waypoint, shielded=action != greedy,
+            pose=self.pose(),
         )
 
     def shield_scan(self) -> tuple[np.ndarray, np.ndarray]:
@@ -211,12 +249,12 @@ class Decider:
         assert self._pose is not None
         if self._motion is None or not np.array_equal(self._motion.angles, angles):
             self._motion = ScanMotion(1, angles, self.meta.range_max, self.meta.control_period)
-        return self._motion.update(np.array([0]), np.array([self._pose[0]]), ranges)
+        return self._motion.update(np.array([0]), np.array([self.pose()]), ranges)
 
     def plan(self) -> tuple[float, float]:
         """Add the latest scan to the map at the latest pose, replan if need be; the waypoint."""
         assert self._scan is not None and self._pose is not None and self.goal is not None
-        scan, pose, goal = self._scan[0], self._pose[0], self.goal
+        scan, pose, goal = self._scan[0], self.pose(), self.goal
         key = (goal, scan.angle_min, scan.angle_increment, len(scan.ranges))
         fresh = key != self._navigator_key
         if fresh:
@@ -245,7 +283,7 @@ class Decider:
             return "no odometry"
         if now - self._pose[1] > self.stale_after:
             return "stale odometry"
-        if goal_in_robot_frame(self._pose[0], self.goal)[0] < self.meta.goal_tolerance:
+        if goal_in_robot_frame(self.pose(), self.goal)[0] < self.meta.goal_tolerance:
             return "goal"
         if self._scan is None:
             return "no scan"

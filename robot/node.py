@@ -21,7 +21,9 @@ Parameters (``PARAMETERS``): ``policy`` (export folder; default: the folder abov
 spans, default 2), ``scan_yaw_deg`` (the scanner's x axis from the robot's straight ahead,
 180 for one mounted backwards; default 0) and ``shield`` (``true`` | ``false``; empty: the
 policy's ``nav.shield``; ``true`` puts the simulator's collision shield between the policy and
-/cmd_vel, which needs the navdoe package too, and logs when it overrides the policy).
+/cmd_vel, which needs the navdoe package too, and logs when it overrides the policy) and
+``scan_match`` (true: the /odom pose corrected by matching each scan to the one before,
+:mod:`robot.scan_match`; needs the navdoe package; default false).
 
 rclpy is imported only in :func:`main`, so this module and its tests need no ROS.
 """
@@ -61,6 +63,7 @@ PARAMETERS: dict[str, Any] = {
     "map_margin": MAP_MARGIN,
     "scan_yaw_deg": 0.0,
     "shield": "",
+    "scan_match": False,
 }
 SHIELD_VALUES = {"": None, "true": True, "false": False}
 SOURCE = "node parameters"
@@ -86,6 +89,7 @@ class NodeSettings:
     map_margin: float = MAP_MARGIN
     scan_yaw: float = 0.0
     shield: bool | None = None
+    scan_match: bool = False
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any]) -> NodeSettings:
@@ -117,6 +121,8 @@ class NodeSettings:
             raise InputError(SOURCE, "scan_yaw_deg", f"a finite angle (got {p['scan_yaw_deg']!r})")
         if p["shield"] not in SHIELD_VALUES:
             raise InputError(SOURCE, "shield", f"true, false, or empty (got {p['shield']!r})")
+        if not isinstance(p["scan_match"], bool):
+            raise InputError(SOURCE, "scan_match", f"true or false (got {p['scan_match']!r})")
         if not _number(p, "map_margin") > 0:
             raise InputError(SOURCE, "map_margin", f"a positive number (got {p['map_margin']!r})")
         return cls(
@@ -135,6 +141,7 @@ class NodeSettings:
             map_margin=float(p["map_margin"]),
             scan_yaw=math.radians(_number(p, "scan_yaw_deg")),
             shield=SHIELD_VALUES[p["shield"]],
+            scan_match=p["scan_match"],
         )
 
     def decider(self, policy: NumpyPolicy, meta: PolicyMetadata) -> Decider:
@@ -151,6 +158,7 @@ class NodeSettings:
             self.map_margin,
             self.scan_yaw,
             self.shield,
+            self.scan_match,
         )
 
 

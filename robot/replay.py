@@ -112,13 +112,16 @@ def replay(
     map_png: str | Path | None = None,
     scan_yaw: float = 0.0,
     shield: bool | None = None,
+    scan_match: bool = False,
 ) -> ReplayResult:
     """Replay ``bag`` through the policy; write ``out_csv`` and, with ``write_bag``, a ROS 2 copy
     of the bag whose ``/cmd_vel`` is the policy's (the recorded one as ``/cmd_vel_recorded``).
     ``planner`` (``none`` | ``map``; default the policy's ``nav.planner``), ``map_margin`` (m)
     and ``map_png``: see the module docstring; ``scan_yaw`` (rad): the scanner's mounting (see
     :class:`~robot.decision.Decider`); ``shield``: the collision shield on or off (default the
-    policy's ``nav.shield``)."""
+    policy's ``nav.shield``); ``scan_match``: the odometry corrected by matching each scan to
+    the one before (the rows get the corrected pose ``x``, ``y``, ``yaw``, and the map's picture
+    its trajectory)."""
     if planner is not None and planner not in PLANNERS:
         raise InputError("--planner", None, f"one of {', '.join(PLANNERS)} (got {planner!r})")
     if not map_margin > 0:
@@ -129,7 +132,7 @@ def replay(
     policy, meta = load_policy_folder(policy_path)
     decider = Decider(
         policy, meta, goal, sector, planner=planner, map_margin=map_margin, scan_yaw=scan_yaw,
-        shield=shield,
+        shield=shield, scan_match=scan_match,
     )
     if map_png is not None and decider.planner != "map":
         raise InputError(
@@ -165,9 +168,14 @@ def replay(
             result.rows["waypoint_x"], result.rows["waypoint_y"] = waypoints.T
         if decider.shield:
             result.rows["shielded"] = [d.shielded for d in decisions]
+        if scan_match:
+            nan = (np.nan, np.nan, np.nan)
+            poses = np.array([d.pose or nan for d in decisions]).reshape(-1, 3)
+            result.rows["x"], result.rows["y"], result.rows["yaw"] = poses.T
         write_with(out_csv, lambda p: result.rows.to_csv(p, index=False))
         if map_png is not None:
-            _map_png(map_png, decider, odom, bag)
+            track = [d.pose for d in decisions if d.pose is not None] if scan_match else None
+            _map_png(map_png, decider, odom, bag, track)
         result = dataclasses.replace(result, navigator=decider.navigator)
         if write_bag is not None:
             policy_cmds = [(s, d.v, d.w) for s, d in zip(stamps, decisions)]
@@ -176,14 +184,22 @@ def replay(
     return result
 
 
-def _map_png(path: str | Path, decider: Decider, odom: Series | None, bag: str | Path) -> None:
-    """Draw the map the Decider built (see :func:`sim.render.odometry_map_png`)."""
+def _map_png(
+    path: str | Path,
+    decider: Decider,
+    odom: Series | None,
+    bag: str | Path,
+    track: list[Any] | None = None,
+) -> None:
+    """Draw the map the Decider built (see :func:`sim.render.odometry_map_png`) with the
+    odometry's trajectory, or the corrected poses ``track``."""
     from sim.render import odometry_map_png
 
     nav = decider.navigator
     if nav is None:
         raise InputError(bag, "scan", "at least one scan the policy acted on, to build a map")
-    poses = np.array(odom[1]) if odom is not None else np.array([ORIGIN])
+    poses = np.array(track or (odom[1] if odom is not None else [ORIGIN]))
+    source = "scan-matched" if track else "odometry"
     assert decider.goal is not None  # a navigator exists only once a goal was set
     odometry_map_png(
         path,
@@ -193,7 +209,8 @@ def _map_png(path: str | Path, decider: Decider, odom: Series | None, bag: str |
         poses[:, :2],
         nav.path[0],
         decider.goal,
-        f"{Path(bag).name}: map built from the scans at the odometry poses, last plan",
+        f"{Path(bag).name}: map built from the scans at the {source} poses, last plan",
+        source,
     )
 
 

@@ -244,16 +244,18 @@ def odometry_map_png(
     plan: np.ndarray,
     goal: tuple[float, float],
     title: str,
+    pose_source: str = "odometry",
 ) -> None:
     """Write a PNG of a map a robot built where no arena is known (a replayed bag): the occupied
     cells (``occupied`` (H, W) of ``cell`` metres, lower left corner at ``origin``), the
-    odometry ``trajectory`` (T, 2), the last ``plan`` (P, 2) and the ``goal``."""
+    trajectory (T, 2) of its poses (``pose_source``: what gave them), the last ``plan`` (P, 2)
+    and the ``goal``."""
     h, w = occupied.shape
     fig = Figure(figsize=(7.0, 7.0 * h / w + 0.4), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     _draw_plan(ax, occupied, cell, origin, plan)
-    ax.plot(trajectory[:, 0], trajectory[:, 1], color=ROBOT, lw=1.2, zorder=4, label="odometry")
+    ax.plot(trajectory[:, 0], trajectory[:, 1], color=ROBOT, lw=1.2, zorder=4, label=pose_source)
     ax.plot(*trajectory[0], marker="o", ms=6, color=ROBOT, zorder=6)
     ax.plot(*goal, marker="*", ms=14, color=GOAL, zorder=6, ls="", label="goal")
     ax.legend(loc="upper left", fontsize=7, framealpha=0.8)

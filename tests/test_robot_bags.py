@@ -454,6 +454,45 @@ def test_neato_replay_with_the_map_planner_builds_the_map_and_follows_waypoints(
     assert red.sum() > 1000  # the occupied cells are drawn
 
 
+def test_scan_matching_keeps_the_neato_rooms_walls_in_the_map(root, tmp_path):
+    """The Neato bag's static room, replayed with the map planner: at the odometry's poses the
+    tracker takes many wall returns of the turning robot for moving ones and maps them for that
+    scan alone; at the scan-matched poses (``--scan-match``) more of the room stays, the rows
+    carry the corrected pose, and the picture draws its trajectory."""
+    from PIL import Image
+
+    bag, goal = BAGS / "neato_drive_square", (1.0, 0.0)
+    cfg = TrainConfig.model_validate({"env": {"linear_speeds": [0.15]}})
+    save_policy(tmp_path / "seeker", goal_seeker_state(), cfg)
+    still_cfg = cfg.model_copy(update={"nav": cfg.nav.model_copy(update={"moving_range": 0})})
+    save_policy(tmp_path / "still", goal_seeker_state(), still_cfg)
+    kept = {}
+    for matched in (False, True):
+        maps = {}
+        for name in ("seeker", "still"):
+            out = replay(
+                bag, tmp_path / name, tmp_path / f"{name}{matched}.csv", goal=goal,
+                planner="map", scan_yaw=math.pi, scan_match=matched,
+                map_png=tmp_path / f"{name}{matched}.png",
+            )  # fmt: skip
+            maps[name] = set(np.flatnonzero(out.navigator.map.occupied[0]).tolist())
+        kept[matched] = len(maps["seeker"] & maps["still"]) / len(maps["still"])
+        assert ("x" in out.rows) == matched and ("yaw" in out.rows) == matched
+    assert kept[True] > kept[False] + 0.05 and kept[True] > 0.9
+    rows = out.rows[out.rows.reason == "policy"]
+    raw = read_bag(bag, ("/odom",))
+    final = raw["/odom"][-1][1].pose.pose.position
+    # the wheels' distance is kept: the corrected track ends within 0.3 m of the odometry's
+    assert math.hypot(rows.x.iloc[-1] - final.x, rows.y.iloc[-1] - final.y) < 0.3
+    with Image.open(tmp_path / "stillTrue.png") as image:
+        assert image.format == "PNG"
+    cli = tmp_path / "cli.csv"
+    res = doe("replay", bag, "--policy", tmp_path / "seeker", "--out", cli, "--goal", "1,0",
+              "--planner", "map", "--scan-yaw", "180", "--scan-match")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert pd.read_csv(cli)[["x", "y", "yaw"]].equals(out.rows[["x", "y", "yaw"]])
+
+
 def test_replay_refuses_a_bad_planner_with_one_message(root, tmp_path):
     bag, out = BAGS / "neato_drive_square", tmp_path / "out.csv"
     res = doe("replay", bag, "--policy", root / "seeker", "--out", out, "--goal", "1,0",

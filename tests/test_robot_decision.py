@@ -166,6 +166,9 @@ def test_node_parameters(tmp_path):
     assert waiting.decider(goal_seeker(trained), trained).shield  # the policy's nav.shield
     off = NodeSettings.from_parameters({"policy": str(tmp_path), "shield": "false"})
     assert not off.decider(goal_seeker(trained), trained).shield
+    assert decider.matcher is None
+    matching = NodeSettings.from_parameters({"policy": str(tmp_path), "scan_match": True})
+    assert matching.decider(goal_seeker(meta), meta).matcher is not None
 
 
 @pytest.mark.parametrize(
@@ -181,6 +184,7 @@ def test_node_parameters(tmp_path):
         ({"map_margin": 0.0}, "map_margin"),
         ({"scan_yaw_deg": math.inf}, "scan_yaw_deg"),
         ({"shield": "yes"}, "shield"),
+        ({"scan_match": "true"}, "scan_match"),
     ],
 )
 def test_bad_node_parameters_name_the_parameter(values, key, tmp_path):

@@ -136,6 +136,12 @@ def replay_command(
         "action whose arc keeps clear of the scan (default: the policy's nav.shield); the CSV "
         "gets `shielded`, true where it replaced the policy's action.",
     ),
+    scan_match: bool = typer.Option(
+        False,
+        "--scan-match/--no-scan-match",
+        help="Correct the odometry by matching each scan to the one before (heading mostly): "
+        "the map, the goal and the shield use the corrected pose; the CSV gets x, y, yaw.",
+    ),
 ) -> None:
     """Run a policy on every LaserScan of a bag; compare with the recorded /cmd_vel."""
     from robot.replay import replay
@@ -158,6 +164,7 @@ def replay_command(
             map_png=map_png,
             scan_yaw=math.radians(scan_yaw),
             shield=shield,
+            scan_match=scan_match,
             **({} if map_margin is None else {"map_margin": map_margin}),
         )
     stops = int((res.rows.action < 0).sum())
