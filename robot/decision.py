@@ -55,7 +55,8 @@ class Decision:
     (``"policy"``, ``"goal"``, ``"no goal"``, ``"no odometry"``, ``"stale odometry"``,
     ``"no scan"``, ``"stale scan"``), ``observation`` what the policy saw (None on a stop),
     ``waypoint`` the point it was sent toward in place of the goal (map planner only),
-    ``shielded`` whether the collision shield replaced the policy's greedy action."""
+    ``shielded`` whether the collision shield replaced the policy's greedy action, ``pose`` the
+    robot's pose it was made at (scan-matched with ``scan_match``; None without odometry)."""
 
     action: int
     v: float
@@ -64,7 +65,7 @@ class Decision:
     observation: np.ndarray | None = None
     waypoint: tuple[float, float] | None = None
     shielded: bool = False
-    pose: Pose | None = None  # the pose it was made at (corrected with scan_match; None: none)
+    pose: Pose | None = None
 
 
 class Decider:
