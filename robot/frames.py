@@ -1,4 +1,5 @@
-"""Planar poses from ROS messages (rclpy and rosbags messages alike); the goal seen by the robot.
+"""Planar poses from ROS messages (rclpy and rosbags messages alike), their composition; the goal
+seen by the robot.
 
 A pose is ``(x, y, yaw)`` in the odometry frame (m, m, rad counterclockwise, REP-103).
 """
@@ -37,3 +38,17 @@ def goal_in_robot_frame(pose: Pose, goal: tuple[float, float]) -> tuple[float, f
     ``pose``, computed as the simulator does."""
     dx, dy = goal[0] - pose[0], goal[1] - pose[1]
     return math.hypot(dx, dy), math.atan2(dy, dx) - pose[2]
+
+
+def compose(a: Pose, b: Pose) -> Pose:
+    """The pose ``b``, given in the frame of pose ``a``, in the frame ``a`` is given in."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2]
+
+
+def relative(a: Pose, b: Pose) -> Pose:
+    """The pose ``b`` in the frame of pose ``a`` (both in one frame; its yaw in (-pi, pi]):
+    ``compose(a, relative(a, b))`` is ``b``."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy, turn = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    return c * dx + s * dy, -s * dx + c * dy, math.atan2(math.sin(turn), math.cos(turn))

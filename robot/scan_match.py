@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from robot.frames import Pose
+from robot.frames import Pose, compose, relative
 
 GATE = (0.3, 0.1, 0.05)  # m: pairs farther apart are dropped, per phase of the iterations
 HUBER = 0.02  # m: residuals beyond this weigh less (walkers, mixed pixels)
@@ -29,21 +29,6 @@ TURN_SD, TURN_SHARE = 0.02, 0.1  # its error in heading per scan: rad, plus this
 NORMAL_GAP = 0.1  # m: a neighbour farther away does not share a point's surface
 MIN_PAIRS = 20  # fewer matched points: keep the odometry's pose
 ITERATIONS = 15
-
-
-def compose(a: Pose, b: Pose) -> Pose:
-    """The pose ``b`` (given in the frame of ``a``) in the frame ``a`` is given in."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    return a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2]
-
-
-def relative(a: Pose, b: Pose) -> Pose:
-    """The pose ``b`` in the frame of pose ``a`` (both in one frame): ``compose(a, relative(a,
-    b)) == b``."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return c * dx + s * dy, -s * dx + c * dy, float(np.arctan2(np.sin(b[2] - a[2]),
-                                                              np.cos(b[2] - a[2])))
 
 
 class ScanMatcher:
@@ -80,7 +65,7 @@ class ScanMatcher:
         pose = self.pose(odometry)
         if self._reference is not None and self._last is not None:
             pose = self._match(points, pose, relative(self._last, odometry)[2])
-        self.offset = compose(pose, relative(odometry, (0.0, 0.0, 0.0)))
+        self.offset = compose(pose, relative(odometry, (0.0, 0.0, 0.0)))  # pose, odometry^-1
         world = _transform(pose, points)
         normals, usable = _normals(world)
         self._reference = (cKDTree(world[usable]), world[usable], normals[usable])

@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from robot.scan_match import ScanMatcher, compose, relative
+from robot.frames import compose, relative
+from robot.scan_match import ScanMatcher
 from sim import lidar
 from sim.scenario import load_scenario
 
