@@ -41,27 +41,15 @@ class ScanMatcher:
         self._last: Pose | None = None  # the last scan's odometry pose
         self.matched = 0  # the last scan's matched points (0: the odometry's pose was kept)
 
-    def reset(self) -> None:
-        """Forget the scans so far (the correction stays)."""
-        self._reference, self._last, self.matched = None, None, 0
-
     def pose(self, odometry: Pose) -> Pose:
         """``odometry`` corrected."""
         return compose(self.offset, odometry)
 
-    def update(
-        self,
-        odometry: Pose,
-        ranges: np.ndarray,
-        angles: np.ndarray,
-        origin: tuple[float, float] = (0.0, 0.0),
-    ) -> Pose:
+    def update(self, odometry: Pose, ranges: np.ndarray, angles: np.ndarray) -> Pose:
         """Match the scan ``ranges`` (m; inf or NaN: no return) at ``angles`` (rad, robot frame)
-        from ``origin`` (m, the scanner's position in the robot frame) taken at pose
-        ``odometry`` against the scan before; the corrected pose."""
+        taken at pose ``odometry`` against the scan before; the corrected pose."""
         ok = np.isfinite(ranges)
-        points = np.stack([origin[0] + ranges[ok] * np.cos(angles[ok]),
-                           origin[1] + ranges[ok] * np.sin(angles[ok])], 1)  # fmt: skip
+        points = np.stack([ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])], 1)
         pose = self.pose(odometry)
         if self._reference is not None and self._last is not None:
             pose = self._match(points, pose, relative(self._last, odometry)[2])
