@@ -126,7 +126,7 @@ def measure(policy, config: TrainConfig, scenario: str) -> dict[str, float]:
         "wall": wall,
         "nav": NAV_SECONDS[0] - SCAN_SECONDS[0],
         "scan": SCAN_SECONDS[0],
-        "steps": float(res.episodes.steps.sum()),  # world-steps the navigator saw
+        "steps": float(res.episodes.steps.sum()),  # the evaluation's world-steps
         **PARTS,
     }
 
