@@ -92,7 +92,7 @@ def optimize(predictors: Sequence[Predictor], responses: Sequence[Response], k: 
         best_corners = corners[np.argsort(-np.array(scores), kind="stable")[:3]]
         halton = qmc.scale(qmc.Halton(m, scramble=False).random(STARTS + 1)[1:], -1, 1)
         for start in [*best_corners, np.zeros(m), *halton]:
-            res = sp_optimize.minimize(  # type: ignore[call-overload]  # stubs: lambda objective
+            res = sp_optimize.minimize(
                 lambda x: -value(x), start, method="L-BFGS-B", bounds=[(-1.0, 1.0)] * m)
             candidates.append(np.clip(res.x, -1, 1))
             scores.append(value(candidates[-1]))
