@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from agent.scan_motion import TRACK_RANGE, ScanMotion
+from nav.scan_motion import TRACK_RANGE, ScanMotion
 from sim import kinematics
 from sim.config import EnvConfig
 from sim.lidar import beam_angles
@@ -236,7 +236,7 @@ def shielded(
     the best among those whose arc held half as long does, else :meth:`ScanArcs.turn` (the
     other actions are checked only where the best one is not admissible).
 
-    With ``velocity`` (N, P, 2) (m/s, robot frame: :class:`agent.scan_motion.ScanMotion`) the
+    With ``velocity`` (N, P, 2) (m/s, robot frame: :class:`nav.scan_motion.ScanMotion`) the
     arcs are checked against where the points will be, and a robot that a moving point would
     reach within the hold while it turned in place takes, of all its actions and the back-up
     (:attr:`ScanArcs.backup`), the one that stays clearest for half the hold instead (where
@@ -272,8 +272,8 @@ class Shield:
     beams alone).
 
     With ``foresight`` (and ``beams``) the dense scan is taken wherever the beams see something
-    within :data:`agent.scan_motion.TRACK_RANGE`, and the arcs are checked against where its
-    points will be (:class:`agent.scan_motion.ScanMotion`, from the scan of the step before):
+    within :data:`nav.scan_motion.TRACK_RANGE`, and the arcs are checked against where its
+    points will be (:class:`nav.scan_motion.ScanMotion`, from the scan of the step before):
     the shield then holds each world's last scan, and follows an evaluation's worlds through
     :meth:`keep`."""
 

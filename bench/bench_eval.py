@@ -10,7 +10,7 @@ shield by default) or DWA, one repeat of ``--episodes``:
   before the numba kernel) and every world stepped until the last one ends;
 - ``kernel``: the numba kernel (``agent.shield._nearest_gap2``), every world stepped;
 - ``dropping``: the kernel, and ended worlds dropped (``agent.evaluate.run_episodes``);
-- ``foresight``: as today, the shield's foresight on (``nav.foresight``, agent/scan_motion.py).
+- ``foresight``: as today, the shield's foresight on (``nav.foresight``, nav/scan_motion.py).
 
 The first three have the foresight off; their episodes must come out identical (it says so, or
 raises). It prints the wall times, their ratios to the baseline (the foresight's to

@@ -64,6 +64,6 @@ class NavConfig(StrictModel):
     foresight: bool = Field(
         True,
         description="the simulator's shield checks the arcs against where the scan's points "
-        "will be, their motion tracked from the scan of the step before (agent/scan_motion.py; "
+        "will be, their motion tracked from the scan of the step before (nav/scan_motion.py; "
         "needs shield_beams > 0)",
     )

@@ -4,7 +4,7 @@ A disc walking across a room leaves, in an evidence map, a trail of cells hit wh
 few beams pass through them again, so they stay occupied and can seal a room off from the plan
 (E2-4: the walker of room 1 crosses the way to its door). The map should hold a moving obstacle
 where it is now and nowhere else. Each scan is tracked against the scan of :data:`LAG` control
-periods before with :class:`agent.scan_motion.ScanMotion` (nearest-point matches, segment
+periods before with :class:`nav.scan_motion.ScanMotion` (nearest-point matches, segment
 medians; points within ``reach`` metres): a return whose segment moved is a moving one. Two
 periods apart the slowest walkers (3 cm/s, 0.5 s period) move 3 cm, three times the LiDAR's
 noise: one period apart they are found about half as often (bench/bench_moving.py).
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from agent.scan_motion import ScanMotion
+from nav.scan_motion import ScanMotion
 
 LAG = 2  # control periods between the two scans compared
 

@@ -20,7 +20,7 @@ by ``scan_yaw``; points at or beyond the policy's ``range_max`` count as no retu
 policy ranks highest. ``Decision.shielded`` says when that replaced the greedy action. With
 ``nav.foresight`` (the default) the arcs are checked against where the scan's points will be,
 their motion tracked from the scan of the decision before at its odometry pose
-(:class:`agent.scan_motion.ScanMotion`), as in the simulator.
+(:class:`nav.scan_motion.ScanMotion`), as in the simulator.
 
 With ``scan_match`` the odometry is corrected by matching each scan to the one before
 (:class:`robot.scan_match.ScanMatcher`, imported only then: it needs scipy): the goal, the map,
@@ -145,7 +145,7 @@ class Decider:
                 )
         self._scan: tuple[Scan, float] | None = None
         self._pose: tuple[Pose, float] | None = None
-        self._motion: Any = None  # agent.scan_motion.ScanMotion of the shield's foresight
+        self._motion: Any = None  # nav.scan_motion.ScanMotion of the shield's foresight
         self.matcher: Any = None  # robot.scan_match.ScanMatcher, with scan_match
         self._matched: tuple[Scan, float] | None = None  # the scan the matcher saw last
         if scan_match:
@@ -244,8 +244,8 @@ class Decider:
     def scan_motion(self, ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
         """Velocities (1, n, 2) (m/s, robot frame) of the points of the shield's scan, from the
         scan of the decision before at its odometry pose (``nav.foresight``:
-        :class:`agent.scan_motion.ScanMotion`, one control period apart)."""
-        from agent.scan_motion import ScanMotion
+        :class:`nav.scan_motion.ScanMotion`, one control period apart)."""
+        from nav.scan_motion import ScanMotion
 
         assert self._pose is not None
         if self._motion is None or not np.array_equal(self._motion.angles, angles):

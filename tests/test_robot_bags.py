@@ -18,8 +18,8 @@ from rosbags.typesys import Stores, get_typestore
 from agent.config import TrainConfig
 from agent.network import QNetwork
 from agent.policy import save_policy
-from agent.scan_motion import ScanMotion
 from agent.shield import SHIELD_MARGIN
+from nav.scan_motion import ScanMotion
 from navdoe.errors import InputError
 from robot import bags
 from robot.decision import STOP

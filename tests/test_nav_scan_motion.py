@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agent.scan_motion import WINDOW, ScanMotion, _median, window_edge
 from agent.shield import SHIELD_MARGIN, ArcCheck, Shield, shielded
+from nav.scan_motion import WINDOW, ScanMotion, _median, window_edge
 from sim import BatchedNavEnv, lidar
 from sim.config import EnvConfig
 from sim.lidar import beam_angles
@@ -243,10 +243,10 @@ def test_in_a_corridor_the_shield_backs_away_from_a_disc_coming_head_on():
 
 def brute_force_velocities(prev: np.ndarray, pose: np.ndarray, ranges: np.ndarray,
                            angles: np.ndarray, closed: bool, track_range: float) -> np.ndarray:
-    """The tracker's velocities (P, 2) by the letter of agent/scan_motion.py: every tracked
+    """The tracker's velocities (P, 2) by the letter of nav/scan_motion.py: every tracked
     point's nearest previous point (``prev`` (P, 2), NaN: none) within MAX_SHIFT among all of
     them, segments split at range steps, each segment's median displacement."""
-    from agent.scan_motion import MAX_SHIFT, MIN_POINTS, MIN_SHIFT, SEGMENT_JUMP
+    from nav.scan_motion import MAX_SHIFT, MIN_POINTS, MIN_SHIFT, SEGMENT_JUMP
 
     p, hit = len(ranges), ranges < RANGE_MAX * 0.999
     c, s = np.cos(pose[2]), np.sin(pose[2])
