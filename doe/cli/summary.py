@@ -16,7 +16,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from doe.cli.heading import print_heading
+from doe.cli.surface import print_design, print_surface_analysis, print_surface_power
 from doe.design.factorial import roman
+from doe.design.properties import describe
 from doe.design.spec import StudySpec
 from doe.design.terms import letter
 from doe.run.display import format_seconds
@@ -39,9 +42,6 @@ def _pct(x: float) -> str:
 
 def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
     """The factors, the design and its aliasing, the runs, and what the study will cost."""
-    from doe.cli.surface import print_design
-    from doe.design.properties import describe
-
     design = spec.two_level_design if spec.is_factorial else None
     console.print(f"[bold]Study {spec.name}[/]: {describe(spec)}")
     factors = Table(title="Factors", title_justify="left")
@@ -107,8 +107,6 @@ def print_power(console: Console, power: DesignPower | SurfacePower | None, sour
                       style="dim")
         return
     if isinstance(power, SurfacePower):
-        from doe.cli.surface import print_surface_power
-
         print_surface_power(console, power, source)
         return
     p = power
@@ -130,23 +128,11 @@ def print_power(console: Console, power: DesignPower | SurfacePower | None, sour
                       f"(planned: {p.replicates})", highlight=False)
 
 
-def print_heading(console: Console, title: str, a: Analysis | SurfaceAnalysis) -> None:
-    """``title of <response> (<source>): n units, k factors, alpha`` and the warnings."""
-    d = a.data
-    unit = "trainings" if d.trainings else "observations"
-    console.print(f"[bold]{title} of {escape(a.label)}[/] ({escape(d.source)}): {d.n} {unit}, "
-                  f"{len(d.factors)} factors, alpha = {a.options.alpha}")
-    for note in a.notes:
-        console.print(f"[yellow]warning:[/] {escape(note)}", highlight=False)
-
-
 def print_analysis(console: Console, a: Analysis | SurfaceAnalysis,
                    written: Sequence[Path]) -> None:
     """Ranked active terms, effect sizes, model quality and the recommended settings (or the
     second-order analysis, ``doe.cli.surface``)."""
     if isinstance(a, SurfaceAnalysis):
-        from doe.cli.surface import print_surface_analysis
-
         print_surface_analysis(console, a, written)
         return
     d = a.data

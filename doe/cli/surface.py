@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from doe.cli.heading import print_heading
 from doe.design.augment import combined_cube
 from doe.design.properties import block_counts, design_properties
 from doe.design.spec import StudySpec
@@ -76,8 +77,6 @@ def print_surface_power(console: Console, p: SurfacePower, source: str) -> None:
 def print_surface_analysis(console: Console, a: SurfaceAnalysis, written: Sequence[Path]) -> None:
     """The second-order model, its ANOVA groups, the stationary point, the canonical analysis
     and the recommendation."""
-    from doe.cli.summary import print_heading
-
     print_heading(console, "Second-order analysis", a)
     table = Table(title="Coded coefficients", title_justify="left")
     for col in ("term", "coef", "se coef", "t", "p"):
