@@ -9,7 +9,7 @@ Prints:
    speed-up per agent over one agent alone; beside it the baseline, the same update with its
    gradient from torch autograd (``AutogradDQN``, how updates ran before), which must give the
    same bits: the speed-up of the gradient by hand; and the same update with the head stored
-   with its 10 columns (``NarrowHeadDQN``, before session 13): the speed-up of the padded head;
+   with its 10 columns (``NarrowHeadDQN``, before commit 41bd087): the speed-up of the padded head;
 2. env steps per second of training collection (action selection, env step, replay; no updates);
 3. one training at the budget (reward weights of the issue's best prototype setting), its wall
    time and steps/s, and one 3 x 1000 evaluation on `test`, its wall time and success rate;
@@ -120,7 +120,8 @@ class AutogradDQN(PackedDQN):
 
 class NarrowHeadDQN(PackedDQN):
     """The baseline network layout: the head stored with its ``n_actions`` columns alone, as
-    before session 13 (MKL's batched products with 10 columns are slow on some machines)."""
+    before commit 41bd087 (2026-12-17; MKL's batched products with 10 columns are slow on some
+    machines)."""
 
     def __init__(self, obs_dim: int, n_actions: int, cfg: DQNConfig, seeds: list[int]) -> None:
         super().__init__(obs_dim, n_actions, cfg, seeds)

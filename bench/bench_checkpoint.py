@@ -1,6 +1,7 @@
 """Checkpoint writes: one agent's state at the default budget, as `agent.checkpoint` saves it
 (numpy arrays stored as tensors), beside the baseline, ``torch.save`` of the same state with
-its arrays pickled (before session 13). Both through ``navdoe.atomic.write_with`` (fsync).
+its arrays pickled (before commit 01a0c50, 2026-12-17). Both through
+``navdoe.atomic.write_with`` (fsync).
 
     .venv/bin/python bench/bench_checkpoint.py            # 100k-transition replay, 5 turns
 

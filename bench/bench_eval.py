@@ -1,4 +1,4 @@
-"""An evaluation's wall time, today's against the baseline in the same run (issue 10).
+"""An evaluation's wall time, today's against the baseline in the same run.
 
     .venv/bin/python bench/bench_eval.py RUN --scenarios test E2-2 E2-4 --episodes 1000
     .venv/bin/python bench/bench_eval.py --dwa --planner none      # DWA, no trained agent

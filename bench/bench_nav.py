@@ -1,4 +1,4 @@
-"""The navigator (issue 10): success, SPL and time per scenario with nav.planner none vs map.
+"""The navigator: success, SPL and time per scenario with nav.planner none vs map.
 
     .venv/bin/python bench/bench_nav.py RUN [RUN ...]               # trained `doe train` folders
     .venv/bin/python bench/bench_nav.py RUN --scenarios E1-1 lab --episodes 200 --repeats 1

@@ -1,4 +1,4 @@
-"""The privileged oracle's evaluation time: the numba search against the numpy baseline (issue 11).
+"""The privileged oracle's evaluation time: the numba search against the numpy baseline.
 
     .venv/bin/python bench/bench_oracle.py              # test and E2-4, 300 episodes
     .venv/bin/python bench/bench_oracle.py --scenarios test --episodes 1000 --repeats 3

@@ -1,4 +1,4 @@
-"""The simulated LiDAR and its noise: the numba kernels against the numpy baseline (issue 10).
+"""The simulated LiDAR and its noise: the numba kernels against the numpy baseline.
 
     .venv/bin/python bench/bench_scan.py                      # N = 1000 worlds, 24 and 360 beams
     .venv/bin/python bench/bench_scan.py --worlds 300 --scenarios E2-4

@@ -1,4 +1,4 @@
-"""Two runs of one study with different study seeds, side by side (issue 11, item 5).
+"""Two runs of one study with different study seeds, side by side.
 
     .venv/bin/python bench/twin_studies.py runs/paper /work/paper-2025
 

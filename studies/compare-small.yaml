@@ -1,4 +1,4 @@
-# A reduced budget of the default problem for `doe compare` (issue 12): paper-half's five
+# A reduced budget of the default problem for `doe compare`: paper-half's five
 # weights in a 2^(5-2) resolution III screen (8 trainings) of 100k steps each, evaluated
 # 2 x 200 episodes. The sequential DoE route adds face-centred axial points over the screen's
 # active factors (2 per factor + 2 center runs: 6 with two factors); TPE and random search get

@@ -33,7 +33,8 @@ base:
 analysis:
   alpha: 0.05
   response: maze_success_rate
-  sigma: 27.5   # the seed-to-seed SD of maze_success_rate in session 14's run: `doe plan`'s power
+  sigma: 27.5   # the seed-to-seed SD of maze_success_rate in `make study` at commit 1ef2b8d
+                # (2026-12-17): `doe plan`'s power
   target_effect: 20
   responses:   # the composite desirability (Derringer-Suich): d = 0 at 50 %, 1 at 100 %
     - {name: maze_success_rate, goal: maximize, lower: 50, upper: 100}
