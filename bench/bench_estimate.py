@@ -4,11 +4,11 @@ jobs, the analysis), and the constants the estimate uses, measured.
     .venv/bin/python bench/bench_estimate.py                  # smoke at 2000 and 8000 steps
     .venv/bin/python bench/bench_estimate.py --first          # and studies/first.yaml (8 x 150k)
 
-First the rates of doe/design/estimate.py on this machine: one agent trained alone and a pack of
+First the rates of doe/run/estimate.py on this machine: one agent trained alone and a pack of
 8 for ``--steps`` steps each in this process (TRAIN_STEPS_PER_SECOND, PACK_AGENT_SHARE) and the
 alone agent's 3 x 1000-episode evaluation (EVAL_EPISODES_PER_SECOND), beside the constants.
 Then for each study: the wall time of a fresh `doe run studies/smoke.yaml --jobs 2` subprocess, the
-estimate ``StudySpec.wall_time_estimate(2)`` and their ratio. Then the fixed costs, each in a fresh
+estimate ``study_seconds(spec, 2)`` and their ratio. Then the fixed costs, each in a fresh
 process: starting Python with the worker's imports (torch, the simulator: what each pool worker
 pays once) and `doe analyze` of the finished study; and the training rate of one in-process
 training, whose ratio to ``TRAIN_STEPS_PER_SECOND`` is the load factor that turns the measured
@@ -29,8 +29,8 @@ import yaml
 
 from agent.config import resolve_config
 from agent.train import train_many
-from doe.design import estimate
 from doe.design.spec import StudySpec
+from doe.run import estimate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -89,7 +89,7 @@ def main() -> None:
         if args.first:
             studies["first"] = ROOT / "studies" / "first.yaml"
         for name, path in studies.items():
-            estimate_s = StudySpec.load(path).wall_time_estimate(2)
+            estimate_s = estimate.study_seconds(StudySpec.load(path), 2)
             wall = timed("-m", "doe.cli", "run", str(path), "--out", f"{tmp}/{name}", "--jobs", "2")
             label = f"smoke at {name} steps" if name.isdigit() else str(path.relative_to(ROOT))
             print(f"{label}: doe run {wall:.1f} s, estimate {estimate_s:.1f} s, measured / "

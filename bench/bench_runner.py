@@ -8,7 +8,7 @@ training steps, ``--episodes`` per evaluation repeat; the rest as in the study):
 of a fresh run (plan + jobs + results.csv, no analysis) on 1 worker (in-process) and on 2 loky
 workers, the speed-up 1 -> 2, the reduced paper study again with packs of ``--pack`` agents on
 2 workers (and its speed-up over packs of 1), each run's results.csv checked byte-identical to
-the 1-worker run, and the estimate of ``StudySpec.wall_time_estimate`` beside the measurement.
+the 1-worker run, and the estimate of ``doe.run.estimate.study_seconds`` beside the measurement.
 The machine's load average is printed first: on a shared machine, other processes take cores
 from the workers.
 """
@@ -27,6 +27,7 @@ from rich.console import Console
 
 from doe.design.spec import StudySpec
 from doe.run.backends import pool_spec
+from doe.run.estimate import study_seconds
 from doe.run.folder import StudyFolder
 from doe.run.runner import run_study
 
@@ -67,9 +68,9 @@ def main() -> None:
         two, out = timed_run(spec, 2)
         assert out == reference, "results.csv differs between 1 and 2 workers"
         print(f"{name} ({spec.trainings} trainings): 1 worker {one:.1f} s, 2 workers {two:.1f} s, "
-              f"speed-up {one / two:.2f}x; estimate {spec.wall_time_estimate(1):.0f} s / "
-              f"{spec.wall_time_estimate(2):.0f} s (measured / estimated on 2 workers: "
-              f"{two / spec.wall_time_estimate(2):.2f})")
+              f"speed-up {one / two:.2f}x; estimate {study_seconds(spec, 1):.0f} s / "
+              f"{study_seconds(spec, 2):.0f} s (measured / estimated on 2 workers: "
+              f"{two / study_seconds(spec, 2):.2f})")
     packed = load(STUDIES / "paper-1seed.yaml", reduced, pack=args.pack)
     seconds, out = timed_run(packed, 2)
     assert out == reference, "results.csv differs with packs"

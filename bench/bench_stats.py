@@ -24,6 +24,7 @@ from statsmodels.stats.anova import anova_lm
 
 from doe.design.factorial import full_factorial
 from doe.design.spec import StudySpec
+from doe.run.jobs import study_jobs
 from doe.stats.analysis import Options, analyze
 from doe.stats.dataset import from_results, from_table
 from doe.stats.plots import draw_plots
@@ -44,7 +45,7 @@ def study_results(name: str, rng: np.random.Generator) -> tuple[StudySpec, pd.Da
     spec = StudySpec.load(STUDIES / f"{name}.yaml")
     rows = []
     runs = spec.runs.set_index("std_order")
-    for job in spec.jobs():
+    for job in study_jobs(spec):
         coded = runs.loc[job.std_order, [f"{n}_coded" for n in spec.factor_names]].to_numpy()
         rate = 50 + 10 * coded[0] - 6 * coded[2] + 4 * coded[0] * coded[3] + rng.normal(0, 3)
         for repeat in range(spec.base_config.eval.repeats):

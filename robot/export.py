@@ -11,6 +11,7 @@ TurtleBot3 (:mod:`robot.node`).
 from __future__ import annotations
 
 import shutil
+from importlib import resources
 from pathlib import Path
 
 from agent.config import TrainConfig
@@ -22,6 +23,8 @@ from sim import lidar
 
 ONNX_FILE = "policy.onnx"
 RUNTIME_DIR = "runtime"
+# the modules' paths below the folder that holds the packages (read through importlib.resources:
+# the installed package, wherever it lies, or the checkout)
 RUNTIME_MODULES = (
     "navdoe/__init__.py",
     "navdoe/atomic.py",
@@ -37,7 +40,6 @@ RUNTIME_MODULES = (
 )
 # the robot imports sim.observation alone: the simulator package's __init__ would pull in the rest
 RUNTIME_SIM_INIT = '"""The simulator\'s observation module alone, as the robot runs it."""\n'
-SOURCE_ROOT = Path(__file__).resolve().parents[1]
 ONNX_OPSET, ONNX_IR_VERSION = 17, 8
 
 
@@ -169,7 +171,9 @@ def write_runtime(folder: Path) -> list[Path]:
     for rel in RUNTIME_MODULES:
         target = folder / rel
         target.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_open(target, "wb") as fh, open(SOURCE_ROOT / rel, "rb") as src:
+        package, *parts = rel.split("/")
+        source = resources.files(package).joinpath(*parts)
+        with atomic_open(target, "wb") as fh, source.open("rb") as src:
             shutil.copyfileobj(src, fh)
         written.append(target)
     sim_init = folder / "sim" / "__init__.py"

@@ -21,8 +21,9 @@ from doe.cli import app
 from navdoe.errors import InputError
 
 if TYPE_CHECKING:
-    from doe.design.spec import Job, StudySpec
+    from doe.design.spec import StudySpec
     from doe.run.folder import StudyFolder
+    from doe.run.jobs import Job
 
 
 def run(*args: object) -> tuple[int, str]:
@@ -62,8 +63,10 @@ def handmade_results(spec: StudySpec, folder: StudyFolder, rate: Callable[[Job],
     """Write the results.csv of ``spec`` into ``folder`` without training: each job's agent has
     mean success rate ``rate(job)`` (an integer % of 100 episodes), its two evaluation repeats
     that mean - 1 and + 1."""
+    from doe.run.jobs import study_jobs
+
     rows = []
-    for job in spec.jobs():
+    for job in study_jobs(spec):
         y = rate(job)
         for repeat, r in ((1, y - 1), (2, y + 1)):
             rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,
@@ -77,6 +80,7 @@ def handmade_study(root: Path) -> tuple[Path, pd.DataFrame]:
     RATES (no training); and its agents: std_order, seed, coded levels and mean rate ``y``."""
     from doe.design.spec import StudySpec
     from doe.run.folder import StudyFolder
+    from doe.run.jobs import study_jobs
 
     (root / "tiny.yaml").write_text(yaml.safe_dump(
         {**TINY, "design": {**TINY["design"], "replicates": 2}}, sort_keys=False))
@@ -86,7 +90,7 @@ def handmade_study(root: Path) -> tuple[Path, pd.DataFrame]:
     handmade_results(spec, folder, lambda job: RATES[job.point, job.replicate])
     agents = [{"std_order": job.std_order, "seed": job.seed, "y": RATES[job.point, job.replicate],
                **{n: -1 if job.levels[n] == f.low else 1 for n, f in spec.factors.items()}}
-              for job in spec.jobs()]
+              for job in study_jobs(spec)]
     return folder.path, pd.DataFrame(agents)
 
 
@@ -97,6 +101,7 @@ def handmade_surface_study(root: Path, design: dict, truth: Callable[[np.ndarray
     whole %; and its agents: std_order, coded levels (one column per factor) and mean rate y."""
     from doe.design.spec import StudySpec
     from doe.run.folder import StudyFolder
+    from doe.run.jobs import study_jobs
 
     (root / "surface.yaml").write_text(yaml.safe_dump(
         {**TINY, "name": "surface", "design": design}, sort_keys=False))
@@ -107,7 +112,7 @@ def handmade_surface_study(root: Path, design: dict, truth: Callable[[np.ndarray
     rng = np.random.default_rng(2)
     rates = {job.std_order: float(np.clip(round(truth(coded.loc[job.std_order].to_numpy(float))
                                                 + rng.normal(0, noise)), 2, 98))
-             for job in spec.jobs()}
+             for job in study_jobs(spec)}
     handmade_results(spec, folder, lambda job: rates[job.std_order])
     agents = pd.DataFrame([{"std_order": s, **dict(zip(spec.factor_names, coded.loc[s])),
                             "y": y} for s, y in rates.items()]).sort_values("std_order")

@@ -23,6 +23,7 @@ from statsmodels.stats.anova import anova_lm
 
 from doe.design.factorial import full_factorial
 from doe.design.spec import StudySpec
+from doe.run.jobs import study_jobs
 from doe.stats.analysis import Options, analyze, lenth
 from doe.stats.dataset import from_results, from_table, load_dataset
 from doe.stats.model import Fit, Frame, candidate_terms
@@ -306,7 +307,7 @@ def synthetic_results(spec, truth, mean=50.0, seed_sd=0.0, eval_sd=0.0, episodes
     runs = spec.runs.set_index("std_order")
     repeats = spec.base_config.eval.repeats
     rows = []
-    for job in spec.jobs():
+    for job in study_jobs(spec):
         coded = {n: runs.loc[job.std_order, f"{n}_coded"] for n in spec.factor_names}
         agent = mean + rng.normal(0, seed_sd) if seed_sd else mean
         agent += sum(e / 2 * np.prod([coded[f] for f in t.split(":")]) for t, e in truth.items())

@@ -234,10 +234,11 @@ def test_analyze_replicate_columns_with_out(tmp_path):
 def write_results(folder: Path, study: Path, rates: dict[int, float]) -> None:
     """results.csv of a planned study: one agent per job, two repeats, given success rates."""
     from doe.design.spec import StudySpec
+    from doe.run.jobs import study_jobs
 
     spec = StudySpec.load(study)
     rows = []
-    for job in spec.jobs():
+    for job in study_jobs(spec):
         for repeat in range(2):
             succ = int(rates[job.point] + repeat)
             rows.append({"std_order": job.std_order, "run_order": job.run_order, **job.levels,

@@ -19,6 +19,7 @@ from doe_cli import TINY, handmade_study, run
 from scipy import stats
 
 from doe.design.spec import StudySpec
+from doe.run.jobs import study_jobs
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
 from doe.stats.verdict import judge, mean_interval, read_predictions
 
@@ -289,7 +290,7 @@ def test_agents_train_at_the_recommended_levels_with_their_own_seeds(confirmed):
         assert config["reward"]["a1"] == spec.base_config.reward.a1
         assert config["train"] == spec.base_config.train.model_dump()
         seeds.add(config["seed"])
-    assert len(seeds) == 2 and not seeds & {job.seed for job in spec.jobs()}
+    assert len(seeds) == 2 and not seeds & {job.seed for job in study_jobs(spec)}
 
 
 def test_confirm_resumes_and_extends_without_retraining(confirmed, tmp_path):

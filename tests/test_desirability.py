@@ -16,6 +16,7 @@ from doe_cli import handmade_study, run
 from doe.design.responses import Response
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
+from doe.run.jobs import study_jobs
 from doe.stats.analysis import analyze
 from doe.stats.dataset import load_dataset
 from doe.stats.desirability import composite, individual, optimize
@@ -187,7 +188,7 @@ def test_confirm_desirability_trains_at_the_optimum_and_judges_every_response(tm
                                  .read_text())["seed"])
               for p in ("agent", "best") for k in (1, 2)
               if (folder.path / "confirm" / f"{p}-{k}").is_dir()}
-    assert len(seeds) == 2 and not seeds & (others | {job.seed for job in spec.jobs()})
+    assert len(seeds) == 2 and not seeds & (others | {job.seed for job in study_jobs(spec)})
     confirmed = pd.read_csv(folder.path / "confirm.csv")
     assert "desirability" in set(confirmed.point)
     table = pd.read_csv(folder.path / "confirm_desirability.csv")

@@ -1,4 +1,4 @@
-"""The wall-time estimate (doe/design/estimate.py) against hand computation and a brute-force
+"""The wall-time estimate (doe/run/estimate.py) against hand computation and a brute-force
 schedule."""
 
 from __future__ import annotations
@@ -9,9 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from doe.design import estimate
-from doe.design.estimate import pack_seconds, packs_of, schedule_seconds, spread_packs
 from doe.design.spec import StudySpec
+from doe.run import estimate
+from doe.run.estimate import (
+    pack_seconds,
+    packs_of,
+    schedule_seconds,
+    spread_packs,
+    study_seconds,
+)
+from doe.run.jobs import study_jobs
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,12 +69,13 @@ def test_default_study_estimate_by_hand() -> None:
     probe = 2 * 50 / estimate.NAVIGATED_EPISODES_PER_SECOND  # maze: E1-1 and E2-4, navigated
     ev = 3 * 1000 / estimate.EVAL_EPISODES_PER_SECOND + probe
     pack = train * (1 + 16 * estimate.PACK_AGENT_SHARE) + 17 * ev
-    order = packs_of(spec.jobs(), 17, lambda j: 0, lambda j: j.std_order, lambda j: j.run_order)
+    order = packs_of(study_jobs(spec), 17, lambda j: 0, lambda j: j.std_order,
+                     lambda j: j.run_order)
     assert [len(p) for p in order] == [17] * 6
     fixed = estimate.START_SECONDS + estimate.ANALYSIS_SECONDS
-    assert spec.wall_time_estimate(2) == pytest.approx(fixed + _brute_force([pack] * 6, 2))
-    assert spec.wall_time_estimate(2) == pytest.approx(fixed + 3 * pack)
-    assert spec.wall_time_estimate(1) == pytest.approx(fixed + 6 * pack)
+    assert study_seconds(spec, 2) == pytest.approx(fixed + _brute_force([pack] * 6, 2))
+    assert study_seconds(spec, 2) == pytest.approx(fixed + 3 * pack)
+    assert study_seconds(spec, 1) == pytest.approx(fixed + 6 * pack)
 
 
 def test_spread_packs_fills_idle_workers() -> None:

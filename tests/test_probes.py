@@ -18,12 +18,12 @@ from agent.evaluate import agent_policy, evaluate, evaluate_probes, probe_config
 from agent.files import probe_figures
 from agent.network import QNetwork
 from agent.seeding import Stream, derive_seed
-from doe.design.estimate import (
+from doe.design.spec import StudySpec
+from doe.run.estimate import (
     EVAL_EPISODES_PER_SECOND,
     NAVIGATED_EPISODES_PER_SECOND,
     training_seconds,
 )
-from doe.design.spec import StudySpec
 from doe.stats.dataset import load_dataset, read_csv
 from doe.stats.verdict import read_predictions
 from navdoe.errors import InputError

@@ -26,7 +26,7 @@ from agent.files import checkpoint_path
 from agent.train import train
 from doe.design.spec import StudySpec
 from doe.run.folder import StudyFolder
-from doe.run.jobs import JobFolder
+from doe.run.jobs import JobFolder, job_config, study_jobs
 from doe.run.lock import job_lock, study_lock
 from doe.run.runner import job_packs, plan_jobs
 
@@ -103,7 +103,7 @@ def test_run_writes_plan_jobs_results_and_analysis(study, reference):
         "mean_time_to_goal", "spl", "mean_min_clearance", "mean_smoothness", "mean_steps",
         "mean_path_length", "train_success_rate"]
     spec = StudySpec.load(study)
-    jobs = spec.jobs()
+    jobs = study_jobs(spec)
     assert list(table.run_order) == [j.run_order for j in jobs for _ in range(2)]
     assert list(table.repeat) == [0, 1] * 4
     design = pd.read_csv(reference / "design.csv").set_index("std_order")
@@ -124,8 +124,8 @@ def test_run_writes_plan_jobs_results_and_analysis(study, reference):
 
 def test_a_job_equals_training_it_alone(study, reference, tmp_path):
     spec = StudySpec.load(study)
-    job = spec.jobs()[0]
-    train(spec.job_config(job), tmp_path)
+    job = study_jobs(spec)[0]
+    train(job_config(spec, job), tmp_path)
     alone = (tmp_path / "eval.csv").read_bytes()
     assert alone == (reference / "jobs" / job.job_id / "eval.csv").read_bytes()
 
@@ -249,7 +249,7 @@ def test_second_run_on_a_locked_study_is_refused(study, tmp_path):
 
 def test_failed_job_is_recorded_kept_and_retried(study, reference, tmp_path, monkeypatch):
     spec = StudySpec.load(study)
-    bad_seed = next(j.seed for j in spec.jobs() if j.job_id == "p003-r1")
+    bad_seed = next(j.seed for j in study_jobs(spec) if j.job_id == "p003-r1")
     real = agent.train.train_many
 
     def nan_loss(configs, *args, **kwargs):
@@ -289,7 +289,7 @@ def test_changed_spec_reruns_exactly_the_changed_jobs(reference, tmp_path):
     code, out = run("run", changed, "--out", folder, "--jobs", "1", "--no-analyze")
     assert code == 0, out
     spec = StudySpec.load(changed)
-    rerun = sorted(j.job_id for j in spec.jobs() if j.levels["a5"] == 1.5)
+    rerun = sorted(j.job_id for j in study_jobs(spec) if j.levels["a5"] == 1.5)
     assert len(rerun) == 2
     for job_id in rerun:
         assert f"{job_id}: config changed (reward.a5: 2.0 -> 1.5); rerunning it" in out

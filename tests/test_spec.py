@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from doe.design.spec import StudySpec
+from doe.run.jobs import job_config, study_jobs
 from navdoe.errors import InputError
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
@@ -65,7 +66,7 @@ def test_the_default_study_replicates_the_original_in_blocks():
     table = paper.design_table()
     assert table.groupby("block").size().tolist() == [34, 34, 34]
     assert table.center_point.sum() == 6
-    jobs = paper.jobs()
+    jobs = study_jobs(paper)
     assert len({job.seed for job in jobs}) == len(jobs)  # every training its own seed
 
 
@@ -102,7 +103,7 @@ def test_design_table_columns_and_actual_levels():
 
 def test_jobs_give_overrides_ids_and_independent_seeds():
     spec = StudySpec.load(STUDIES / "robust.yaml")
-    jobs = spec.jobs()
+    jobs = study_jobs(spec)
     assert [j.run_order for j in jobs] == list(range(1, 55))
     assert len({j.job_id for j in jobs}) == 54 and len({j.seed for j in jobs}) == 54
     center = [j for j in jobs if j.center_point]
@@ -112,27 +113,27 @@ def test_jobs_give_overrides_ids_and_independent_seeds():
     job = next(j for j in jobs if j.std_order == 2)  # a1 high, a5 low (E = ABCD)
     assert job.overrides == {"reward.a1": 0.5, "reward.a2": 1, "reward.a3": 0.01,
                              "reward.a4": 1, "reward.a5": 0.1}
-    cfg = spec.job_config(job)
+    cfg = job_config(spec, job)
     assert cfg.seed == job.seed and cfg.reward.weights() == (0.5, 1, 0.01, 1, 0.1)
 
 
 def test_seeds_are_stable_when_the_study_grows():
     one = spec_from(small(replicates=1))
     three = spec_from(small(replicates=3, center_points=2))
-    seeds_one = {j.job_id: j.seed for j in one.jobs()}
-    seeds_three = {j.job_id: j.seed for j in three.jobs()}
+    seeds_one = {j.job_id: j.seed for j in study_jobs(one)}
+    seeds_three = {j.job_id: j.seed for j in study_jobs(three)}
     assert seeds_one.items() <= seeds_three.items()
     other = spec_from({**small(replicates=1), "seed": 4})
-    assert {j.seed for j in other.jobs()}.isdisjoint(seeds_one.values())
+    assert {j.seed for j in study_jobs(other)}.isdisjoint(seeds_one.values())
 
 
 def test_integer_config_keys_keep_integer_levels():
     data = small(center_points=1)
     data["factors"]["b"] = {"low": 16, "high": 32, "path": "train.num_envs"}
     spec = spec_from(data)
-    center = next(j for j in spec.jobs() if j.center_point)
+    center = next(j for j in study_jobs(spec) if j.center_point)
     assert center.overrides["train.num_envs"] == 24 and isinstance(center.levels["b"], int)
-    assert spec.job_config(center).train.num_envs == 24
+    assert job_config(spec, center).train.num_envs == 24
 
 
 def test_write_plan_writes_design_and_a_copy_of_the_spec(tmp_path):

@@ -19,6 +19,7 @@ from doe.design.augment import Augment, augment_portion, combined_cube, with_ent
 from doe.design.spec import StudySpec
 from doe.design.surface import blocks_orthogonal, rotatable
 from doe.design.terms import term_label
+from doe.run.jobs import study_jobs
 from navdoe.errors import InputError
 from tests.doe_cli import TINY
 
@@ -100,7 +101,7 @@ def test_design_csv_holds_coded_and_actual_levels_of_axial_points():
     assert sorted(table.run_order) == list(range(1, 2 * 10 + 1))
     text = table.to_csv(index=False)
     assert ",-1,-1," in text and "1.4142135623730951" in text and ",-1.0," not in text
-    jobs = spec.jobs()
+    jobs = study_jobs(spec)
     assert len({j.job_id for j in jobs}) == len({j.seed for j in jobs}) == 20
 
 
@@ -192,15 +193,15 @@ def test_augmenting_keeps_every_earlier_job_and_adds_new_ones():
              {"with": "axial", "alpha": "face", "factors": ["a1", "a2"]}]
     for n in range(1, len(steps) + 1):
         after = spec_of(design, 5, augment=steps[:n])
-        old = {j.job_id: j for j in before.jobs()}
-        new = {j.job_id: j for j in after.jobs()}
+        old = {j.job_id: j for j in study_jobs(before)}
+        new = {j.job_id: j for j in study_jobs(after)}
         assert all(new[i] == j for i, j in old.items())  # same id, seed, levels, orders
         added = [j for i, j in new.items() if i not in old]
         assert len({j.seed for j in new.values()}) == len(new)
         assert {j.block for j in added} == {int(before.runs.block.max()) + 1}
         assert min(j.run_order for j in added) == len(old) + 1
         before = after
-    assert len(after.jobs()) == 2 * (8 + 2 + 8 + 4)
+    assert len(study_jobs(after)) == 2 * (8 + 2 + 8 + 4)
 
 
 def test_axial_block_alpha_by_formula():

@@ -22,7 +22,8 @@ from doe_cli import kill_9_when, run
 from scipy import stats
 
 from doe.design.spec import StudySpec
-from doe.run.jobs import JobFolder
+from doe.run.jobs import JobFolder, study_jobs
+from doe.run.trainer import study_trainer
 from navdoe.errors import InputError
 
 # score = 10 + 2 A - 1.5 B + 0.8 A:B + 0 C + N(0, 0.3) in coded units (A = opt.lr, B = net.width,
@@ -219,8 +220,9 @@ def test_trainer_frees_factor_paths_and_checks_their_form(tmp_path):
     with pytest.raises(InputError, match="factors.lr.path.*an existing numeric config key"):
         StudySpec.from_yaml(yaml.safe_dump(base), source="s.yaml")
     spec = StudySpec.from_yaml(yaml.safe_dump({**base, "trainer": "m:train"}), source="s.yaml")
-    job = spec.jobs()[0]
-    assert spec.job_settings(job) == {"ppo": {"lr": job.levels["lr"], "n_steps": job.levels["n"]}}
+    job = study_jobs(spec)[0]
+    settings = study_trainer(spec, check=False).job_config(spec, job)["config"]
+    assert settings == {"ppo": {"lr": job.levels["lr"], "n_steps": job.levels["n"]}}
     bad = [({"base": {"ppo": 3}}, "factors.lr.path", "ppo holds 3"),
            ({"base": {"ppo": {"lr": {"a": 1}}}}, "factors.lr.path", "ppo.lr holds"),
            ({"factors": {**base["factors"], "m": {"low": 0, "high": 1, "path": "ppo.lr.x"}}},

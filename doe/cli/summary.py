@@ -23,6 +23,7 @@ from doe.design.properties import describe
 from doe.design.spec import StudySpec
 from doe.design.terms import letter
 from doe.run.display import format_seconds
+from doe.run.estimate import study_seconds
 from doe.stats.analysis import Analysis
 from doe.stats.power import DesignPower, SurfacePower, detectable_effect
 from doe.stats.quadratic import SurfaceAnalysis
@@ -91,8 +92,8 @@ def print_plan(console: Console, spec: StudySpec, design_csv: Path) -> None:
                       f"[bold]{spec.evaluation_episodes:,} episodes[/]{probes}", highlight=False)
         workers = cpu_count()
         console.print("Estimated wall time: about "
-                      f"{format_seconds(spec.wall_time_estimate(workers))} on {workers} workers "
-                      f"({format_seconds(spec.wall_time_estimate(1))} on one), in packs of "
+                      f"{format_seconds(study_seconds(spec, workers))} on {workers} workers "
+                      f"({format_seconds(study_seconds(spec, 1))} on one), in packs of "
                       f"up to {spec.run.pack}")
     console.print(f"Wrote {design_csv}")
 

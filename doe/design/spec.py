@@ -19,18 +19,17 @@ any mapping, factor paths are any dotted keys of it (created where missing, ``se
 only their form is checked here; the function is imported when the study is planned or run.
 
 Seeds (``doe.design.seeding.StudyStream``, numpy SeedSequence from the study seed): the run
-order uses stream RUN_ORDER; the training seed of design point ``p`` in replicate ``r`` is drawn
-from stream ``(TRAINING, p, r)``, so it stays the same when replicates or center points are
-added, and differs between all trainings.
+order uses stream RUN_ORDER, the jobs' training seeds stream TRAINING (``doe.run.jobs``).
+
+What runs a study lives in ``doe.run``: its jobs and their configs (``doe.run.jobs``), the
+wall-time estimate (``doe.run.estimate``).
 """
 
 from __future__ import annotations
 
 import copy
-import json
 import math
 import re
-from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal, get_args
@@ -49,19 +48,7 @@ from pydantic import (
 )
 
 from agent.config import TrainConfig, is_config_path, resolve_config
-from agent.seeding import derive_seed
 from doe.design.augment import Augment, augment_portion
-from doe.design.estimate import (
-    ANALYSIS_SECONDS,
-    PACK_AGENT_SHARE,
-    PACKED_SECTIONS,
-    START_SECONDS,
-    pack_seconds,
-    packs_of,
-    schedule_seconds,
-    spread_packs,
-    training_seconds,
-)
 from doe.design.factorial import (
     DesignKind,
     TwoLevelDesign,
@@ -532,35 +519,6 @@ class StudySpec(StrictModel):
             cols.append("center_point")
         return self.runs[cols].copy()
 
-    def jobs(self) -> list[Job]:
-        """One job per training, in run order."""
-        out = []
-        row: Any  # an itertuples row: its columns' types are known only at run time
-        for row in self.runs.sort_values("run_order").itertuples(index=False):
-            point, rep = int(row.point), int(row.replicate)
-            levels = {n: f.actual(getattr(row, f"{n}_coded")) for n, f in self.factors.items()}
-            out.append(Job(
-                job_id=f"p{point:03d}-r{rep}",
-                std_order=int(row.std_order),
-                run_order=int(row.run_order),
-                point=point,
-                replicate=rep,
-                block=int(row.block),
-                center_point=bool(row.center_point),
-                seed=derive_seed(self.seed, StudyStream.TRAINING, point, rep),
-                levels=levels,
-                overrides={f.path: levels[n] for n, f in self.factors.items()},
-            ))
-        return out
-
-    def job_settings(self, job: Job) -> dict[str, Any]:
-        """The config a ``trainer:`` function gets for one job: base + factor levels."""
-        return set_paths(self.base, job.overrides)
-
-    def job_config(self, job: Job) -> TrainConfig:
-        """The full training config of one job: base + factor levels + its training seed."""
-        return resolve_config(self.base, {**job.overrides, "seed": job.seed}, self.source)
-
     @property
     def trainings(self) -> int:
         """Number of agents the study trains."""
@@ -572,41 +530,9 @@ class StudySpec(StrictModel):
         ev = self.base_config.eval
         return self.trainings * ev.repeats * ev.episodes
 
-    def wall_time_estimate(self, workers: int) -> float:
-        """Estimated seconds of `doe run` of the whole study on ``workers`` one-core workers: the
-        jobs in their packs (``run.pack``, as `doe run` forms them), the command's and its pool's
-        start and the analysis."""
-        jobs = self.jobs()
-        configs = {job.job_id: self.job_config(job).model_dump(mode="json") for job in jobs}
-
-        def key(job: Job) -> str:
-            return json.dumps({k: configs[job.job_id][k] for k in PACKED_SECTIONS}, sort_keys=True)
-
-        packs = spread_packs(packs_of(jobs, self.run.pack, key, lambda j: j.std_order,
-                                      lambda j: j.run_order), workers)
-        seconds = [pack_seconds([training_seconds(TrainConfig.model_validate(configs[j.job_id]))
-                                 for j in pack], PACK_AGENT_SHARE) for pack in packs]
-        return START_SECONDS + schedule_seconds(seconds, workers) + ANALYSIS_SECONDS
-
     def yaml_text(self) -> str:
         """The spec as YAML: the file's own text when it was loaded from one."""
         return self._text or yaml.safe_dump(self.model_dump(), sort_keys=False)
-
-
-@dataclass(frozen=True)
-class Job:
-    """One training of a study: which design run, which seed, which config overrides."""
-
-    job_id: str
-    std_order: int
-    run_order: int
-    point: int
-    replicate: int
-    block: int
-    center_point: bool
-    seed: int
-    levels: dict[str, float | int]
-    overrides: dict[str, float | int]
 
 
 def set_paths(base: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:

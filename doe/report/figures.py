@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from agent.config import TrainConfig
 from agent.evaluate import ProgressFn
-from doe.design.spec import Job
+from doe.run.jobs import Job
 from doe.stats.style import PALETTE, save_figure, size, styled
 from navdoe.atomic import write_with
 from sim import list_scenarios, load_scenario, render

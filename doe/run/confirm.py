@@ -48,11 +48,11 @@ from rich.live import Live
 
 from agent.files import COUNT_COLUMNS
 from agent.seeding import derive_seed
-from doe.design.estimate import spread_packs
 from doe.design.seeding import StudyStream
 from doe.design.spec import StudySpec
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress
+from doe.run.estimate import spread_packs
 from doe.run.folder import StudyFolder
 from doe.run.jobs import JobFolder, State, config_hash
 from doe.run.lock import study_lock

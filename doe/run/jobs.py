@@ -1,4 +1,14 @@
-"""One job's folder, ``<study>/jobs/<job_id>/``, and the state it is in.
+"""A study's jobs, one per training of its design, and each one's folder,
+``<study>/jobs/<job_id>/``, with the state it is in.
+
+    jobs = study_jobs(spec)             # in run order: design run, training seed, factor levels
+    config = job_config(spec, jobs[0])  # its full training config
+
+The training seed of design point ``p`` in replicate ``r`` is drawn from stream ``(TRAINING, p,
+r)`` of the study seed (``doe.design.seeding.StudyStream``), so it stays the same when replicates
+or center points are added, and differs between all trainings.
+
+A job's folder:
 
     job.json        the job (design run, seed, levels) and its resolved config with its hash
     progress.json   phase, done, total: rewritten by the worker as the job advances
@@ -24,9 +34,12 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from agent.config import TrainConfig
+from agent.config import TrainConfig, resolve_config
 from agent.files import LOG_FILE as TRAIN_LOG_FILE
 from agent.files import POLICY_FILE, checkpoint_steps
+from agent.seeding import derive_seed
+from doe.design.seeding import StudyStream
+from doe.design.spec import StudySpec
 from doe.run.lock import LOCK_FILE
 from navdoe.atomic import write_text
 
@@ -36,6 +49,50 @@ PROGRESS_FILE = "progress.json"
 LOG_FILE = "job.log"
 STATE_FILE = "state.json"
 ERROR_FILE = "error.txt"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One training of a study: which design run, which seed, which config overrides."""
+
+    job_id: str
+    std_order: int
+    run_order: int
+    point: int
+    replicate: int
+    block: int
+    center_point: bool
+    seed: int
+    levels: dict[str, float | int]
+    overrides: dict[str, float | int]
+
+
+def study_jobs(spec: StudySpec) -> list[Job]:
+    """One job per training of ``spec``, in run order."""
+    out = []
+    row: Any  # an itertuples row: its columns' types are known only at run time
+    for row in spec.runs.sort_values("run_order").itertuples(index=False):
+        point, rep = int(row.point), int(row.replicate)
+        levels = {n: f.actual(getattr(row, f"{n}_coded")) for n, f in spec.factors.items()}
+        out.append(Job(
+            job_id=f"p{point:03d}-r{rep}",
+            std_order=int(row.std_order),
+            run_order=int(row.run_order),
+            point=point,
+            replicate=rep,
+            block=int(row.block),
+            center_point=bool(row.center_point),
+            seed=derive_seed(spec.seed, StudyStream.TRAINING, point, rep),
+            levels=levels,
+            overrides={f.path: levels[n] for n, f in spec.factors.items()},
+        ))
+    return out
+
+
+def job_config(spec: StudySpec, job: Job) -> TrainConfig:
+    """The full training config of one job of ``spec``: base + factor levels + its training
+    seed."""
+    return resolve_config(spec.base, {**job.overrides, "seed": job.seed}, spec.source)
 
 
 class State(StrEnum):

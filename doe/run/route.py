@@ -37,7 +37,7 @@ from doe.design.augment import Augment, augment_portion, with_entry
 from doe.design.spec import StudySpec
 from doe.run.backends import PoolSpec
 from doe.run.folder import StudyFolder
-from doe.run.jobs import JOBS_DIR
+from doe.run.jobs import JOBS_DIR, study_jobs
 from doe.run.runner import run_study
 from doe.run.study import analysis_options, analyze_study
 from doe.stats.analysis import Analysis
@@ -142,7 +142,7 @@ def link_jobs(spec: StudySpec, folder: StudyFolder, target: StudyFolder) -> None
     """Link each of the study's job folders into ``target``'s jobs/ (relative symbolic links),
     so that the augmented study reuses them; drop links to jobs the study no longer has (their
     ids may now be the added block's, which must not train into the study's folder)."""
-    ids = {job.job_id for job in spec.jobs()}
+    ids = {job.job_id for job in study_jobs(spec)}
     jobs_dir = target.path / JOBS_DIR
     for old in jobs_dir.glob("*") if jobs_dir.is_dir() else ():
         if old.is_symlink() and old.name not in ids:

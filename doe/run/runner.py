@@ -29,18 +29,20 @@ import pandas as pd
 from rich.console import Console
 from rich.live import Live
 
-from doe.design.estimate import pack_seconds, packs_of, schedule_seconds, spread_packs
-from doe.design.spec import Job, StudySpec
+from doe.design.spec import StudySpec
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.display import StudyProgress, format_seconds
+from doe.run.estimate import pack_seconds, packs_of, schedule_seconds, spread_packs
 from doe.run.folder import StudyFolder
 from doe.run.jobs import (
+    Job,
     JobFolder,
     JobStatus,
     State,
     config_changes,
     config_hash,
     job_status,
+    study_jobs,
 )
 from doe.run.lock import job_lock_if_free, lock_holder, study_lock
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
@@ -90,7 +92,7 @@ def plan_jobs(spec: StudySpec, folder: StudyFolder, trainer: Trainer | None = No
     study's) and folder."""
     trainer = trainer or study_trainer(spec, check=False)
     planned = []
-    for job in spec.jobs():
+    for job in study_jobs(spec):
         config = trainer.job_config(spec, job)
         planned.append(PlannedJob(job, config, config_hash(config), folder.job(job.job_id)))
     return planned

@@ -18,8 +18,9 @@ import pandas as pd
 
 from agent.files import LOG_FILE
 from doe.design.responses import Response
-from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, Job, StudySpec
+from doe.design.spec import RESERVED_COLUMNS, AnalysisSpec, StudySpec
 from doe.run.folder import StudyFolder
+from doe.run.jobs import Job
 from doe.run.runner import plan_jobs
 from doe.stats.dataset import DEFAULT_RESPONSE, Dataset, load_dataset
 from doe.stats.prediction import DESIRABILITY, Prediction

@@ -28,10 +28,10 @@ import pandas as pd
 
 from agent.config import TrainConfig, resolve_config
 from agent.files import PROBES_FILE, probe_figures
-from doe.design.estimate import PACK_AGENT_SHARE, PACKED_SECTIONS, training_seconds
 from doe.design.hook import TrainerFunction, load_function
-from doe.design.spec import RESERVED_COLUMNS, Job, StudySpec, set_paths
-from doe.run.jobs import JobFolder, config_hash, config_json
+from doe.design.spec import RESERVED_COLUMNS, StudySpec, set_paths
+from doe.run.estimate import PACK_AGENT_SHARE, PACKED_SECTIONS, training_seconds
+from doe.run.jobs import Job, JobFolder, config_hash, config_json
 from navdoe.atomic import write_text
 from navdoe.errors import InputError
 
@@ -46,7 +46,7 @@ class Trainer(ABC):
     """What the runner needs to know about training one job."""
 
     key_column: str  # the column that tells a job's rows apart, besides std_order and seed
-    pack_share: float | None = None  # see doe.design.estimate.pack_seconds; None: one by one
+    pack_share: float | None = None  # see doe.run.estimate.pack_seconds; None: one by one
 
     @abstractmethod
     def config(self, spec: StudySpec, overrides: dict[str, float | int], seed: int

@@ -34,10 +34,10 @@ from rich.console import Console
 
 from agent.seeding import derive_seed
 from doe.design.seeding import StudyStream
-from doe.design.spec import Job, StudySpec, get_path
+from doe.design.spec import StudySpec, get_path
 from doe.run.backends import PoolSpec, open_pool
 from doe.run.folder import StudyFolder
-from doe.run.jobs import JobFolder, State, config_hash
+from doe.run.jobs import Job, JobFolder, State, config_hash
 from doe.run.lock import study_lock
 from doe.run.runner import PlannedJob, job_statuses, run_packs
 from doe.run.trainer import Trainer, study_trainer

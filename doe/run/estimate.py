@@ -1,24 +1,27 @@
 """Wall-time estimates of a study's jobs: one job on one worker, a pack of jobs trained together,
-and packs dispatched in run order to a pool of one-core workers.
+packs dispatched in run order to a pool of one-core workers, and a whole `doe run`
+(``study_seconds``, what `doe plan` prints).
 
 The constants were measured on the 2-core project machine, whose speed moves up to 1.7x between
-runs (one agent alone at 30k steps: 2,343 steps/s at commit ddde89e, 4,081 at f484b7e, both
-2026-12-17; bench/bench_estimate.py), and set between its slow and fast days: `doe run
-studies/paper.yaml` took 37 min (commit b8d87a9) and 27 min (commit f484b7e) where the estimate
-said 35 min; the cheaper updates and checkpoints of commits 41bd087 and 01a0c50 (x1.15-1.28,
-measured in turns with the code before) put the training rate 25 % up, and the same `doe run`
-took 22 min where the estimate says 30. Each further agent of a pack adds 0.27-0.41 of one
-agent's time alone (packs of 8 and 17); a study's evaluations run at 450-770 episodes/s (a poorly
-trained agent's episodes last longer).
+days (one agent alone at 30k steps: 2,343 steps/s in session 9, 4,081 in session 12;
+bench/bench_estimate.py), and set between its slow and fast days: `doe run studies/paper.yaml`
+took 37 min (session 11) and 27 min (session 12) where the estimate said 35 min; session 13's
+cheaper updates and checkpoints (x1.15-1.28, measured in turns with the code before) put the
+training rate 25 % up, and the same `doe run` took 22 min where the estimate says 30. Each further
+agent of a pack adds 0.27-0.41 of one agent's time alone (packs of 8 and 17); a study's
+evaluations run at 450-770 episodes/s (a poorly trained agent's episodes last longer).
 """
 
 from __future__ import annotations
 
 import heapq
+import json
 from collections.abc import Callable, Hashable, Sequence
 from typing import TypeVar
 
 from agent.config import TrainConfig
+from doe.design.spec import StudySpec
+from doe.run.jobs import Job, job_config, study_jobs
 
 T = TypeVar("T")
 
@@ -32,8 +35,7 @@ TRAIN_STEPS_PER_SECOND = 3500
 PACK_AGENT_SHARE = 0.3
 EVAL_EPISODES_PER_SECOND = 600
 # Episodes per second under the map planner and the shield (a probe's default): a maze's episodes
-# are longer and the navigator maps and plans at every step (E1-1 and E2-4; 2026-12-17, commit
-# 1ef2b8d).
+# are longer and the navigator maps and plans at every step (E1-1 and E2-4, session 14).
 NAVIGATED_EPISODES_PER_SECOND = 50
 JOB_OVERHEAD_SECONDS = 1.0
 # Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
@@ -100,3 +102,20 @@ def spread_packs(packs: Sequence[list[T]], workers: int) -> list[list[T]]:
         half = (len(big) + 1) // 2
         out[i:i] = [big[:half], big[half:]]
     return out
+
+
+def study_seconds(spec: StudySpec, workers: int) -> float:
+    """Estimated seconds of `doe run` of the whole study on ``workers`` one-core workers: the
+    jobs in their packs (``run.pack``, as `doe run` forms them), the command's and its pool's
+    start and the analysis."""
+    jobs = study_jobs(spec)
+    configs = {job.job_id: job_config(spec, job).model_dump(mode="json") for job in jobs}
+
+    def key(job: Job) -> str:
+        return json.dumps({k: configs[job.job_id][k] for k in PACKED_SECTIONS}, sort_keys=True)
+
+    packs = spread_packs(packs_of(jobs, spec.run.pack, key, lambda j: j.std_order,
+                                  lambda j: j.run_order), workers)
+    seconds = [pack_seconds([training_seconds(TrainConfig.model_validate(configs[j.job_id]))
+                             for j in pack], PACK_AGENT_SHARE) for pack in packs]
+    return START_SECONDS + schedule_seconds(seconds, workers) + ANALYSIS_SECONDS
