@@ -31,15 +31,30 @@ def version(package: str) -> str:
         return "not installed"
 
 
-def git_commit(where: Path) -> str | None:
-    """``git describe --always --dirty`` of the repository holding ``where`` (None outside one,
-    or without git)."""
+def _git(where: Path, *args: str) -> str | None:
+    """The output of ``git -C where ARGS`` (None where it fails or there is no git)."""
     try:
-        done = subprocess.run(["git", "-C", str(where), "describe", "--always", "--dirty",
-                               "--abbrev=12"], capture_output=True, text=True, timeout=10)
+        done = subprocess.run(["git", "-C", str(where), *args], capture_output=True, text=True,
+                              timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
     return done.stdout.strip() or None if done.returncode == 0 else None
+
+
+def git_commit(where: Path) -> str | None:
+    """``git describe --always --dirty`` of the repository holding ``where`` (None outside one,
+    or without git)."""
+    return _git(where, "describe", "--always", "--dirty", "--abbrev=12")
+
+
+def checkout_commit(package: Path) -> str | None:
+    """The commit of the git checkout whose top folder holds the package folder ``package``;
+    None for an installed package (in site-packages, even where a virtual environment lies
+    inside some other repository, whose commit says nothing about navdoe)."""
+    top = _git(package, "rev-parse", "--show-toplevel")
+    if top is None or Path(top).resolve() != package.resolve().parent:
+        return None
+    return git_commit(package)
 
 
 def cpu_name() -> str:
@@ -68,10 +83,10 @@ def software() -> list[str]:
     packages and the CPU."""
     import navdoe
 
-    commit = git_commit(Path(navdoe.__file__).resolve().parent)
+    commit = checkout_commit(Path(navdoe.__file__).resolve().parent)
     return [
         f"navdoe {version('navdoe')}" + (f", git commit `{commit}`" if commit else
-                                         " (not in a git repository)"),
+                                         " (not from a git checkout)"),
         f"Report written {time.strftime('%Y-%m-%d %H:%M:%S %Z')} by `{command_line()}`",
         f"Python {platform.python_version()} ({platform.python_implementation()}) on "
         f"{platform.platform()}",
