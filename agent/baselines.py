@@ -73,14 +73,16 @@ class DWA(Stateless):
 
 
 class GridMap:
-    """The free-space distance to the goal on a grid of the static map: Dijkstra
-    (``nav.planner``, 16 neighbours) over the cells whose centre is at least ``radius`` from
-    every static surface."""
+    """The free-space distance to ``goal`` (default the scenario's first) on a grid of the
+    static map: Dijkstra (``nav.planner``, 16 neighbours) over the cells whose centre is at
+    least ``radius`` from every static surface."""
 
-    def __init__(self, scenario: Any, radius: float, cell: float = 0.02) -> None:
-        self.graph, free = free_space_cost(scenario, radius, cell)
-        goal = self.graph.cells(scenario.goal[0], scenario.goal[1])
-        dist, _ = self.graph.search(free[None], np.atleast_1d(goal))
+    def __init__(
+        self, scenario: Any, radius: float, cell: float = 0.02, goal: np.ndarray | None = None
+    ) -> None:
+        goal = scenario.goal if goal is None else goal
+        self.graph, free = free_space_cost(scenario, radius, cell, goal)
+        dist, _ = self.graph.search(free[None], np.atleast_1d(self.graph.cells(goal[0], goal[1])))
         self.unreachable = 10.0 * (scenario.width + scenario.height)
         self.cost_to_go = np.where(np.isfinite(dist[0]), dist[0], self.unreachable)
 
@@ -108,38 +110,51 @@ class Oracle(Stateless):
         self.holds = np.asarray(self.segments, dtype=np.int64)
         # actions of one turn rate turn alike: their headings are computed once per sequence
         _, self.turn_of = np.unique(table[:, 1], return_inverse=True)
-        self._maps: dict[str, tuple[GridMap, np.ndarray]] = {}
+        self._maps: dict[tuple[str, int], tuple[GridMap, np.ndarray]] = {}
 
-    def _map(self, scenario: Any) -> tuple[GridMap, np.ndarray]:
-        """The distance map, with the margin as a preference (a route clear by ``radius +
-        margin`` if there is one, else one clear by the radius alone), and the static clearance
-        at the centres of its cells (arena from (0, 0), as the map's)."""
-        if scenario.source not in self._maps:
+    def _map(self, scenario: Any, pair: int) -> tuple[GridMap, np.ndarray]:
+        """The distance map to the goal of ``pair``, with the margin as a preference (a route
+        clear by ``radius + margin`` if there is one, else one clear by the radius alone), and
+        the static clearance at the centres of its cells."""
+        key = (scenario.source, pair)
+        if key not in self._maps:
             radius = self.config.robot.radius
-            grid = GridMap(scenario, radius + self.margin, self.cell)
-            if grid.cost(scenario.start[0], scenario.start[1]) >= grid.unreachable:
-                grid = GridMap(scenario, radius, self.cell)
+            goal, start = scenario.goals[pair], scenario.starts[pair]
+            grid = GridMap(scenario, radius + self.margin, self.cell, goal)
+            if grid.cost(start[0], start[1]) >= grid.unreachable:
+                grid = GridMap(scenario, radius, self.cell, goal)
             x, y = grid.graph.centres(np.arange(grid.graph.size))
             field = scenario.geometry.clearance(x, y).reshape(grid.graph.shape)
-            self._maps[scenario.source] = grid, field
-        return self._maps[scenario.source]
+            self._maps[key] = grid, field
+        return self._maps[key]
 
     def __call__(self, obs: np.ndarray, env: Any) -> np.ndarray:
         """Actions for every world of ``env`` (a ``sim.BatchedNavEnv`` or ``sim.NavEnv``)."""
         cfg, worlds, inc = self.config, env.worlds, self.inc
         sc = worlds.scenario
         steps = int(self.holds.sum())
-        future = [worlds.predict_obstacles((k + 1) * cfg.dt)[0] for k in range(steps)]
-        grid, field = self._map(sc)
-        bounds, boxes, segments, polygon_edges = sc.geometry.arrays()
-        out = np.empty(len(worlds.robot_pose), dtype=np.intp)
-        _plan(
-            np.ascontiguousarray(worlds.robot_pose, np.float64), self.holds, inc.chord,
-            inc.half_turn, inc.turn, self.turn_of, np.ascontiguousarray(np.stack(future, axis=1)),
-            (sc.moving.radii + cfg.robot.radius + self.margin) ** 2, np.asarray(sc.goal[:2], float),
-            cfg.goal_radius, cfg.robot.radius + self.wall_margin, bounds, boxes, segments,
-            polygon_edges, field, grid.cost_to_go.reshape(grid.graph.shape), grid.graph.cell, out,
-        )  # fmt: skip
+        future = np.ascontiguousarray(
+            np.stack([worlds.predict_obstacles((k + 1) * cfg.dt)[0] for k in range(steps)], axis=1)
+        )
+        pose = np.ascontiguousarray(worlds.robot_pose, np.float64)
+        bounds, boxes, segments, polygon_edges, circles, grid_field, grid_params = (
+            sc.geometry.arrays()
+        )
+        out = np.empty(len(pose), dtype=np.intp)
+        for pair in np.unique(worlds.pair):
+            rows = np.flatnonzero(worlds.pair == pair)
+            grid, field = self._map(sc, int(pair))
+            (x0, y0), mine = grid.graph.origin, np.empty(len(rows), dtype=np.intp)
+            _plan(
+                pose[rows], self.holds, inc.chord, inc.half_turn, inc.turn, self.turn_of,
+                future[rows], (sc.moving.radii + cfg.robot.radius + self.margin) ** 2,
+                np.asarray(sc.goals[pair], float), cfg.goal_radius,
+                cfg.robot.radius + self.wall_margin, bounds, boxes, segments, polygon_edges,
+                circles, grid_field, grid_params, field,
+                grid.cost_to_go.reshape(grid.graph.shape), np.array([x0, y0, grid.graph.cell]),
+                mine,
+            )  # fmt: skip
+            out[rows] = mine
         return out
 
 
@@ -163,9 +178,12 @@ def _plan(
     boxes: np.ndarray,
     segments: np.ndarray,
     polygon_edges: np.ndarray,
+    circles: np.ndarray,
+    grid_field: np.ndarray,
+    grid_params: np.ndarray,
     field: np.ndarray,
     cost: np.ndarray,
-    cell: float,
+    frame: np.ndarray,
     out: np.ndarray,
 ) -> None:
     """The :class:`Oracle`'s first action for robots at ``pose`` (N, 3) into ``out`` (N,).
@@ -177,9 +195,9 @@ def _plan(
     ``cost``, settles most points without it) or than ``sqrt(radii2[m])`` to disc m at
     ``future`` (N, steps, M, 2), and reaches the goal within ``goal_radius``. The sequences
     below a step that hits or reaches the goal score as it does and are not simulated; the
-    others score the free-space distance ``cost`` (h, w) (cells of ``cell`` m from (0, 0)) of
-    where they end. Actions of the same turn rate (``turn_of``) share their headings (computed
-    once per sequence of turn rates)."""
+    others score the free-space distance ``cost`` (h, w) of where they end (``frame``: the
+    lower-left corner x0, y0 of its cells and their size). Actions of the same turn rate
+    (``turn_of``) share their headings (computed once per sequence of turn rates)."""
     levels, n_actions, n_turns = len(holds), len(chord), turn_of.max() + 1
     first = np.zeros(levels + 1, dtype=np.int64)  # the step index each level starts at
     start = np.zeros(levels + 1, dtype=np.int64)  # where a level's headings start in the cache
@@ -192,6 +210,7 @@ def _plan(
     code = np.zeros(levels + 1, dtype=np.int64)  # the turn rates chosen so far, in base n_turns
     choice = np.zeros(levels, dtype=np.int64)
     h, w = cost.shape
+    x0, y0, cell = frame[0], frame[1], frame[2]
     slack = 0.75 * cell  # farther than cell / sqrt(2) from a cell's centre: not in the cell
     near_goal = (goal_radius * 1.001) ** 2  # outside it, hypot's answer is known
     reach = 0.0  # m: the farthest any sequence drives, with some to spare
@@ -235,13 +254,14 @@ def _plan(
             for t in range(holds[lv]):
                 k = first[lv] + t
                 x, y = x + chord[a] * cos_mid[e + t], y + chord[a] * sin_mid[e + t]
-                i, j = int(np.floor(y / cell)), int(np.floor(x / cell))
+                i, j = int(np.floor((y - y0) / cell)), int(np.floor((x - x0) / cell))
                 if 0 <= i < h and 0 <= j < w and field[i, j] - slack >= wall_radius:
                     hit = False
                 elif 0 <= i < h and 0 <= j < w and field[i, j] + slack < wall_radius:
                     hit = True
                 else:
-                    gap = point_clearance(x, y, bounds, boxes, segments, polygon_edges)
+                    gap = point_clearance(x, y, bounds, boxes, segments, polygon_edges, circles,
+                                          grid_field, grid_params)  # fmt: skip
                     hit = gap < wall_radius
                 for u in range(n_near):
                     if hit:
@@ -262,8 +282,8 @@ def _plan(
                 code[lv], choice[lv] = path, 0
                 continue
             if np.isnan(score):
-                i = min(max(int(np.floor(y / cell)), 0), h - 1)
-                j = min(max(int(np.floor(x / cell)), 0), w - 1)
+                i = min(max(int(np.floor((y - y0) / cell)), 0), h - 1)
+                j = min(max(int(np.floor((x - x0) / cell)), 0), w - 1)
                 score = cost[i, j]
             if score < best:
                 best, best_action = score, choice[0]

@@ -172,7 +172,7 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
         turn_rate = env.step_table[:, 1]
         last_turn, turn_change = np.zeros(num_envs), np.zeros(num_envs)
         min_clear = clearance(env)
-        start = env.robot_pose
+        start, goals = env.robot_pose, env.goals.copy()
     for _ in range(max_steps + 1):
         actions = policy(obs, env)
         if world:
@@ -203,8 +203,9 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
     if world:
         cfg, success = env.config, outcome == 0
         shortest = shortest_path_length(
-            env.scenario, cfg.robot.radius, start[:, 0], start[:, 1], cfg.goal_radius, SPL_CELL
-        )
+            env.scenario, cfg.robot.radius, start[:, 0], start[:, 1], cfg.goal_radius, SPL_CELL,
+            goals,
+        )  # fmt: skip
         res |= {
             "time_to_goal": np.where(success, steps * cfg.dt, np.nan),
             "shortest": shortest,

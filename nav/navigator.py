@@ -38,6 +38,7 @@ from sim.lidar import beam_angles
 BLOCKED_COST = 1e3  # cost of a cell within the robot's radius of an obstacle: crossed only if
 # no other way is known (a robot already that close to a wall, a passage narrower than the map)
 OCCUPIED_COST = 1e6  # of a cell seen occupied: a path crosses one only where nothing else is known
+PLAN_CELLS = 1 << 22  # cells of the cost grids planned at once (their arrays: 8 bytes a cell)
 HYSTERESIS = 0.3  # a periodic replan changes route only for one this much cheaper (cost ~ m)
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
@@ -45,8 +46,9 @@ Policy = Callable[[np.ndarray, Any], np.ndarray]
 
 class MapNavigator:
     """The navigator's core for N worlds, from arrays alone: the occupancy maps, plans and
-    waypoints over the grid ``extent`` ``(x0, y0, x1, y1)`` (m) toward ``goal`` (x, y), from
-    scans of ``beam_angles`` (any count and field of view) at odometry poses.
+    waypoints over the grid ``extent`` ``(x0, y0, x1, y1)`` (m) toward ``goal`` ((x, y), or
+    (N, 2): one per world), from scans of ``beam_angles`` (any count and field of view) at
+    odometry poses.
 
     ``walls``: the extent is the arena, walled (the simulator); else its edge is unknown (a
     robot: see :func:`square_extent`). ``first_episode_only``: worlds after their first episode
@@ -79,8 +81,8 @@ class MapNavigator:
         self.graph = GridGraph(shape, res, origin=(x0, y0))
         n = num_worlds
         self.map = OccupancyMap(n, self.graph, beam_angles, range_max, config.clear_range)
-        self.goal = np.asarray(goal, dtype=np.float64)
-        self.goal_cell = int(self.graph.cells(self.goal[0], self.goal[1]))
+        self.goal = np.broadcast_to(np.asarray(goal, dtype=np.float64), (num_worlds, 2)).copy()
+        self.goal_cell = self.graph.cells(self.goal[:, 0], self.goal[:, 1]).astype(np.int64)
         self.robot_radius = robot_radius
         self.blocked_radius = robot_radius + res / 2  # a hit lies anywhere in its cell
         self.max_cells = 2 * (shape[0] + shape[1])
@@ -133,7 +135,7 @@ class MapNavigator:
         self.map.keep(rows)
         if self.moving is not None:
             self.moving.keep(rows)
-        for k in (*self.STATE, "live"):
+        for k in (*self.STATE, "live", "goal", "goal_cell"):
             setattr(self, k, getattr(self, k)[rows])
 
     def update(
@@ -191,11 +193,21 @@ class MapNavigator:
     ) -> None:
         """New paths for worlds ``idx`` from their robots' cells to the goal; where
         ``keep_cheap`` (per world of ``idx``), the current path stays unless the new one is
-        cheaper by ``HYSTERESIS`` on the new map."""
+        cheaper by ``HYSTERESIS`` on the new map. Worlds are planned in chunks of at most
+        :data:`PLAN_CELLS` cells in all (a big map's cost grids are large)."""
+        chunk = max(1, PLAN_CELLS // self.graph.size)
+        for first in range(0, len(idx), chunk):
+            part = slice(first, first + chunk)
+            self._plan_chunk(idx[part], pose, None if keep_cheap is None else keep_cheap[part])
+
+    def _plan_chunk(
+        self, idx: np.ndarray, pose: np.ndarray, keep_cheap: np.ndarray | None
+    ) -> None:
+        """:meth:`_plan` for the worlds ``idx`` of one chunk."""
         cost = self._cost(idx)
         start = self.graph.cells(pose[idx, 0], pose[idx, 1])
         cost[np.arange(len(idx)), start] = 1.0  # the robot stands where it stands
-        dist, nxt = self.graph.search(cost, np.full(len(idx), self.goal_cell), targets=start)
+        dist, nxt = self.graph.search(cost, self.goal_cell[idx], targets=start)
         self.replans[idx] += 1
         self._since[idx] = 0
         if keep_cheap is not None and keep_cheap.any():
@@ -210,8 +222,7 @@ class MapNavigator:
         (x0, y0), res = self.graph.origin, self.graph.cell
         _store_paths(
             cells, cost, np.asarray(idx, np.int64), pose[idx, 0], pose[idx, 1], self.goal_cell,
-            self.goal[0], self.goal[1], x0, y0, res, self.graph.shape[1], self.path, self._open,
-            self._arc,
+            self.goal, x0, y0, res, self.graph.shape[1], self.path, self._open, self._arc,
         )  # fmt: skip
         self._progress[idx] = 0
 
@@ -225,7 +236,7 @@ class MapNavigator:
         centres = np.stack(self.graph.centres(cells), axis=-1)
         seg = np.hypot(*np.diff(centres, axis=1).transpose(2, 0, 1)) * 0.5 * (c[:, 1:] + c[:, :-1])
         total = (seg * ahead[:, 1:]).sum(axis=1)
-        return np.where(cells[:, -1] == self.goal_cell, total, np.inf)
+        return np.where(cells[:, -1] == self.goal_cell[idx], total, np.inf)
 
     def _strayed(self, idx: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Which robots of worlds ``idx`` (at ``pose``) are farther than ``lookahead`` from
@@ -316,9 +327,8 @@ def _store_paths(
     idx: np.ndarray,
     x: np.ndarray,
     y: np.ndarray,
-    goal_cell: int,
-    gx: float,
-    gy: float,
+    goal_cell: np.ndarray,
+    goal: np.ndarray,
     x0: float,
     y0: float,
     res: float,
@@ -328,7 +338,7 @@ def _store_paths(
     arc: np.ndarray,
 ) -> None:
     """Store the planned ``cells`` (k, P) of worlds ``idx`` as their ``path`` (cell centres from
-    the robot at (``x``, ``y``), exactly the goal (``gx``, ``gy``) at ``goal_cell``), which of
+    the robot at (``x``, ``y``), exactly the world's ``goal`` (N, 2) at its ``goal_cell``), which of
     its cells were ``clear`` (below :data:`BLOCKED_COST` on the grids ``cost`` (k, H * W)), and
     the ``arc`` length along it."""
     for q in range(len(idx)):
@@ -337,8 +347,8 @@ def _store_paths(
             v = cells[q, t]
             if t == 0:
                 px, py = x[q], y[q]
-            elif v == goal_cell:
-                px, py = gx, gy
+            elif v == goal_cell[w]:
+                px, py = goal[w, 0], goal[w, 1]
             else:
                 px, py = x0 + (v % width + 0.5) * res, y0 + (v // width + 0.5) * res
             clear[w, t] = cost[q, v] < BLOCKED_COST
@@ -422,8 +432,8 @@ class Navigator(MapNavigator):
         super().__init__(
             config,
             len(env.robot_pose),
-            (0.0, 0.0, sc.width, sc.height),
-            sc.goal,
+            sc.bounds,
+            env.goals,
             beam_angles(cfg.lidar.n_beams),
             cfg.lidar.range_max,
             cfg.robot.radius,

@@ -115,23 +115,44 @@ class GridGraph:
         return out
 
 
-def free_space_cost(scenario: Any, radius: float, cell: float) -> tuple[GridGraph, np.ndarray]:
-    """The true map of a scenario's static obstacles as a cost grid: 1 where a disc of ``radius``
-    centred in the cell is clear, ``inf`` elsewhere; the goal's cell is always free."""
-    h, w = int(np.ceil(scenario.height / cell)), int(np.ceil(scenario.width / cell))
-    graph = GridGraph((h, w), cell, neighbours=16)
+def free_space_cost(
+    scenario: Any, radius: float, cell: float, goal: np.ndarray | None = None
+) -> tuple[GridGraph, np.ndarray]:
+    """The true map of a scenario's static obstacles as a cost grid over its arena: 1 where a
+    disc of ``radius`` centred in the cell is clear, ``inf`` elsewhere; the cell of ``goal``
+    (default: the scenario's first) is always free."""
+    x0, y0, x1, y1 = scenario.bounds
+    h, w = int(np.ceil((y1 - y0) / cell)), int(np.ceil((x1 - x0) / cell))
+    graph = GridGraph((h, w), cell, neighbours=16, origin=(x0, y0))
     x, y = graph.centres(np.arange(graph.size))
     cost = np.where(scenario.geometry.clearance(x, y) >= radius, 1.0, np.inf)
-    cost[graph.cells(scenario.goal[0], scenario.goal[1])] = 1.0
+    goal = scenario.goal if goal is None else goal
+    cost[graph.cells(goal[0], goal[1])] = 1.0
     return graph, cost
 
 
 def shortest_path_length(
-    scenario: Any, radius: float, x: np.ndarray, y: np.ndarray, goal_radius: float, cell: float
+    scenario: Any,
+    radius: float,
+    x: np.ndarray,
+    y: np.ndarray,
+    goal_radius: float,
+    cell: float,
+    goals: np.ndarray | None = None,
 ) -> np.ndarray:
     """The shortest path (m) a disc of ``radius`` drives from each ``(x, y)`` until it is within
-    ``goal_radius`` of the scenario's goal, through its static obstacles (16-neighbour grid of
-    ``cell`` metres: the geodesic distance to the goal less the goal radius; ``inf`` if none)."""
-    graph, cost = free_space_cost(scenario, radius, cell)
-    dist, _ = graph.search(cost[None], graph.cells(scenario.goal[0], scenario.goal[1])[None])
-    return np.maximum(dist[0, graph.cells(x, y)] - goal_radius, 0.0)
+    ``goal_radius`` of its goal (``goals`` (n, 2); default the scenario's first), through the
+    static obstacles (16-neighbour grid of ``cell`` metres: the geodesic distance to the goal
+    less the goal radius; ``inf`` if none). One search per distinct goal."""
+    x, y = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+    shape, x, y = x.shape, x.ravel(), y.ravel()
+    if goals is None:
+        goals = np.broadcast_to(scenario.goal, (len(x), 2))
+    out = np.empty(len(x))
+    distinct, which = np.unique(np.asarray(goals, np.float64), axis=0, return_inverse=True)
+    for k, goal in enumerate(distinct):
+        graph, cost = free_space_cost(scenario, radius, cell, goal)
+        dist, _ = graph.search(cost[None], graph.cells(goal[0], goal[1])[None])
+        rows = np.flatnonzero(which.reshape(-1) == k)
+        out[rows] = np.maximum(dist[0, graph.cells(x[rows], y[rows])] - goal_radius, 0.0)
+    return out.reshape(shape)

@@ -80,6 +80,10 @@ class WorldsEnv:
     obstacle_radii = property(
         lambda self: self.worlds.scenario.moving.radii, doc="(M,) disc radii (m)."
     )
+    goals = property(lambda self: self.worlds.goals, doc="(N, 2) each world's goal (m).")
+    pair = property(
+        lambda self: self.worlds.pair, doc="(N,) the scenario's start-goal pair of each world."
+    )
     static_segments = property(
         lambda self: self.worlds.static_segments, doc="(S, 4) every static boundary."
     )

@@ -1,4 +1,5 @@
-"""Static geometry of a world: the arena walls, axis-aligned boxes, polygons and thin walls.
+"""Static geometry of a world: the arena walls, axis-aligned boxes, polygons, thin walls, circles
+and an occupancy grid.
 
 Everything is in metres (x right, y up). The arena is the rectangle ``bounds`` that the robot
 lives inside; obstacles are the shapes the robot must stay out of. The LiDAR (``sim.lidar``)
@@ -12,6 +13,12 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 from numba import njit
+
+from sim.occupancy_grid import EMPTY_FIELD, EMPTY_PARAMS, OccupancyGrid, grid_clearance
+
+A = np.ndarray
+ClearanceArrays = tuple[A, A, A, A, A, A, A]
+"""``bounds, boxes, segments, polygon_edges, circles, grid field, grid params``."""
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -27,6 +34,8 @@ class StaticGeometry:
         boxes: (K, 4) axis-aligned rectangles ``xmin ymin xmax ymax``.
         polygons: closed polygons, each (P, 2) vertices.
         walls: open polylines of zero thickness, each (P, 2) vertices.
+        circles: (C, 3) discs ``x y radius`` (pillars, Gazebo cylinders).
+        grid: an :class:`~sim.occupancy_grid.OccupancyGrid` (a map read from a file), or None.
         segments: (S, 4) ``x0 y0 x1 y1``: every polygon edge and wall piece (not boxes, not
             the arena), the shapes the LiDAR intersects one segment at a time.
     """
@@ -37,6 +46,8 @@ class StaticGeometry:
         boxes: npt.ArrayLike = (),
         polygons: Sequence[np.ndarray] = (),
         walls: Sequence[np.ndarray] = (),
+        circles: npt.ArrayLike = (),
+        grid: OccupancyGrid | None = None,
     ) -> None:
         self.bounds = _readonly(np.asarray(bounds, dtype=np.float64).reshape(4))
         self.boxes = _readonly(np.asarray(boxes, dtype=np.float64).reshape(-1, 4))
@@ -44,16 +55,23 @@ class StaticGeometry:
             _readonly(np.asarray(p, dtype=np.float64).reshape(-1, 2)) for p in polygons
         )
         self.walls = tuple(_readonly(np.asarray(w, dtype=np.float64).reshape(-1, 2)) for w in walls)
+        self.circles = _readonly(np.asarray(circles, dtype=np.float64).reshape(-1, 3))
+        self.grid = grid
         pieces = [np.hstack([p, np.roll(p, -1, axis=0)]) for p in self.polygons]
         pieces += [np.hstack([w[:-1], w[1:]]) for w in self.walls]
         self.segments = _readonly(np.vstack(pieces) if pieces else np.zeros((0, 4)))
         # polygon p's edges: segments[polygon_edges[p] : polygon_edges[p + 1]] (then the walls')
         self.polygon_edges = _readonly(np.cumsum([0] + [len(p) for p in self.polygons]))
-        f32 = [_readonly(a.astype(np.float32)) for a in (self.bounds, self.boxes, self.segments)]
-        self._lidar = (f32[0], f32[1], f32[2])
+        f32 = [
+            _readonly(a.astype(np.float32))
+            for a in (self.bounds, self.boxes, self.segments, self.circles)
+        ]
+        self._grid = (grid.field, _readonly(grid.params())) if grid else (EMPTY_FIELD, EMPTY_PARAMS)
+        self._lidar = (f32[0], f32[1], f32[2], f32[3], *self._grid)
 
     def all_segments(self) -> np.ndarray:
-        """Every static boundary as segments (S', 4): arena walls, box edges, polygons, walls."""
+        """Every static boundary as segments (S', 4): arena walls, box edges, polygons, walls
+        (not the circles, not the grid)."""
         xmin, ymin, xmax, ymax = self.bounds
         out = [
             _box_edges(np.array([[xmin, ymin, xmax, ymax]])),
@@ -71,13 +89,16 @@ class StaticGeometry:
         _clearances(px, py, *self.arrays(), d)
         return d.reshape(x.shape)
 
-    def lidar_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``bounds, boxes, segments`` in float32, what :mod:`sim.lidar` casts against."""
+    def lidar_arrays(self) -> tuple[A, A, A, A, A, A]:
+        """``bounds, boxes, segments, circles`` in float32 and the grid's ``field, params``:
+        what :mod:`sim.lidar` casts against."""
         return self._lidar
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``bounds, boxes, segments, polygon_edges``: what :func:`point_clearance` reads."""
-        return self.bounds, self.boxes, self.segments, self.polygon_edges
+    def arrays(self) -> ClearanceArrays:
+        """``bounds, boxes, segments, polygon_edges, circles, grid field, grid params``: what
+        :func:`point_clearance` reads."""
+        return (self.bounds, self.boxes, self.segments, self.polygon_edges, self.circles,
+                *self._grid)  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
@@ -88,9 +109,13 @@ def point_clearance(
     boxes: np.ndarray,
     segments: np.ndarray,
     polygon_edges: np.ndarray,
+    circles: np.ndarray,
+    grid_field: np.ndarray,
+    grid_params: np.ndarray,
 ) -> float:
     """Distance from ``(x, y)`` to the nearest static surface of :meth:`StaticGeometry.arrays`
-    (0 inside a box or polygon, by the even-odd rule, or outside the arena)."""
+    (0 inside a box, circle or polygon, by the even-odd rule, or outside the arena; the grid's
+    distance is exact below ``sim.occupancy_grid.NEAR``)."""
     d = min(min(x - bounds[0], bounds[2] - x), min(y - bounds[1], bounds[3] - y))
     if d < 0.0:
         d = 0.0
@@ -105,6 +130,10 @@ def point_clearance(
         length2 = ex * ex + ey * ey
         u = min(max((qx * ex + qy * ey) / (length2 if length2 > 0 else 1.0), 0.0), 1.0)
         d = min(d, np.hypot(qx - u * ex, qy - u * ey))
+    for c in range(len(circles)):
+        d = min(d, max(np.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2], 0.0))
+    if grid_field.shape[0] and d > 0.0:
+        d = min(d, grid_clearance(x, y, grid_field, grid_params))
     for p in range(len(polygon_edges) - 1):
         odd = False
         for s in range(polygon_edges[p], polygon_edges[p + 1]):
@@ -124,10 +153,15 @@ def _clearances(
     boxes: np.ndarray,
     segments: np.ndarray,
     polygon_edges: np.ndarray,
+    circles: np.ndarray,
+    grid_field: np.ndarray,
+    grid_params: np.ndarray,
     out: np.ndarray,
 ) -> None:
     for i in range(len(px)):
-        out[i] = point_clearance(px[i], py[i], bounds, boxes, segments, polygon_edges)
+        out[i] = point_clearance(
+            px[i], py[i], bounds, boxes, segments, polygon_edges, circles, grid_field, grid_params
+        )
 
 
 def _box_edges(boxes: np.ndarray) -> np.ndarray:

@@ -2,9 +2,11 @@
 
 How it is fast:
 
-- Each kind of shape (the arena's walls, boxes, segments, moving discs) is one numba kernel
-  whose innermost loop runs over the worlds of one beam, along contiguous memory, so LLVM
+- Each kind of shape (the arena's walls, boxes, segments, static and moving discs) is one numba
+  kernel whose innermost loop runs over the worlds of one beam, along contiguous memory, so LLVM
   vectorises it; every ray keeps its nearest hit in place, with no intermediate arrays.
+- An occupancy grid (a map read from a file) is walked ray by ray, cast last so that each walk
+  stops at the nearest hit of the other shapes (``sim.occupancy_grid.grid_ray``).
 - A LiDAR with an even number of beams has beam ``k + n/2`` opposite beam ``k``: one pass over
   the *lines* through the sensor gives both rays, from the same products (:func:`scan`).
 - All arithmetic is float32: ranges are good to about 1e-5 m.
@@ -17,6 +19,7 @@ from numba import njit
 from numba.extending import register_jitable
 
 from sim.geometry import StaticGeometry
+from sim.occupancy_grid import grid_ray
 
 F32 = np.float32
 _ZERO, _ONE = F32(0.0), F32(1.0)
@@ -62,7 +65,8 @@ def cast(
     Args:
         origins: (N, 2) ray origins, one per world (the LiDAR position).
         angles: (N, B) world-frame ray directions (rad).
-        geometry: static arena walls, boxes, polygons and walls (shared by all worlds).
+        geometry: static arena walls, boxes, polygons, walls, circles and occupancy grid
+            (shared by all worlds).
         centers: (N, M, 2) centres of moving discs, per world; ``radii``: (M,) their radii.
         range_max: the sensor range (m).
 
@@ -75,6 +79,7 @@ def cast(
 
 def _run(origins, angles, paired, geometry, centers, radii, range_max) -> np.ndarray:
     """Cast the rays along ``angles`` (h, N) (and their opposites if ``paired``): (N, B) view."""
+    origins64 = np.ascontiguousarray(origins, dtype=np.float64)
     origins = np.asarray(origins, dtype=F32)
     ox, oy = np.ascontiguousarray(origins[:, 0]), np.ascontiguousarray(origins[:, 1])
     h, n = angles.shape
@@ -82,18 +87,24 @@ def _run(origins, angles, paired, geometry, centers, radii, range_max) -> np.nda
     # the opposite rays of an unpaired cast go to scratch that is dropped
     fwd, bwd = (out[:h], out[h:]) if paired else (out, np.empty_like(out))
     dx, dy = np.cos(angles), np.sin(angles)
+    grid = None
     if geometry is not None:
-        bounds, boxes, segments = geometry.lidar_arrays()
+        bounds, boxes, segments, circles, *grid = geometry.lidar_arrays()
         with np.errstate(divide="ignore"):
             ix, iy = np.reciprocal(dx), np.reciprocal(dy)
         _arena(fwd, bwd, ox, oy, ix, iy, bounds)
         _boxes(fwd, bwd, ox, oy, ix, iy, boxes)
         _segments(fwd, bwd, ox, oy, dx, dy, segments)
+        if len(circles):
+            _static_circles(fwd, bwd, ox, oy, dx, dy, circles)
     if centers is not None and np.shape(centers)[1]:
         centers = np.asarray(centers, dtype=F32)
         cx = np.ascontiguousarray(centers[:, :, 0].T) - ox  # (M, N)
         cy = np.ascontiguousarray(centers[:, :, 1].T) - oy
         _circles(fwd, bwd, cx, cy, dx, dy, np.asarray(radii, dtype=F32))
+    if grid is not None and grid[0].shape[0]:
+        ox64, oy64 = np.ascontiguousarray(origins64[:, 0]), np.ascontiguousarray(origins64[:, 1])
+        _grid(fwd, bwd, paired, ox64, oy64, dx, dy, grid[0], grid[1])
     np.maximum(out, 0, out=out)
     return out.T
 
@@ -163,6 +174,43 @@ def _segments(fwd, bwd, ox, oy, dx, dy, segments) -> None:  # pragma: no cover -
                 f, g = fwd[k, j], bwd[k, j]
                 fwd[k, j] = t if on and _ZERO <= t < f else f
                 bwd[k, j] = -t if on and _ZERO <= -t < g else g
+
+
+@njit(cache=True, nogil=True)
+def _static_circles(fwd, bwd, ox, oy, dx, dy, circles) -> None:  # pragma: no cover - numba
+    """Ray-disc intersections with discs ``x y r`` shared by every world: :func:`_circles`'
+    roots, the centres relative to each world's origin; 0 both ways from inside a disc."""
+    h, n = dx.shape
+    for m in range(circles.shape[0]):
+        px, py, rr = circles[m, 0], circles[m, 1], circles[m, 2] * circles[m, 2]
+        for k in range(h):
+            for j in range(n):
+                cx, cy = px - ox[j], py - oy[j]
+                cc = cx * cx + cy * cy - rr
+                b = cx * dx[k, j] + cy * dy[k, j]
+                q = abs(b) * b
+                t, u = b - np.sqrt(q - cc), -(np.sqrt(-cc - q) + b)  # NaN: a miss
+                if cc < _ZERO:
+                    t, u = _ZERO, _ZERO
+                f, g = fwd[k, j], bwd[k, j]
+                fwd[k, j] = t if t < f else f
+                bwd[k, j] = u if u < g else g
+
+
+@njit(cache=True, nogil=True)
+def _grid(fwd, bwd, paired, ox, oy, dx, dy, field, params) -> None:  # pragma: no cover - numba
+    """The first occupied cell of the grid along every ray (and its opposite if ``paired``),
+    each walk bounded by the nearest hit found so far (float64 origins: maps span tens of
+    metres)."""
+    h, n = dx.shape
+    for k in range(h):
+        for j in range(n):
+            ddx, ddy = np.float64(dx[k, j]), np.float64(dy[k, j])
+            fwd[k, j] = min(fwd[k, j], grid_ray(ox[j], oy[j], ddx, ddy, fwd[k, j], field, params))
+            if paired:
+                bwd[k, j] = min(
+                    bwd[k, j], grid_ray(ox[j], oy[j], -ddx, -ddy, bwd[k, j], field, params)
+                )
 
 
 @njit(cache=True, nogil=True)

@@ -33,12 +33,21 @@ def draw(
     robot_radius: float | None = None,
     goal_radius: float = 0.2,
 ) -> None:
-    """Draw ``scenario`` on ``ax``: walls, static obstacles, the moving obstacles' paths and discs
-    (at ``obstacle_positions`` (M, 2), else at their paths' first points), start, goal,
+    """Draw ``scenario`` on ``ax``: walls, static obstacles (an occupancy grid's occupied cells
+    in grey), the moving obstacles' paths and discs (at ``obstacle_positions`` (M, 2), else at
+    their paths' first points), start, goal (every pair's, numbered, where there are several),
     ``trajectories`` (each (T, 2) or (T, 3)), and the robot at ``pose`` with LiDAR ``ranges``."""
     sc, geo = scenario, scenario.geometry
     r = sc.robot_radius if robot_radius is None else robot_radius
-    ax.add_patch(Rectangle((0, 0), sc.width, sc.height, fill=False, lw=3, ec=WALL, zorder=5))
+    ax0, ay0, ax1, ay1 = sc.bounds
+    ax.add_patch(Rectangle((ax0, ay0), sc.width, sc.height, fill=False, lw=3, ec=WALL, zorder=5))
+    if geo.grid is not None:
+        gx0, gy0, gx1, gy1 = geo.grid.bounds
+        ax.imshow(np.where(geo.grid.occupied, 0.35, 1.0), cmap="gray", vmin=0, vmax=1,
+                  origin="lower", extent=(gx0, gx1, gy0, gy1), interpolation="nearest",
+                  zorder=0)  # fmt: skip
+    for cx, cy, cr in geo.circles:
+        ax.add_patch(Circle((cx, cy), cr, fc=OBSTACLE, ec=WALL, lw=1, zorder=2))
     for x0, y0, x1, y1 in geo.boxes:
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=OBSTACLE, ec=WALL, lw=1, zorder=2))
     for poly in geo.polygons:
@@ -74,13 +83,17 @@ def draw(
             )
         for (x, y), rad in zip(obstacle_positions, mov.radii, strict=True):
             ax.add_patch(Circle((x, y), rad, fc=MOVING, ec="#8a4b0f", lw=1, alpha=0.9, zorder=4))
-    gx, gy = sc.goal
-    ax.add_patch(Circle((gx, gy), goal_radius, fc=GOAL, alpha=0.2, ec=GOAL, zorder=1))
-    ax.plot([gx], [gy], marker="*", ms=14, color=GOAL, zorder=6)
-    sx, sy, sth = sc.start
-    ax.add_patch(Circle((sx, sy), r, fill=False, ec=ROBOT, ls="--", lw=1, zorder=3))
-    ax.text(sx, sy - r - 0.04, "S", ha="center", va="top", fontsize=9, color=ROBOT, zorder=6)
-    ax.text(gx, gy - 0.24, "G", ha="center", va="top", fontsize=9, color=GOAL, zorder=6)
+    many = sc.pair_count > 1
+    for k, ((sx, sy, _), (gx, gy)) in enumerate(zip(sc.starts, sc.goals, strict=True)):
+        ax.add_patch(Circle((gx, gy), goal_radius, fc=GOAL, alpha=0.2, ec=GOAL, zorder=1))
+        ax.plot([gx], [gy], marker="*", ms=8 if many else 14, color=GOAL, zorder=6)
+        ax.add_patch(Circle((sx, sy), r, fill=False, ec=ROBOT, ls="--", lw=1, zorder=3))
+        s_label, g_label = (f"S{k}", f"G{k}") if many else ("S", "G")
+        size = 6 if many else 9
+        ax.text(sx, sy - r - 0.04, s_label, ha="center", va="top", fontsize=size, color=ROBOT,
+                zorder=6)  # fmt: skip
+        ax.text(gx, gy - 0.24, g_label, ha="center", va="top", fontsize=size, color=GOAL,
+                zorder=6)  # fmt: skip
     for k, traj in enumerate(trajectories):
         traj = np.asarray(traj)
         ax.plot(
@@ -105,8 +118,8 @@ def draw(
             lw=1.5,
             zorder=6,
         )
-    ax.set_xlim(-0.05, sc.width + 0.05)
-    ax.set_ylim(-0.05, sc.height + 0.05)
+    ax.set_xlim(ax0 - 0.05, ax1 + 0.05)
+    ax.set_ylim(ay0 - 0.05, ay1 + 0.05)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -121,12 +134,11 @@ def _figure(scenario: Scenario, width_in: float = 7.0) -> tuple[Figure, Axes]:
 
 
 def _title(scenario: Scenario) -> str:
-    n_static = (
-        len(scenario.geometry.boxes)
-        + len(scenario.geometry.polygons)
-        + len(scenario.geometry.walls)
-    )
-    return f"{scenario.name}: {n_static} static, {scenario.moving.count} moving"
+    geo = scenario.geometry
+    n_static = len(geo.boxes) + len(geo.polygons) + len(geo.walls) + len(geo.circles)
+    grid = "a map, " if geo.grid is not None else ""
+    pairs = f", {scenario.pair_count} start-goal pairs" if scenario.pair_count > 1 else ""
+    return f"{scenario.name}: {grid}{n_static} static, {scenario.moving.count} moving{pairs}"
 
 
 def scenario_png(
@@ -221,15 +233,16 @@ def navigation_png(
     (T, 2) it followed, its ``trajectory`` (T, 2) and, if it ``collided``, where."""
     fig, ax = _figure(scenario)
     draw(ax, scenario, None, [trajectory])
-    _draw_plan(ax, occupied, cell, (0.0, 0.0), plan)
+    x0, y0, x1, y1 = scenario.bounds
+    _draw_plan(ax, occupied, cell, (x0, y0), plan)
     ax.scatter(waypoints[:, 0], waypoints[:, 1], s=6, color="#7048e8", zorder=6,
                label="waypoints")
     if collided:
         ax.scatter(trajectory[-1, 0], trajectory[-1, 1], s=120, marker="x", color="#c92a2a",
                    zorder=7, label="collision")
     ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
-    ax.set_xlim(-0.05, scenario.width + 0.05)
-    ax.set_ylim(-0.05, scenario.height + 0.05)
+    ax.set_xlim(x0 - 0.05, x1 + 0.05)
+    ax.set_ylim(y0 - 0.05, y1 + 0.05)
     ax.set_title(title or f"{scenario.name}: map built online, plan and waypoints", fontsize=10)
     fig.tight_layout()
     write_with(path, lambda tmp: fig.savefig(tmp, format="png"))

@@ -1,6 +1,7 @@
 """Scenario files: the layout of a world (arena, start, goal, static and moving obstacles).
 
-A scenario is a YAML file in metres (x right, y up, origin at the arena's lower-left corner)::
+A scenario is a YAML file in metres (x right, y up; by default the arena's lower-left corner is
+the origin)::
 
     name: train
     description: 3 static boxes and 7 moving discs
@@ -12,6 +13,7 @@ A scenario is a YAML file in metres (x right, y up, origin at the arena's lower-
       - {type: rect, min: [1.5, 1.8], max: [1.8, 2.4]}
       - {type: polygon, points: [[3.0, 0.2], [3.4, 0.2], [3.2, 0.6]]}
       - {type: wall, points: [[0.0, 2.0], [0.8, 2.0]]}      # a thin polyline
+      - {type: circle, center: [4.0, 1.0], radius: 0.15}
     moving:
       - {type: patrol, radius: 0.12, speed: [0.03, 0.08], waypoints: [[1.2, 0.3], [1.2, 1.6]]}
       - {type: bounce, radius: 0.13, speed: 0.05, region: {min: [2.5, 1.0], max: [3.2, 2.2]}}
@@ -19,9 +21,22 @@ A scenario is a YAML file in metres (x right, y up, origin at the arena's lower-
 ``speed`` is a range ``[low, high]`` or one number; ``patrol`` obstacles take an optional
 ``phase: [low, high]`` (fraction of the loop, default [0, 1]), ``bounce`` obstacles an optional
 ``heading: [low, high]`` (rad, default [-pi, pi]); ``region`` bounds the whole disc.
+
+A world from a map keeps the map's frame (a pose in RViz, in a rosbag and in the scenario is the
+same pose): the arena gets an ``origin`` (its lower-left corner) and the map is a ``grid`` shape,
+an image beside the YAML whose black pixels are occupied cells (row 0 at the top, as the ROS
+map_server draws it)::
+
+    arena: {width: 5.6, height: 5.2, origin: [-2.8, -2.6]}
+    static:
+      - {type: grid, image: my_lab.grid.png, resolution: 0.05, origin: [-2.8, -2.6]}
+
+More than one route: ``pairs: [{start: [x, y, heading], goal: [x, y]}, ...]`` in place of
+``start``/``goal`` (the heading is optional); world ``i`` of a batch drives pair ``i mod P``.
+
 Loading validates everything and refuses, with an :class:`~navdoe.errors.InputError` naming
 the file and the key, a bad shape, a missing key, a start or goal outside the arena or inside
-an obstacle, and a goal that a disc of the robot's radius cannot reach from the start.
+an obstacle, and a goal that a disc of the robot's radius cannot reach from its start.
 """
 
 from __future__ import annotations
@@ -41,9 +56,11 @@ from navdoe.errors import InputError
 from sim.config import RobotConfig
 from sim.geometry import StaticGeometry
 from sim.obstacles import BOUNCE, PATROL, MovingObstacles
+from sim.occupancy_grid import OccupancyGrid
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
-GRID = 0.01  # m, cell size of the reachability flood fill
+GRID = 0.01  # m, cell size of the reachability flood fill (coarser in arenas of over MAX_CELLS)
+MAX_CELLS = 4_000_000  # cells of the reachability grid at most
 PATH_STEP = 0.01  # m, spacing of the samples that check moving obstacles' paths
 
 Point = tuple[float, float]
@@ -59,6 +76,7 @@ Range = Annotated[tuple[float, float], BeforeValidator(_as_range)]
 class Arena(StrictModel):
     width: PositiveFloat
     height: PositiveFloat
+    origin: Point = (0.0, 0.0)
 
 
 class Box(StrictModel):
@@ -82,6 +100,24 @@ class WallSpec(StrictModel):
     points: list[Point] = Field(min_length=2)
 
 
+class CircleSpec(StrictModel):
+    type: Literal["circle"]
+    center: Point
+    radius: PositiveFloat
+
+
+class GridSpec(StrictModel):
+    type: Literal["grid"]
+    image: str  # relative to the scenario file's folder
+    resolution: PositiveFloat
+    origin: Point | None = None  # the lower-left corner of the image; default the arena's
+
+
+class PairSpec(StrictModel):
+    start: list[float] = Field(min_length=2, max_length=3)  # x, y[, heading]
+    goal: Point
+
+
 class BounceSpec(StrictModel):
     type: Literal["bounce"]
     radius: PositiveFloat
@@ -98,7 +134,9 @@ class PatrolSpec(StrictModel):
     phase: Range = (0.0, 1.0)
 
 
-StaticSpec = Annotated[RectSpec | PolygonSpec | WallSpec, Field(discriminator="type")]
+StaticSpec = Annotated[
+    RectSpec | PolygonSpec | WallSpec | CircleSpec | GridSpec, Field(discriminator="type")
+]
 MovingSpec = Annotated[BounceSpec | PatrolSpec, Field(discriminator="type")]
 
 
@@ -108,11 +146,38 @@ class ScenarioSpec(StrictModel):
     name: str | None = None
     description: str = ""
     arena: Arena
-    start: Point
+    start: Point | None = None
     start_heading: float | None = None
-    goal: Point
+    goal: Point | None = None
+    pairs: list[PairSpec] = Field(default_factory=list)
     static: list[StaticSpec] = Field(default_factory=list)
     moving: list[MovingSpec] = Field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Free space connected to each goal: a flood fill on square cells of ``cell`` metres from
+    ``origin`` (row = y); cell (i, j) has its centre at ``origin + ((j + 0.5), (i + 0.5)) cell``.
+
+    ``labels`` (H, W) int32 numbers the connected regions of cells whose centre is clear by the
+    robot's radius (0: not clear); ``goal_labels`` (P,) is the region of each pair's goal.
+    """
+
+    origin: tuple[float, float]
+    cell: float
+    labels: np.ndarray
+    goal_labels: np.ndarray
+
+    def cell_of(self, x: Any, y: Any) -> tuple[Any, Any]:
+        """Row and column of the cell holding the point(s) ``(x, y)`` (clamped to the grid)."""
+        h, w = self.labels.shape
+        i = np.clip(((np.asarray(y) - self.origin[1]) / self.cell).astype(np.intp), 0, h - 1)
+        j = np.clip(((np.asarray(x) - self.origin[0]) / self.cell).astype(np.intp), 0, w - 1)
+        return i, j
+
+    def mask(self, pair: int = 0) -> np.ndarray:
+        """(H, W) bool: the cells from which a robot disc can reach pair ``pair``'s goal."""
+        return self.labels == self.goal_labels[pair]
 
 
 @dataclass(frozen=True)
@@ -121,32 +186,57 @@ class Scenario:
 
     Attributes:
         name, description, source: the scenario's name, its one-line description, its file.
-        width, height: the arena (m); it spans [0, width] x [0, height].
-        start: (3,) start pose ``x, y, heading``; goal: (2,) goal position.
-        geometry: the static geometry (arena walls, boxes, polygons, walls).
+        origin: (2,) the arena's lower-left corner; width, height: its size (m): it spans
+            ``origin + [0, width] x [0, height]`` (``bounds``).
+        starts: (P, 3) start poses ``x, y, heading`` and goals: (P, 2) goal positions of its P
+            start-goal pairs (one unless the file lists ``pairs``); start, goal: pair 0's.
+        geometry: the static geometry (arena walls, boxes, polygons, walls, circles, grid).
         moving: the moving obstacles.
         robot_radius: the disc radius the scenario was validated for.
-        reachable: (H, W) bool grid of ``GRID``-sized cells (row = y) from which a robot disc
-            can reach the goal; cell (i, j) has its centre at ((j + 0.5) GRID, (i + 0.5) GRID).
+        reach: the free space connected to each goal (:class:`Reach`).
         data: the file's content as parsed YAML (to validate it again for another robot).
     """
 
     name: str
     description: str
     source: str
+    origin: np.ndarray
     width: float
     height: float
-    start: np.ndarray
-    goal: np.ndarray
+    starts: np.ndarray
+    goals: np.ndarray
     geometry: StaticGeometry
     moving: MovingObstacles
     robot_radius: float
-    reachable: np.ndarray
+    reach: Reach
     data: dict[str, Any] = field(repr=False)
 
-    def is_reachable(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Whether a robot centred at each point is connected to the goal through free space."""
-        return self.reachable[_cell(x, y, self.reachable.shape)]
+    @property
+    def start(self) -> np.ndarray:
+        """(3,) the first pair's start pose."""
+        return self.starts[0]
+
+    @property
+    def goal(self) -> np.ndarray:
+        """(2,) the first pair's goal."""
+        return self.goals[0]
+
+    @property
+    def pair_count(self) -> int:
+        """The number P of start-goal pairs."""
+        return len(self.goals)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``x0 y0 x1 y1`` of the arena (m)."""
+        x0, y0 = (float(v) for v in self.origin)
+        return x0, y0, x0 + self.width, y0 + self.height
+
+    def is_reachable(self, x: np.ndarray, y: np.ndarray, pair: Any = 0) -> np.ndarray:
+        """Whether a robot centred at each point is connected through free space to the goal of
+        ``pair`` (an index, or one per point)."""
+        reach = self.reach
+        return reach.labels[reach.cell_of(x, y)] == reach.goal_labels[pair]
 
     def for_robot(self, radius: float) -> Scenario:
         """This scenario validated for a robot of another radius (itself for the same radius)."""
@@ -223,65 +313,122 @@ def _compile(data: dict[str, Any], source: str, robot_radius: float) -> Scenario
     except ValidationError as err:
         e = err.errors()[0]
         if e["type"] == "union_tag_not_found":
-            msg = "a shape type (one of rect, polygon, wall for static; bounce, patrol for moving)"
+            msg = (
+                "a shape type (one of rect, polygon, wall, circle, grid for static; bounce, "
+                "patrol for moving)"
+            )
         elif e["type"] == "missing":
             msg = "a value (missing)"
         else:
             msg = f"{e['msg']} (got {e.get('input')!r})"
         raise InputError(source, _key(tuple(e["loc"]), e["type"]), msg) from None
     w, h = spec.arena.width, spec.arena.height
+    origin = np.array(spec.arena.origin, dtype=np.float64)
     geometry, shapes = _static_geometry(spec, source)
     moving = _moving_obstacles(spec, source, geometry)
-    start = np.array(spec.start, dtype=np.float64)
-    goal = np.array(spec.goal, dtype=np.float64)
-    for key, p in (("start", start), ("goal", goal)):
-        if not (0 < p[0] < w and 0 < p[1] < h):
+    routes = _routes(spec, source)
+    x0, y0, x1, y1 = geometry.bounds
+    for key, p in routes.points():
+        if not (x0 < p[0] < x1 and y0 < p[1] < y1):
             raise InputError(
                 source,
                 key,
-                f"a point inside the arena (0, {w:g}) x (0, {h:g}) (got {tuple(p.tolist())})",
+                f"a point inside the arena ({x0:g}, {x1:g}) x ({y0:g}, {y1:g}) "
+                f"(got {tuple(p.tolist())})",
             )
-    for i, shape in enumerate(shapes):
-        if shape.clearance(goal[0], goal[1]) == 0.0 and spec.static[i].type != "wall":
+    for key, goal in routes.goals():
+        for i, shape in enumerate(shapes):
+            if shape.clearance(goal[0], goal[1]) == 0.0 and spec.static[i].type != "wall":
+                raise InputError(
+                    source, key, f"a point outside every obstacle (it is inside static[{i}])"
+                )
+    for key, start in routes.starts():
+        clear = float(geometry.clearance(start[0], start[1]))
+        if clear < robot_radius:
             raise InputError(
-                source, "goal", f"a point outside every obstacle (it is inside static[{i}])"
+                source,
+                key,
+                f"a position where the robot's disc (radius {robot_radius:g} m) touches no wall "
+                f"or obstacle (it is {clear:.3f} m from the nearest one)",
             )
-    clear = float(geometry.clearance(start[0], start[1]))
-    if clear < robot_radius:
-        raise InputError(
-            source,
-            "start",
-            f"a position where the robot's disc (radius {robot_radius:g} m) touches no wall or "
-            f"obstacle (it is {clear:.3f} m from the nearest one)",
-        )
-    reachable = _reachable_grid(geometry, w, h, start, goal, robot_radius)
-    if not reachable[_cell(start[0], start[1], reachable.shape)]:
-        raise InputError(
-            source,
-            "goal",
-            f"a goal that a robot disc of radius {robot_radius:g} m can reach from the start "
-            f"(no free path; flood fill on a {GRID:g} m grid)",
-        )
-    heading = spec.start_heading
-    if heading is None:
-        heading = math.atan2(goal[1] - start[1], goal[0] - start[0])
+    reach = _reach(geometry, routes, robot_radius)
+    for (key, start), pair in zip(routes.starts(), range(len(routes.goal)), strict=True):
+        if not reach.labels[reach.cell_of(start[0], start[1])] == reach.goal_labels[pair]:
+            raise InputError(
+                source,
+                key.replace("start", "goal"),
+                f"a goal that a robot disc of radius {robot_radius:g} m can reach from the start "
+                f"(no free path; flood fill on a {reach.cell:g} m grid)",
+            )
     scenario = Scenario(
         name=spec.name or Path(source).stem,
         description=spec.description,
         source=str(source),
+        origin=origin,
         width=w,
         height=h,
-        start=np.array([start[0], start[1], heading]),
-        goal=goal,
+        starts=routes.start_poses(),
+        goals=np.array(routes.goal, dtype=np.float64),
         geometry=geometry,
         moving=moving,
         robot_radius=robot_radius,
-        reachable=reachable,
+        reach=reach,
         data=data,
     )
-    for a in (scenario.start, scenario.goal, reachable):
+    for a in (scenario.origin, scenario.starts, scenario.goals, reach.labels, reach.goal_labels):
         a.flags.writeable = False
     return scenario
+
+
+@dataclass
+class _Routes:
+    """The start-goal pairs of a spec and the keys that name them in messages."""
+
+    start: list[np.ndarray]  # (2,) each
+    heading: list[float | None]
+    goal: list[np.ndarray]
+    keys: list[str]  # "" for the top-level start/goal, "pairs[i]." for a pair
+
+    def points(self) -> list[tuple[str, np.ndarray]]:
+        return [*self.starts(), *self.goals()]
+
+    def starts(self) -> list[tuple[str, np.ndarray]]:
+        return [(f"{k}start", p) for k, p in zip(self.keys, self.start, strict=True)]
+
+    def goals(self) -> list[tuple[str, np.ndarray]]:
+        return [(f"{k}goal", p) for k, p in zip(self.keys, self.goal, strict=True)]
+
+    def start_poses(self) -> np.ndarray:
+        """(P, 3) start poses, by default facing the goal."""
+        poses = [
+            [s[0], s[1], math.atan2(g[1] - s[1], g[0] - s[0]) if th is None else th]
+            for s, th, g in zip(self.start, self.heading, self.goal, strict=True)
+        ]
+        return np.array(poses, dtype=np.float64)
+
+
+def _routes(spec: ScenarioSpec, source: str) -> _Routes:
+    """The spec's start and goal, or its ``pairs`` (not both)."""
+    if spec.pairs:
+        for key in ("start", "goal", "start_heading"):
+            if getattr(spec, key) is not None:
+                raise InputError(source, key, "either start and goal, or pairs, not both")
+        return _Routes(
+            [np.array(p.start[:2], dtype=np.float64) for p in spec.pairs],
+            [p.start[2] if len(p.start) == 3 else None for p in spec.pairs],
+            [np.array(p.goal, dtype=np.float64) for p in spec.pairs],
+            [f"pairs[{i}]." for i in range(len(spec.pairs))],
+        )
+    for key in ("start", "goal"):
+        if getattr(spec, key) is None:
+            raise InputError(source, key, "a value (missing; or a list of pairs)")
+    assert spec.start is not None and spec.goal is not None
+    return _Routes(
+        [np.array(spec.start, dtype=np.float64)],
+        [spec.start_heading],
+        [np.array(spec.goal, dtype=np.float64)],
+        [""],
+    )
 
 
 def _static_geometry(
@@ -289,16 +436,37 @@ def _static_geometry(
 ) -> tuple[StaticGeometry, list[StaticGeometry]]:
     """The scenario's static geometry, and one geometry per static shape (for messages)."""
     w, h = spec.arena.width, spec.arena.height
+    ax, ay = spec.arena.origin
     unbounded = (-np.inf, -np.inf, np.inf, np.inf)
-    boxes, polygons, walls, shapes = [], [], [], []
+    boxes, polygons, walls, circles, shapes = [], [], [], [], []
+    grid: OccupancyGrid | None = None
+    inside = f"inside the arena [{ax:g}, {ax + w:g}] x [{ay:g}, {ay + h:g}]"
     for i, item in enumerate(spec.static):
         key = f"static[{i}]"
-        pts = np.array(
-            [item.min, item.max] if item.type == "rect" else item.points, dtype=np.float64
-        )
-        if pts[:, 0].min() < 0 or pts[:, 1].min() < 0 or pts[:, 0].max() > w or pts[:, 1].max() > h:
-            raise InputError(source, key, f"a shape inside the arena [0, {w:g}] x [0, {h:g}]")
-        if item.type == "rect":
+        if item.type == "grid":
+            if grid is not None:
+                raise InputError(source, key, "one grid per scenario (a second one is here)")
+            grid = _grid(item, (ax, ay), source, key)
+            shapes.append(StaticGeometry(unbounded, grid=grid))
+            continue
+        if item.type == "circle":
+            (cx, cy), r = item.center, item.radius
+            pts = np.array([[cx - r, cy - r], [cx + r, cy + r]])
+        else:
+            pts = np.array(
+                [item.min, item.max] if item.type == "rect" else item.points, dtype=np.float64
+            )
+        if (
+            pts[:, 0].min() < ax
+            or pts[:, 1].min() < ay
+            or pts[:, 0].max() > ax + w
+            or pts[:, 1].max() > ay + h
+        ):
+            raise InputError(source, key, f"a shape {inside}")
+        if item.type == "circle":
+            circles.append([cx, cy, r])
+            shapes.append(StaticGeometry(unbounded, circles=[circles[-1]]))
+        elif item.type == "rect":
             if not (pts[1] > pts[0]).all():
                 raise InputError(
                     source,
@@ -322,13 +490,43 @@ def _static_geometry(
                 )
             walls.append(pts)
             shapes.append(StaticGeometry(unbounded, walls=[pts]))
-    return StaticGeometry((0.0, 0.0, w, h), boxes, polygons, walls), shapes
+    bounds = (ax, ay, ax + w, ay + h)
+    return StaticGeometry(bounds, boxes, polygons, walls, circles, grid), shapes
+
+
+def _grid(item: GridSpec, arena_origin: Point, source: str, key: str) -> OccupancyGrid:
+    """The occupancy grid of a ``grid`` shape: its image's dark pixels (< 128) are occupied."""
+    path = Path(source).parent / item.image
+    origin = item.origin if item.origin is not None else arena_origin
+    return OccupancyGrid(_grid_image(str(path.resolve()), source, f"{key}.image"),
+                         item.resolution, origin)  # fmt: skip
+
+
+def _grid_image(path: str, source: str, key: str) -> np.ndarray:
+    """(H, W) bool occupied cells of a grid image, row 0 at the bottom."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            pixels = np.asarray(im.convert("L"))
+    except FileNotFoundError:
+        raise InputError(
+            source, key, f"an image file beside the scenario ({path} not found)"
+        ) from None
+    except (UnidentifiedImageError, OSError) as err:
+        raise InputError(source, key, f"a PNG or PGM image ({path}: {err})") from None
+    return pixels[::-1] < 128
 
 
 def _moving_obstacles(spec: ScenarioSpec, source: str, geometry: StaticGeometry) -> MovingObstacles:
-    w, h = spec.arena.width, spec.arena.height
+    x0, y0, x1, y1 = geometry.bounds
     inner = StaticGeometry(
-        (-np.inf, -np.inf, np.inf, np.inf), geometry.boxes, geometry.polygons, geometry.walls
+        (-np.inf, -np.inf, np.inf, np.inf),
+        geometry.boxes,
+        geometry.polygons,
+        geometry.walls,
+        geometry.circles,
+        geometry.grid,
     )
     m = len(spec.moving)
     n_vertices = max([len(o.waypoints) for o in spec.moving if o.type == "patrol"], default=1)
@@ -359,9 +557,11 @@ def _moving_obstacles(spec: ScenarioSpec, source: str, geometry: StaticGeometry)
                     f"{key}.region",
                     f"a region wider and taller than the disc (diameter {2 * r:g} m)",
                 )
-            if lo[0] < r or lo[1] < r or hi[0] > w - r or hi[1] > h - r:
+            if lo[0] < x0 + r or lo[1] < y0 + r or hi[0] > x1 - r or hi[1] > y1 - r:
                 raise InputError(
-                    source, f"{key}.region", f"a region inside the arena [0, {w:g}] x [0, {h:g}]"
+                    source,
+                    f"{key}.region",
+                    f"a region inside the arena [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}]",
                 )
             if o.heading[0] > o.heading[1]:
                 raise InputError(
@@ -383,10 +583,10 @@ def _moving_obstacles(spec: ScenarioSpec, source: str, geometry: StaticGeometry)
             kinds[i] = PATROL
             pts = np.array(o.waypoints, dtype=np.float64)
             if (
-                (pts[:, 0] < r).any()
-                or (pts[:, 1] < r).any()
-                or (pts[:, 0] > w - r).any()
-                or (pts[:, 1] > h - r).any()
+                (pts[:, 0] < x0 + r).any()
+                or (pts[:, 1] < y0 + r).any()
+                or (pts[:, 0] > x1 - r).any()
+                or (pts[:, 1] > y1 - r).any()
             ):
                 raise InputError(
                     source,
@@ -426,26 +626,25 @@ def _moving_obstacles(spec: ScenarioSpec, source: str, geometry: StaticGeometry)
     return MovingObstacles(kinds, radii, speed, region, heading, waypoints, phase)
 
 
-def _reachable_grid(
-    geometry: StaticGeometry, w: float, h: float, start: np.ndarray, goal: np.ndarray, radius: float
-) -> np.ndarray:
-    """Cells whose centre is clear by ``radius`` and connected to the goal's cell (a 4-neighbour
-    flood fill)."""
+def _reach(geometry: StaticGeometry, routes: _Routes, radius: float) -> Reach:
+    """The cells whose centre is clear by ``radius``, labelled by connected region (4-neighbour
+    flood fill), and the region of each goal: :class:`Reach`."""
     from scipy import ndimage  # imported here: it is slow to import and only loading needs it
 
-    ny, nx = int(np.ceil(h / GRID)), int(np.ceil(w / GRID))
-    cy, cx = (np.arange(ny) + 0.5) * GRID, (np.arange(nx) + 0.5) * GRID
+    x0, y0, x1, y1 = geometry.bounds
+    w, h = x1 - x0, y1 - y0
+    cell = max(GRID, math.sqrt(w * h / MAX_CELLS))
+    ny, nx = int(np.ceil(h / cell)), int(np.ceil(w / cell))
+    cy, cx = y0 + (np.arange(ny) + 0.5) * cell, x0 + (np.arange(nx) + 0.5) * cell
     free = geometry.clearance(cx[None, :], cy[:, None]) >= radius
-    for p in (start, goal):
+    probe = Reach((x0, y0), cell, np.zeros((ny, nx), np.int32), np.zeros(0, np.int32))
+    for _, p in routes.points():
         if geometry.clearance(p[0], p[1]) >= radius:
-            free[_cell(p[0], p[1], free.shape)] = True  # free even if its cell's centre is not
+            free[probe.cell_of(p[0], p[1])] = True  # free even if its cell's centre is not
     labels, _ = ndimage.label(free)
-    goal_label = labels[_cell(goal[0], goal[1], free.shape)]
-    return labels == goal_label if goal_label else np.zeros_like(free)
-
-
-def _cell(x: Any, y: Any, shape: tuple[int, ...]) -> tuple[Any, Any]:
-    """Row and column of the grid cell (``GRID`` m) holding the point(s) ``(x, y)``."""
-    i = np.clip((np.asarray(y) / GRID).astype(np.intp), 0, shape[0] - 1)
-    j = np.clip((np.asarray(x) / GRID).astype(np.intp), 0, shape[1] - 1)
-    return i, j
+    labels = labels.astype(np.int32)
+    goal_labels = np.array(
+        [labels[probe.cell_of(g[0], g[1])] for _, g in routes.goals()], dtype=np.int32
+    )
+    goal_labels[goal_labels == 0] = -1  # a goal no disc can stand on is reachable from nowhere
+    return Reach((x0, y0), cell, labels, goal_labels)

@@ -84,6 +84,8 @@ class Worlds:
       and how they move now; their radii are ``scenario.moving.radii``.
     - :attr:`ranges` (N, B): the LiDAR readings of the last observation (m).
     - ``goal_distance`` (N,): robot-goal distance of the last observation (m).
+    - ``pair`` (N,) and ``goals`` (N, 2): the scenario's start-goal pair each world drives and
+      its goal: world ``j`` of a block drives pair ``j mod P`` (every episode).
     - ``static_segments`` (S, 4): every static boundary as segments (for planners).
 
     - ``keys`` (N,) uint64 and ``episodes`` (N,): each world's random stream (``sim.streams``)
@@ -137,8 +139,12 @@ class Worlds:
         self._pos = np.zeros((2, m, n))
         self._ranges = np.full((lid.n_beams, n), lid.range_max, dtype=F32)  # (B, N): beams first
         self.goal_distance = np.zeros(n)
+        per_block = n // len(self.reward_configs)
+        self.pair = np.arange(n) % per_block % self.scenario.pair_count
+        self.goals = self.scenario.goals[self.pair]
         self.static_segments = _readonly(self.scenario.geometry.all_segments())
-        self._start_clearance = float(self.scenario.geometry.clearance(*self.scenario.start[:2]))
+        starts = self.scenario.starts
+        self._start_clearance = self.scenario.geometry.clearance(starts[:, 0], starts[:, 1])
         self.keys = np.zeros(n, dtype=np.uint64)
         self.episodes = np.zeros(n, dtype=np.int64)
         self._dense: tuple[int, np.ndarray, np.ndarray] | None = None  # this step's dense scans
@@ -209,7 +215,7 @@ class Worlds:
         self._dense = None
         x, y, theta, params, pos = self._draw_episodes(idx)
         noise = self._noise_roots(idx, self.episodes[idx], np.zeros(len(idx), dtype=np.int64))
-        readings, dist, bearing = self._sense(x, y, theta, pos, noise)
+        readings, dist, bearing = self._sense(x, y, theta, pos, noise, self.goals[idx])
         self._begin(idx, x, y, theta, params, pos, readings, dist)
         return self._observe(readings, dist, bearing)
 
@@ -236,7 +242,7 @@ class Worlds:
         pos = self.scenario.moving.positions(self.params, self.time)
         collision = self._collides(x, y, pos)
         goal = (
-            np.hypot(self.scenario.goal[0] - x, self.scenario.goal[1] - y) < cfg.goal_radius
+            np.hypot(self.goals[:, 0] - x, self.goals[:, 1] - y) < cfg.goal_radius
         ) & ~collision
         terminated = collision | goal
         truncated = (self.steps >= cfg.max_steps) & ~terminated
@@ -255,9 +261,10 @@ class Worlds:
                 np.concatenate([theta, theta0]),
                 np.concatenate([pos, pos0], axis=2),
                 noise,
+                np.concatenate([self.goals, self.goals[idx]]),
             )
         else:
-            readings, dist, bearing = self._sense(x, y, theta, pos, noise)
+            readings, dist, bearing = self._sense(x, y, theta, pos, noise, self.goals)
         parts = reward.parts(
             self.goal_distance,
             dist[:n],
@@ -304,7 +311,7 @@ class Worlds:
         """The planner's view of world ``i``."""
         return WorldView(
             pose=self.robot_pose[i],
-            goal=self.scenario.goal.copy(),
+            goal=self.goals[i].copy(),
             segments=self.static_segments,
             positions=self._pos[:, :, i].T.copy(),
             velocities=self.scenario.moving.velocities(self.params[:, :, i : i + 1], self.time[i])[
@@ -365,9 +372,10 @@ class Worlds:
             return None
         return streams.counters(self.keys[idx], episode, streams.NOISE, step)
 
-    def _sense(self, x, y, theta, pos, noise_roots):
+    def _sense(self, x, y, theta, pos, noise_roots, goals):
         """LiDAR readings (B, n), goal distance and goal bearing of robots at ``(x, y, theta)``
-        among discs at ``pos`` (2, M, n); the noise of robot j from ``noise_roots[j]``."""
+        among discs at ``pos`` (2, M, n) with goals ``goals`` (n, 2); the noise of robot j from
+        ``noise_roots[j]``."""
         cfg, sc = self.config.lidar, self.scenario
         raw = lidar.scan(
             np.stack([x, y], axis=1),
@@ -383,7 +391,7 @@ class Worlds:
             noise *= (raw < cfg.range_max) * F32(cfg.noise_std)
             raw += noise
         readings = observation.clip_ranges(raw, cfg.range_min, cfg.range_max)
-        gx, gy = sc.goal[0] - x, sc.goal[1] - y
+        gx, gy = goals[:, 0] - x, goals[:, 1] - y
         return readings, np.hypot(gx, gy), np.arctan2(gy, gx) - theta
 
     def _observe(self, readings: np.ndarray, dist: np.ndarray, bearing: np.ndarray) -> np.ndarray:
@@ -427,14 +435,20 @@ class Worlds:
             u = streams.uniform(
                 streams.counters(self.keys[w], self.episodes[w], streams.START, attempt), 3 + 4 * m
             )
-            px, py, pth, check_static = self._start_poses(u[:3])
+            pair = self.pair[w]
+            px, py, pth, check_static = self._start_poses(u[:3], pair)
             ok = np.ones(len(w), dtype=bool)
             if check_static:  # a jittered start as clear as the scenario's own, if that is tighter
-                need = r + margin if cfg.random_start else min(r + margin, self._start_clearance)
+                need = (
+                    r + margin
+                    if cfg.random_start
+                    else np.minimum(r + margin, self._start_clearance[pair])
+                )
                 ok &= sc.geometry.clearance(px, py) >= need
-                ok &= sc.is_reachable(px, py)
+                ok &= sc.is_reachable(px, py, pair)
             if cfg.random_start:
-                ok &= np.hypot(sc.goal[0] - px, sc.goal[1] - py) >= cfg.random_start_goal_distance
+                goal = self.goals[w]
+                ok &= np.hypot(goal[:, 0] - px, goal[:, 1] - py) >= cfg.random_start_goal_distance
             prm = sc.moving.draw(u[3:].reshape(4, m, len(w)))
             p = sc.moving.positions(prm, 0.0)
             if m:
@@ -453,22 +467,25 @@ class Worlds:
             f"(start_clearance {margin} m); check the scenario's start and moving obstacles"
         )
 
-    def _start_poses(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
-        """Start poses ``x, y, theta`` from uniforms ``u`` (3, n), and whether they must be
-        checked against the static obstacles: random anywhere (``random_start``), or the
-        scenario's start jittered within ``start_jitter`` and +-``heading_jitter``."""
+    def _start_poses(
+        self, u: np.ndarray, pair: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """Start poses ``x, y, theta`` from uniforms ``u`` (3, n) for worlds driving ``pair``
+        (n,), and whether they must be checked against the static obstacles: random anywhere
+        (``random_start``), or the pair's start jittered within ``start_jitter`` and
+        +-``heading_jitter``."""
         cfg, sc = self.config, self.scenario
         if cfg.random_start:
             r = cfg.robot.radius
-            px = r + u[0] * (sc.width - 2 * r)
-            py = r + u[1] * (sc.height - 2 * r)
+            px = sc.origin[0] + (r + u[0] * (sc.width - 2 * r))
+            py = sc.origin[1] + (r + u[1] * (sc.height - 2 * r))
             return px, py, np.pi * (2.0 * u[2] - 1.0), True
-        sx, sy, sth = sc.start
+        sx, sy, sth = sc.starts[pair].T
         rho, phi = cfg.start_jitter * np.sqrt(u[0]), 2.0 * np.pi * u[1]
         px, py = sx + rho * np.cos(phi), sy + rho * np.sin(phi)
         pth = kinematics.wrap_angle(sth + cfg.heading_jitter * (2.0 * u[2] - 1.0))
-        if not cfg.heading_jitter:  # exactly the scenario's heading (wrapping rounds its last bit)
-            pth = np.full_like(px, sth)
+        if not cfg.heading_jitter:  # exactly the pair's heading (wrapping rounds its last bit)
+            pth = sth.copy()
         return px, py, pth, cfg.start_jitter > 0
 
     # ----------------------------------------------------------------------------- state
@@ -495,6 +512,7 @@ class Worlds:
         self._dense = None
         for k in self._STATE:
             setattr(self, k, getattr(self, k)[..., rows])  # fancy indexing copies
+        self.pair, self.goals = self.pair[rows], self.goals[rows]
         self._weights, self._penalty = self._weights[rows], self._penalty[rows]
         self._scale, self._detect = self._scale[rows], self._detect[rows]
         self.num_envs = len(rows)

@@ -77,7 +77,7 @@ def _brute_force_oracle(oracle: Oracle, env) -> np.ndarray:
     Oracle's docstring says; the first action of the first best one."""
     cfg, worlds = oracle.config, env.worlds
     sc, n_actions = worlds.scenario, len(cfg.action_table())
-    grid, _ = oracle._map(sc)
+    grid, _ = oracle._map(sc, 0)
     pose, never = worlds.robot_pose, 99
     radii = sc.moving.radii + cfg.robot.radius + oracle.margin
     steps = sum(oracle.segments)

@@ -107,7 +107,7 @@ GOOD = {
     "data, key, words",
     [
         ({k: v for k, v in GOOD.items() if k != "arena"}, "arena", "missing"),
-        ({**GOOD, "static": [{"type": "circle", "min": [1, 1]}]}, "static[0].type", "rect"),
+        ({**GOOD, "static": [{"type": "star", "min": [1, 1]}]}, "static[0].type", "rect"),
         ({**GOOD, "static": [{"min": [1, 1], "max": [2, 2]}]}, "static[0].type", "shape type"),
         (
             {**GOOD, "static": [{"type": "rect", "min": [1.5, 0.0], "max": [1.2, 1.2]}]},
