@@ -3,13 +3,14 @@ packs dispatched in run order to a pool of one-core workers, and a whole `doe ru
 (``study_seconds``, what `doe plan` prints).
 
 The constants were measured on the 2-core project machine, whose speed moves up to 1.7x between
-days (one agent alone at 30k steps: 2,343 steps/s in session 9, 4,081 in session 12;
-bench/bench_estimate.py), and set between its slow and fast days: `doe run studies/paper.yaml`
-took 37 min (session 11) and 27 min (session 12) where the estimate said 35 min; session 13's
-cheaper updates and checkpoints (x1.15-1.28, measured in turns with the code before) put the
-training rate 25 % up, and the same `doe run` took 22 min where the estimate says 30. Each further
-agent of a pack adds 0.27-0.41 of one agent's time alone (packs of 8 and 17); a study's
-evaluations run at 450-770 episodes/s (a poorly trained agent's episodes last longer).
+runs (one agent alone at 30k steps: 2,343 steps/s at commit ddde89e, 4,081 at f484b7e, both
+2026-12-17; bench/bench_estimate.py), and set between its slow and fast days: `doe run
+studies/paper.yaml` took 37 min (commit b8d87a9) and 27 min (commit f484b7e) where the estimate
+said 35 min; the cheaper updates and checkpoints of commits 41bd087 and 01a0c50 (x1.15-1.28,
+measured in turns with the code before) put the training rate 25 % up, and the same `doe run`
+took 22 min where the estimate says 30. Each further agent of a pack adds 0.27-0.41 of one
+agent's time alone (packs of 8 and 17); a study's evaluations run at 450-770 episodes/s (a poorly
+trained agent's episodes last longer).
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ TRAIN_STEPS_PER_SECOND = 3500
 PACK_AGENT_SHARE = 0.3
 EVAL_EPISODES_PER_SECOND = 600
 # Episodes per second under the map planner and the shield (a probe's default): a maze's episodes
-# are longer and the navigator maps and plans at every step (E1-1 and E2-4, session 14).
+# are longer and the navigator maps and plans at every step (E1-1 and E2-4; 2026-12-17, commit
+# 1ef2b8d).
 NAVIGATED_EPISODES_PER_SECOND = 50
 JOB_OVERHEAD_SECONDS = 1.0
 # Fixed costs of a whole `doe run`: starting the command and its pool (each worker imports torch
