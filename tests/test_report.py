@@ -180,13 +180,15 @@ def test_learning_curves_are_one_panel_per_design_point_on_shared_axes(study):
 
     spec = StudySpec.load(study / "study.yaml")
     logs = training_logs(spec, StudyFolder(study))
-    fig = learning_curves(logs, "success_rate")
+    fig = learning_curves(logs, "success_rate", spec.factors)
     panels = [ax for ax in fig.axes if ax.get_visible()]
     assert len(panels) == len(logs) == 4
     assert [len(ax.lines) for ax in panels] == [1, 1, 1, 1]
     assert len({ax.get_ylim() for ax in panels}) == 1 and len({ax.get_xlim() for ax in panels}) == 1
-    for ax, (job, log) in zip(panels, logs):
-        assert ax.get_title().startswith(f"std {job.std_order}: ")
+    for ax, (job, log) in zip(panels, logs):  # titled by the point and its coded levels
+        signs = " ".join("+" if job.levels[n] == f.high else "\u2212"
+                         for n, f in spec.factors.items())
+        assert ax.get_title() == f"{job.point}: {signs}"
         assert list(ax.lines[0].get_xdata()) == list(log.env_steps)
 
 

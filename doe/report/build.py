@@ -6,8 +6,11 @@
     report.html                 the same as one self-contained page (every figure and table
                                 file embedded): it opens whole from any folder or an e-mail
     tables/<name>.csv|.tex      every table (LaTeX: booktabs, for \\input in a paper)
-    figures/<name>.png|pdf|svg  the analysis plots, the learning curves (small multiples) and,
-                                for a policy, its trajectories in every test scenario
+    figures/<name>.png|pdf|svg  the agents' success_rate at each design point beside the
+                                baselines (success), the analysed response's where it is another
+                                (<response>), the analysis plots, the learning curves (small
+                                multiples) and, for a policy, its trajectories in every test
+                                scenario
 
 A constant response (every agent at 0 %, say) gets a sentence instead of its analysis plots, and
 table cells that cannot be computed (S and R-sq without error degrees of freedom) are explained
@@ -49,17 +52,20 @@ from doe.report.document import (
     to_markdown_document,
 )
 from doe.report.figures import (
+    CENTRE,
     CURVES,
     MAP_SUFFIX,
     SUCCESS,
     TRAJECTORIES,
     TRAJECTORY_CSV,
+    design_points,
     learning_curves,
-    success_figure,
+    points_figure,
 )
 from doe.report.provenance import compute_table, software
 from doe.report.tables import (
     Table,
+    agent_values,
     aliases_table,
     analysis_table,
     design_table,
@@ -68,8 +74,9 @@ from doe.report.tables import (
     trainer_results_table,
 )
 from doe.run.folder import ANALYSIS_DIR, CONFIRM_FILE, REPORT_DIR, StudyFolder
+from doe.run.jobs import study_jobs
 from doe.run.study import analysis_model, ensure_analysis, study_response, training_logs
-from doe.stats.dataset import count_prefix, load_dataset
+from doe.stats.dataset import DEFAULT_RESPONSE, count_prefix, is_rate, load_dataset
 from doe.stats.plots import constant_response
 from doe.stats.quadratic import OPTIMUM, STATIONARY, nature
 from doe.stats.style import FORMATS, save_figure
@@ -77,13 +84,15 @@ from doe.stats.verdict import verdict_of
 from navdoe.atomic import write_text, write_with
 from navdoe.errors import InputError
 
-PLOTS = {  # captions of the two-level analysis plots, in PLOT_NAMES' order
-    "pareto": "Pareto chart of the effects with the critical line",
-    "normal": "Normal probability plot of the effects (significant ones labelled)",
-    "half_normal": "Half-normal probability plot of the effects (significant ones labelled)",
-    "main_effects": "Main effects plot (mean response at each level)",
-    "interactions": "Interaction plot matrix",
-    "residuals": "Residual plots: normal probability, versus fits, histogram, versus order",
+PLOTS = {  # captions of the two-level analysis plots, in PLOT_NAMES' order ({response}: its name)
+    "pareto": "Pareto chart of the effects on {response} with the critical line",
+    "normal": "Normal probability plot of the effects on {response} (significant ones labelled)",
+    "half_normal": "Half-normal probability plot of the effects on {response} (significant ones "
+                   "labelled)",
+    "main_effects": "Main effects plot (mean {response} at each level)",
+    "interactions": "Interaction plot matrix (mean {response} at each pair of levels)",
+    "residuals": "Residual plots of {response}: normal probability, versus fits, histogram, "
+                 "versus order",
 }
 VECTOR = tuple(f for f in FORMATS if f != "png")
 
@@ -154,10 +163,24 @@ def _training(spec: StudySpec, folder: StudyFolder) -> tuple[str, ...]:
                 "report has no learning curves, baselines (DWA, oracle) or trajectories.")
     base = spec.base_config
     ev = base.eval
-    return (f"Training: {base.train.total_steps:,} env steps on scenario `{base.scenario.train}`.",
-            f"Evaluation: {ev.repeats} independent repeats of {ev.episodes} episodes on the "
-            f"unseen scenario `{base.scenario.eval}`; response: success rate (%), the share of "
-            "episodes that reach the goal without collision within the step limit.")
+    response = study_response(spec, folder)
+    bullets = [f"Training: {base.train.total_steps:,} env steps on scenario "
+               f"`{base.scenario.train}`.",
+               f"Evaluation: {ev.repeats} independent repeats of {ev.episodes} episodes on the "
+               f"unseen scenario `{base.scenario.eval}`: success_rate (%), the share of "
+               "episodes that reach the goal without collision within the step limit."]
+    for name, probe in base.probes.items():
+        nav = (f"{probe.nav.planner} planner" if probe.nav.planner != "none" else "reactive")
+        nav += " + shield" if probe.nav.shield else ""
+        scenarios = ", ".join(f"`{s}`" for s in probe.scenarios)
+        runs = f"{probe.repeats} x {probe.episodes}" if probe.repeats > 1 else f"{probe.episodes}"
+        bullets.append(f"Probe `{name}`: {runs} episodes on each of "
+                       f"{scenarios} ({nav}), pooled: {name}_success_rate (%).")
+    goal = spec.analysis_settings.goal
+    bullets.append(f"Analysed response: {response} (goal: {goal})"
+                   + ("." if response == DEFAULT_RESPONSE else
+                      "; success_rate is recorded and shown beside it."))
+    return tuple(bullets)
 
 
 def _design_text(spec: StudySpec) -> str:
@@ -217,21 +240,73 @@ def _results(spec: StudySpec, folder: StudyFolder, results: pd.DataFrame, stagin
                  *spec.factor_names}
         responses = [str(c) for c in results.columns if c not in fixed]
         return blocks + [TableBlock(trainer_results_table(results, spec, responses))]
-    table = results_table(results, spec.factor_names, study_baselines(spec, folder, progress))
+    response = study_response(spec, folder)
+    table = results_table(results, spec.factor_names, study_baselines(spec, folder, progress),
+                          response)
     blocks += [TableBlock(table),
                Text(f"Baselines: {', '.join(table.frame.policy[table.frame.policy != 'agent'])}"
                     f", evaluated once for the study on the agents' protocol (`{BASELINES_FILE}`"
                     "; the oracle knows the map and the obstacles' motion, an upper bound).")]
-    save_figure(success_figure(table.frame), staging / "figures" / SUCCESS)
-    blocks.append(Image(f"figures/{SUCCESS}.png", "Success rate of every agent at its design "
-                        "point with its Wilson 95% interval, and of each baseline (dashed, its "
-                        "interval shaded) on the same protocol", VECTOR))
+    blocks += _point_figures(spec, results, table.frame, response, staging)
     logs = training_logs(spec, folder)
     for column, (stem, label) in CURVES.items() if logs else ():
-        save_figure(learning_curves(logs, column), staging / "figures" / stem)
+        save_figure(learning_curves(logs, column, spec.factors), staging / "figures" / stem)
         blocks.append(Image(f"figures/{stem}.png", f"Learning curves, one panel per design "
-                            f"point on shared axes: the rolling {label} of the training episodes",
-                            VECTOR))
+                            f"point on shared axes: the rolling {label} of the training episodes "
+                            "on the training scenario, one line per run; each panel is titled "
+                            f"with the design point ({CENTRE}: the centre points, together) and "
+                            f"the coded levels of {', '.join(spec.factor_names)} (+ high, "
+                            "\u2212 low, 0 centre)", VECTOR))
+    return blocks
+
+
+LEVELS = ("below, each point's coded levels of the factors (+ high, \u2212 low, a dot the "
+          "centre; thick: an axial point beyond the cube)")
+
+
+def _point_figures(spec: StudySpec, results: pd.DataFrame, table: pd.DataFrame, response: str,
+                   staging: Path) -> list[Block]:
+    """The agents' success_rate at each design point beside the baselines and, where the study
+    analyses another response, that response's figure (its own stem) too."""
+    eval_scenario = spec.base_config.scenario.eval
+    figures = [(SUCCESS, DEFAULT_RESPONSE)]
+    if response != DEFAULT_RESPONSE and response in results.columns:
+        figures.append((response, response))
+    blocks: list[Block] = []
+    for stem, column in figures:
+        values = agent_values(results, column)
+        points = design_points([j for j in study_jobs(spec)
+                                if (j.std_order, j.seed) in values.index], spec.factors)
+        analysed = " (the analysed response)" if column == response else ""
+        n = len(values)
+        if column == DEFAULT_RESPONSE:
+            rows = table[table.policy != "agent"]
+            baselines = pd.DataFrame({"policy": rows.policy, "value": rows.success_rate_mean,
+                                      "low": rows.wilson_low, "high": rows.wilson_high})
+            where = f"on scenario {eval_scenario}"
+            caption = (f"success_rate{analysed} of every agent on `{eval_scenario}` at its design "
+                       "point with its Wilson 95% interval (the replicates side by side, their "
+                       "mean a black bar), and of each baseline on the same protocol (dashed, "
+                       f"its interval shaded); {LEVELS}")
+        else:
+            baselines = None
+            probe = (count_prefix(column) or "").removesuffix("_")
+            config = spec.base_config.probes.get(probe)
+            where = (f"in probe {probe} ({', '.join(config.scenarios)})" if config is not None
+                     else "")
+            caption = (f"{column}{analysed} of every agent at its design point"
+                       + (f" (probe `{probe}`: {', '.join(config.scenarios)}, "
+                          f"{config.episodes} episodes each), with the Wilson 95% interval of "
+                          "its episodes" if config is not None and is_rate(column) else "")
+                       + f" (the replicates side by side, their mean a black bar); {LEVELS}; "
+                       "no baseline was evaluated on it")
+        unit = " (%)" if is_rate(column) else ""
+        title = (f"{column}{analysed} {where}: {n} agents at {len(points)} design points"
+                 .replace("  ", " "))
+        ylabel = (f"{column} on {eval_scenario}" if column == DEFAULT_RESPONSE else column) + unit
+        save_figure(points_figure(points, values, spec.factor_names, ylabel, title, baselines,
+                                  percent=is_rate(column)), staging / "figures" / stem)
+        blocks.append(Image(f"figures/{stem}.png", caption, VECTOR))
     return blocks
 
 
@@ -306,25 +381,26 @@ def _surface(folder: StudyFolder, response: str) -> list[Block]:
                  if (canonical.eigenvalue > 0).all() else "of mixed signs")
         blocks += [Text(f"Canonical analysis: the eigenvalues of B are {values}, {signs}: the "
                         f"stationary point is a {nature(canonical.eigenvalue.to_numpy())}."),
-                   TableBlock(analysis_table("canonical", canonical))]
+                   TableBlock(analysis_table("canonical", canonical, response=response))]
     optimum = table[table.point == OPTIMUM].iloc[0]
     if optimum.kind != "the stationary point":
         blocks.append(Text(f"Constrained optimum: the {optimum.kind} at {point(OPTIMUM)}; this "
                            "is the recommendation."))
-    return blocks + [TableBlock(analysis_table("stationary", table))]
+    return blocks + [TableBlock(analysis_table("stationary", table, response=response))]
 
 
-def _figures(spec: StudySpec, folder: StudyFolder) -> dict[str, str]:
-    """The analysis plots analysis/ holds, by file stem, with their captions."""
+def _figures(spec: StudySpec, folder: StudyFolder, response: str) -> dict[str, str]:
+    """The analysis plots analysis/ holds, by file stem, with their captions (naming the
+    analysed ``response``)."""
     captions: dict[str, str] = {}
     for x, y in itertools.combinations(spec.factor_names, 2):
-        captions[f"contour_{x}_{y}"] = (f"Contour plot of the fitted second-order surface over "
-                                        f"{x} and {y}, the other factors at the recommendation: "
-                                        "design points, the stationary point, the "
-                                        "recommendation and the design region's boundary")
-        captions[f"surface_{x}_{y}"] = (f"The fitted second-order surface over {x} and {y}, "
-                                        "the other factors at the recommendation")
-    captions |= PLOTS
+        captions[f"contour_{x}_{y}"] = (f"Contour plot of the fitted second-order surface of "
+                                        f"{response} over {x} and {y}, the other factors at the "
+                                        "recommendation: design points, the stationary point, "
+                                        "the recommendation and the design region's boundary")
+        captions[f"surface_{x}_{y}"] = (f"The fitted second-order surface of {response} over "
+                                        f"{x} and {y}, the other factors at the recommendation")
+    captions |= {stem: text.format(response=response) for stem, text in PLOTS.items()}
     return {stem: text for stem, text in captions.items()
             if (folder.analysis_dir / f"{stem}.png").is_file()}
 
@@ -340,6 +416,11 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
     if notes.is_file():
         lines = [ln.strip() for ln in notes.read_text(encoding="utf-8").splitlines() if ln.strip()]
         blocks.append(Bullets(tuple(f"Note: {ln}" for ln in lines)))
+    prediction = folder.read_analysis("prediction")
+    assert prediction is not None  # ensure_analysis wrote it
+    response = str(prediction.response.iloc[0])
+    transform = spec.analysis.transform
+    modelled = response if transform == "none" else f"{transform}({response})"
     tables = (("coefficients", "anova", "model_summary") if quadratic else
               ("effects", "anova", "model_summary", "lenth", "variance", "glm"))
     for name in tables:
@@ -348,19 +429,17 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
             continue
         gaps = _summary_gaps(frame) if name == "model_summary" else None
         if gaps is None or not frame.iloc[0].isna().all():
-            blocks.append(TableBlock(analysis_table(name, frame)))
+            blocks.append(TableBlock(analysis_table(name, frame, response=response if name in (
+                "variance", "glm") else modelled)))
         if gaps:
             blocks.append(Text(gaps))
-    prediction = folder.read_analysis("prediction")
-    assert prediction is not None  # ensure_analysis wrote it
-    response = str(prediction.response.iloc[0])
     if quadratic:
         blocks += _surface(folder, response)
     data = load_dataset(folder.results_file, spec, response=response, surface=quadratic)
     constant = constant_response(data.y, data.response)
     if constant:
         return blocks + [Text(f"No analysis plots: {constant}")]
-    for stem, caption in _figures(spec, folder).items():
+    for stem, caption in _figures(spec, folder, modelled).items():
         for fmt in FORMATS:
             src = folder.analysis_dir / f"{stem}.{fmt}"
             if src.is_file():
@@ -376,21 +455,21 @@ def _recommendation(folder: StudyFolder) -> list[Block]:
     assert recommended is not None and prediction is not None  # ensure_analysis wrote them
     p = prediction.iloc[0]
     level = f"{100 * p.level:g}%"
-    table = analysis_table("recommended", recommended)
+    table = analysis_table("recommended", recommended, response=p.response)
     if analysis_model(folder) == "quadratic":  # every factor is in the second-order model
         table = analysis_table("recommended", recommended.drop(columns=["active",
                                                                         "aliased_with"]),
-                               "Recommended settings: the optimum of the fitted second-order "
-                               "surface on the design region (the stationary point when it is "
-                               "the optimum sought and lies inside); beside them the best "
-                               "observed design point and its observed mean")
+                               f"Recommended settings: the optimum of the fitted second-order "
+                               f"surface of {p.response} on the design region (the stationary "
+                               "point when it is the optimum sought and lies inside); beside "
+                               "them the best observed design point and its observed mean")
     return [
         Heading("5. Recommendation"),
         TableBlock(table),
         Text(f"Predicted {p.response} at the recommended settings: {p.fit:.4g}, {level} CI "
              f"[{p.ci_low:.4g}, {p.ci_high:.4g}], {level} PI [{p.pi_low:.4g}, {p.pi_high:.4g}] "
              f"(model: {p.terms})."),
-        TableBlock(analysis_table("prediction", prediction)),
+        TableBlock(analysis_table("prediction", prediction, response=p.response)),
     ]
 
 

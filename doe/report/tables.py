@@ -20,6 +20,7 @@ import pandas as pd
 from doe.design.factorial import roman
 from doe.design.spec import StudySpec
 from doe.design.terms import letter
+from doe.stats.dataset import DEFAULT_RESPONSE, count_columns, count_prefix, is_rate
 from navdoe.atomic import write_text, write_with
 
 DIGITS = 4
@@ -181,11 +182,13 @@ def _pooled(rows: pd.DataFrame, metrics: list[str]) -> dict[str, float]:
 
 
 def results_table(results: pd.DataFrame, factors: list[str],
-                  baselines: pd.DataFrame | None = None) -> Table:
+                  baselines: pd.DataFrame | None = None,
+                  response: str = DEFAULT_RESPONSE) -> Table:
     """One row per trained agent (std_order, seed), in standard order: factor levels, the success
     rate (%) of each evaluation repeat, their mean, the Wilson interval of all its episodes and
-    the navigation metrics results.csv has; then a row per baseline (``baselines``, rows as
-    baselines.csv holds them) on the same protocol."""
+    the navigation metrics results.csv has; the analysed ``response`` where it is another column
+    (with its Wilson interval for a probe's rate: ``agent_values``); then a row per baseline
+    (``baselines``, rows as baselines.csv holds them) on the same protocol."""
     keys = ["std_order", "seed"]
     groups = results.sort_values([*keys, "repeat"]).groupby(keys, sort=True)
     rates = groups["success_rate"].apply(list)
@@ -197,6 +200,14 @@ def results_table(results: pd.DataFrame, factors: list[str],
         frame[f"success_rate_{r + 1}"] = [v[r] if r < len(v) else math.nan for v in rates]
     pooled = pd.DataFrame([_pooled(rows, metrics) for _, rows in groups])
     frame = pd.concat([frame, pooled], axis=1)
+    other = response != DEFAULT_RESPONSE and response in results.columns
+    analysed: list[str] = []
+    if other:
+        values = agent_values(results, response).loc[list(zip(frame.std_order, frame.seed))]
+        analysed = [response, *(f"{response}_{b}" for b in ("low", "high")
+                                if values[b].notna().any())]
+        for column, source in zip(analysed, ("value", "low", "high")):
+            frame[column] = values[source].to_numpy()
     one_seed = frame.groupby("std_order").size().max() == 1
     policy = [] if baselines is None else ["policy"]
     if baselines is not None:
@@ -210,19 +221,55 @@ def results_table(results: pd.DataFrame, factors: list[str],
         frame = pd.concat([frame, pd.DataFrame(others)], ignore_index=True)
     columns = [*policy, "std_order", "run_order", *([] if one_seed else ["seed"]), *extra,
                *factors, *(f"success_rate_{r + 1}" for r in range(width)), "success_rate_mean",
-               "wilson_low", "wilson_high", *metrics]
+               "wilson_low", "wilson_high", *metrics, *analysed]
     labels = {"policy": "Policy", "std_order": "Std order", "run_order": "Run order",
               "seed": "Seed", "block": "Block", "success_rate_mean": "Mean (%)",
               "wilson_low": "Wilson low (%)", "wilson_high": "Wilson high (%)", **METRICS}
     labels |= {f"success_rate_{r + 1}": f"Repeat {r + 1} (%)" for r in range(width)}
+    unit = " (%)" if is_rate(response) else ""
+    labels |= dict(zip(analysed, (f"{response}{unit}", f"{response} low{unit}",
+                                  f"{response} high{unit}")))
     episodes = int(results["episodes"].iloc[0])
     beside = ("; below them the baselines on the same protocol (study seed), which have no "
               "design point" if baselines is not None else "")
     named = ", ".join(METRICS[m] for m in metrics)
-    return Table("results", f"Success rate (%) of each trained agent in each of its {width} "
-                 f"evaluation repeats of {episodes} episodes, their mean and the Wilson 95% "
-                 f"interval of all its episodes" + (f", and the means of {named}" if metrics
-                                                    else "") + beside, frame[columns], labels)
+    caption = (f"success_rate (%) of each trained agent in each of its {width} evaluation "
+               f"repeats of {episodes} episodes, their mean"
+               + (" (the analysed response)" if response == DEFAULT_RESPONSE else "")
+               + " and the Wilson 95% interval of all its episodes"
+               + (f", the means of {named}" if metrics else ""))
+    if other:
+        caption += (f", and the analysed response {response}"
+                    + (" with the Wilson 95% interval of its episodes" if len(analysed) > 1
+                       else ""))
+    return Table("results", caption + beside, frame[columns], labels)
+
+
+def agent_values(results: pd.DataFrame, response: str) -> pd.DataFrame:
+    """Per agent (index: std_order, seed) its ``response`` (``value``) and, for a success rate,
+    the Wilson 95% interval of its episodes (``low``, ``high``; NaN for another response):
+    success_rate as the mean of its evaluation repeats (all their episodes), a probe's rate as
+    its own (its counts are on each of its rows)."""
+    from agent.evaluate import wilson_interval
+
+    counts = count_columns(response)
+    if counts is not None and not set(counts) <= set(results.columns):
+        counts = None  # a rate without its counts: no interval
+    rows = []
+    for (std_order, seed), agent in results.groupby(["std_order", "seed"], sort=True):
+        low = high = math.nan
+        if counts is None:
+            value = float(agent[response].mean())
+        else:
+            successes, episodes = counts
+            own = count_prefix(response) != ""  # a probe's counts, the same on every row
+            s = int(agent[successes].iloc[0] if own else agent[successes].sum())
+            e = int(agent[episodes].iloc[0] if own else agent[episodes].sum())
+            value = float(agent[response].iloc[0] if own else agent[response].mean())
+            low, high = (100 * b for b in wilson_interval(s, e))
+        rows.append({"std_order": std_order, "seed": seed, "value": value, "low": low,
+                     "high": high})
+    return pd.DataFrame(rows).set_index(["std_order", "seed"])
 
 
 def trainer_results_table(results: pd.DataFrame, spec: StudySpec, responses: list[str]
@@ -240,61 +287,64 @@ def trainer_results_table(results: pd.DataFrame, spec: StudySpec, responses: lis
 
 
 ANALYSIS_TABLES: dict[str, tuple[str, dict[str, str]]] = {
-    "effects": ("Estimated effects and coefficients (coded units)",
+    "effects": ("Estimated effects and coefficients of {response} (coded units)",
                 {"term": "Term", "effect": "Effect", "coef": "Coef", "se_coef": "SE Coef",
                  "t_value": "T", "p_value": "P"}),
-    "anova": ("Analysis of variance",
+    "anova": ("Analysis of variance of {response}",
               {"source": "Source", "df": "DF", "adj_ss": "Adj SS", "adj_ms": "Adj MS",
                "f_value": "F", "p_value": "P"}),
-    "model_summary": ("Model summary",
+    "model_summary": ("Model summary of {response}",
                       {"s": "S", "r_sq": "R-sq", "r_sq_adj": "R-sq(adj)",
                        "r_sq_pred": "R-sq(pred)"}),
-    "coefficients": ("Coded coefficients of the second-order model with their standard errors "
-                     "(SE), t statistics and p-values",
+    "coefficients": ("Coded coefficients of the second-order model of {response} with their "
+                     "standard errors (SE), t statistics and p-values",
                      {"term": "Term", "coef": "Coef", "se_coef": "SE Coef", "t_value": "T",
                       "p_value": "P"}),
     "stationary": ("The stationary point of the fitted surface and the optimum on the design "
-                   "region, coded and actual, with the predicted response and its 95% "
+                   "region, coded and actual, with the predicted {response} and its 95% "
                    "confidence (CI) and prediction (PI) intervals",
                    {"point": "Point", "factor": "Factor", "coded": "Coded", "actual": "Actual",
                     "kind": "Kind", "inside_region": "In region", "fit": "Fit",
                     "ci_low": "CI low", "ci_high": "CI high", "pi_low": "PI low",
                     "pi_high": "PI high"}),
-    "canonical": ("Canonical analysis: the eigenvalues of the second-order part B and their "
-                  "eigenvectors (the canonical axes, one coded component per factor)",
+    "canonical": ("Canonical analysis of {response}: the eigenvalues of the second-order part B "
+                  "and their eigenvectors (the canonical axes, one coded component per factor)",
                   {"eigenvalue": "Eigenvalue"}),
     "lenth": ("Lenth's pseudo standard error (PSE), margin of error (ME) and simultaneous "
-              "margin of error (SME)", {"pse": "PSE", "me": "ME", "sme": "SME", "alpha": "alpha"}),
-    "variance": ("Variance components of the response",
+              "margin of error (SME) of the effects on {response}",
+              {"pse": "PSE", "me": "ME", "sme": "SME", "alpha": "alpha"}),
+    "variance": ("Variance components of {response}",
                  {"component": "Component", "df": "DF", "variance": "Variance",
                   "std_dev": "Std dev", "mean_square": "Mean square"}),
-    "glm": ("Binomial GLM (logit link) of the successes",
+    "glm": ("Binomial GLM (logit link) of the successes behind {response}",
             {"term": "Term", "coef": "Coef", "odds_ratio": "Odds ratio", "se_coef": "SE Coef",
              "z_value": "Z", "p_value": "P"}),
-    "recommended": ("Recommended settings: the factors of the final model at its best corner "
-                    "(per the analysis goal), the others at mid-range; beside them the best "
-                    "observed design point and its observed mean",
+    "recommended": ("Recommended settings: the factors of the final model of {response} at its "
+                    "best corner (per the analysis goal), the others at mid-range; beside them the "
+                    "best observed design point and its observed mean",
                     {"factor": "Factor", "value": "Value", "coded": "Coded", "active": "Active",
                      "aliased_with": "Aliased with", "best_observed_value": "Best observed",
                      "best_observed_coded": "Coded", "best_observed_mean": "Observed mean",
                      "best_observed_units": "Units"}),
-    "prediction": ("Predicted response at the recommended settings and at the best observed "
+    "prediction": ("Predicted {response} at the recommended settings and at the best observed "
                    "design point with confidence (CI) and prediction (PI) intervals",
                    {"point": "Point", "response": "Response", "method": "Intervals from",
                     "fit": "Fit", "ci_low": "CI low",
                     "ci_high": "CI high", "pi_low": "PI low", "pi_high": "PI high",
                     "level": "Level", "df": "DF", "terms": "Model"}),
 }
-"""analysis/<name>.csv files the report shows: caption and column headings."""
+"""analysis/<name>.csv files the report shows: caption (``{response}``: the analysed response's
+name) and column headings."""
 
 PREDICTION_COLUMNS = ("point", "response", "method", "fit", "ci_low", "ci_high", "pi_low",
                       "pi_high", "level", "df", "terms")
 
 
-def analysis_table(name: str, frame: pd.DataFrame, caption: str | None = None) -> Table:
+def analysis_table(name: str, frame: pd.DataFrame, caption: str | None = None,
+                   response: str = "the response") -> Table:
     """An analysis/<name>.csv file as a report table (prediction.csv: its response-scale part),
-    with its caption (or ``caption``)."""
+    with its caption (or ``caption``) naming the analysed ``response``."""
     default, labels = ANALYSIS_TABLES[name]
     if name == "prediction":
         frame = frame[[c for c in PREDICTION_COLUMNS if c in frame.columns]]
-    return Table(name, caption or default, frame, labels)
+    return Table(name, (caption or default).format(response=response), frame, labels)

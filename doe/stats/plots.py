@@ -21,7 +21,7 @@ from matplotlib.ticker import MaxNLocator
 from scipy import stats
 
 from doe.stats.analysis import Analysis
-from doe.stats.style import BLUE, FORMATS, GREY, VERMILLION, save_figure, size, styled
+from doe.stats.style import BLUE, FORMATS, GREY, VERMILLION, save_figure, size, styled, wrap
 
 SIGNIFICANT, OTHER = VERMILLION, BLUE
 PLOT_NAMES = ("pareto", "normal", "half_normal", "main_effects", "interactions", "residuals")
@@ -89,11 +89,14 @@ def normal_plot(a: Analysis, half: bool = False) -> Figure:
     p = (np.arange(1, m + 1) - 0.5) / m
     blom = (np.arange(1, m + 1) - 0.375) / (m + 0.25)
     z = stats.norm.ppf(0.5 + p / 2) if half else stats.norm.ppf(blom)
+    middle = (x.min() + x.max()) / 2 if m else 0.0
     for rank, i in enumerate(order):
         ax.plot(x[i], z[rank], "s" if sig[i] else "o", color=SIGNIFICANT if sig[i] else OTHER)
-        if sig[i]:
-            ax.annotate(names[i], (x[i], z[rank]), xytext=(5, 0), textcoords="offset points",
-                        va="center", color=SIGNIFICANT)
+        if sig[i]:  # labelled towards the middle, so that no label leaves the axes
+            right = x[i] > middle
+            ax.annotate(names[i], (x[i], z[rank]), xytext=(-5 if right else 5, 0),
+                        textcoords="offset points", va="center", ha="right" if right else "left",
+                        color=SIGNIFICANT)
     if m:
         slope = a.lenth.pse if (a.fit.df_resid == 0 and a.lenth is not None) else 1.0
         zz = np.linspace(0 if half else z.min(), z.max(), 2)
@@ -104,7 +107,7 @@ def normal_plot(a: Analysis, half: bool = False) -> Figure:
                 if not half:
                     ax.axvline(-value, color=GREY, lw=0.8, ls=style)
         ax.legend(loc="lower right")
-    ax.set_xlabel(("|" + xlabel + "|") if half else xlabel)
+    ax.set_xlabel(wrap(("|" + xlabel + "|") if half else xlabel, fig.get_figwidth() - 0.6, 8))
     ax.set_ylabel("Half-normal score" if half else "Normal score")
     kind = "Half-normal" if half else "Normal"
     ax.set_title(f"{kind} plot of the effects (alpha = {a.options.alpha})")
@@ -126,7 +129,7 @@ def pareto_chart(a: Analysis) -> Figure:
     if refs and any(np.isfinite(v) for _, v in refs):
         ax.legend(loc="lower right")
     ax.grid(axis="y", visible=False)
-    ax.set_xlabel("|" + xlabel + "|")
+    ax.set_xlabel(wrap("|" + xlabel + "|", fig.get_figwidth() - 0.9, 8))
     ax.set_title(f"Pareto chart of the effects (alpha = {a.options.alpha})")
     return fig
 
@@ -154,7 +157,7 @@ def residual_plots(a: Analysis) -> Figure | None:
     axes[1, 1].axhline(0, color=GREY, ls="--")
     axes[1, 1].xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     axes[1, 1].set(title="Versus order", xlabel="Run order", ylabel="Residual")
-    fig.suptitle(f"Residual plots for {a.label}")
+    fig.suptitle(wrap(f"Residual plots for {a.label}", fig.get_figwidth() - 0.1, 9))
     return fig
 
 
@@ -185,8 +188,8 @@ def main_effects_plot(a: Analysis) -> Figure:
         ax.set_xticks([-1, 1], [f"{low:g}", f"{high:g}"])
         ax.set_xlim(-1.4, 1.4)
         ax.set_title(a.factors[j])
-    axes[0].set_ylabel(f"Mean of {a.label}")
-    fig.suptitle("Main effects plot (data means)")
+    axes[0].set_ylabel(wrap(f"Mean of {a.label}", 1.7 * rows, 8))
+    fig.suptitle(wrap(f"Main effects plot (data means of {a.label})", fig.get_figwidth() - 0.1, 9))
     return fig
 
 
@@ -218,5 +221,6 @@ def interaction_matrix(a: Analysis) -> Figure:
             ax.legend(loc="best", fontsize=6)
             ax.set_ylabel(a.factors[i])
             ax.tick_params(labelleft=True)
-    fig.suptitle(f"Interaction plot matrix (data means of {a.label})")
+    fig.suptitle(wrap(f"Interaction plot matrix (data means of {a.label})",
+                      fig.get_figwidth() - 0.1, 9))
     return fig

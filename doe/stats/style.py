@@ -14,7 +14,7 @@ bytes.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
@@ -23,6 +23,9 @@ from typing import Any, Literal
 import matplotlib
 from cycler import cycler
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
+from matplotlib.text import Text
+from matplotlib.textpath import TextToPath
 from matplotlib.typing import RcKeyType
 
 from navdoe.atomic import write_with
@@ -36,6 +39,7 @@ GREY = "#7f7f7f"
 WIDTHS = {"one": 3.5, "two": 7.16}  # inches
 DPI = 300
 FORMATS = ("png", "pdf", "svg")
+MINUS = "\u2212"  # the minus sign of coded levels (the font's, as tick labels use)
 
 RC: dict[RcKeyType, Any] = {
     "font.family": "DejaVu Sans",
@@ -76,6 +80,44 @@ def styled() -> Iterator[None]:
 def size(width: Literal["one", "two"], height: float) -> tuple[float, float]:
     """(width, height) in inches for a one- or two-column figure ``height`` inches high."""
     return WIDTHS[width], height
+
+
+def text_width(text: str, fontsize: float) -> float:
+    """The width in points of one line of ``text`` at ``fontsize`` points in the style's font."""
+    prop = FontProperties(family=RC["font.family"], size=fontsize)
+    return float(TextToPath().get_text_width_height_descent(text, prop, ismath=False)[0])
+
+
+HINTED = 1.06  # text drawn to a PNG (hinted glyphs) is up to this much wider than its outline
+
+
+def wrap(text: str, width: float, fontsize: float) -> str:
+    """``text`` broken at spaces into lines at most ``width`` inches wide at ``fontsize`` points
+    as drawn (``HINTED``; a word wider than that stays whole on its own line); its own line
+    breaks are kept."""
+    lines = []
+    for paragraph in text.split("\n"):
+        line = ""
+        for word in paragraph.split(" "):
+            longer = f"{line} {word}" if line else word
+            if line and HINTED * text_width(longer, fontsize) > 72 * width:
+                lines.append(line)
+                line = word
+            else:
+                line = longer
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def overlapping(texts: Iterable[Text], pad: float = 0.5) -> list[tuple[str, str]]:
+    """The pairs of visible, non-empty ``texts`` (of a figure drawn since its last change, e.g.
+    by ``fig.draw_without_rendering()``) whose boxes, grown by ``pad`` points, overlap."""
+    boxes = []
+    for t in texts:
+        if t.get_visible() and t.get_text():
+            dpi = t.figure.dpi if t.figure is not None else 72
+            boxes.append((t.get_text(), t.get_window_extent().padded(pad * dpi / 72)))
+    return [(a, b) for i, (a, p) in enumerate(boxes) for b, q in boxes[i + 1:] if p.overlaps(q)]
 
 
 def save_figure(fig: Figure, stem: str | Path) -> list[Path]:

@@ -16,7 +16,7 @@ from matplotlib.patches import Ellipse, Rectangle
 
 from doe.stats.plots import constant_response, residual_plots
 from doe.stats.quadratic import SurfaceAnalysis
-from doe.stats.style import BLACK, BLUE, GREY, VERMILLION, size, styled
+from doe.stats.style import BLACK, BLUE, GREY, VERMILLION, size, styled, wrap
 
 GRID = 61
 
@@ -87,7 +87,8 @@ def contour_plot(a: SurfaceAnalysis, i: int, j: int) -> Figure:
     ax.legend(loc="best", fontsize=6, framealpha=0.8, frameon=True)
     ax.set(xlabel=a.factors[i], ylabel=a.factors[j])
     ax.grid(False)
-    ax.set_title(f"Contour plot of {a.label}{_held(a, i, j)}", fontsize=7)
+    ax.set_title(wrap(f"Contour plot of {a.label}{_held(a, i, j)}", fig.get_figwidth() - 0.2, 7),
+                 fontsize=7)
     return fig
 
 
@@ -98,6 +99,7 @@ def surface_plot(a: SurfaceAnalysis, i: int, j: int) -> Figure:
     ax = fig.add_subplot(projection="3d")
     ax.plot_surface(x, y, z, cmap="viridis", linewidth=0, antialiased=True)
     ax.set(xlabel=a.factors[i], ylabel=a.factors[j], zlabel=a.label)
-    ax.set_title(f"Surface plot of {a.label}{_held(a, i, j)}", fontsize=7)
+    ax.set_title(wrap(f"Surface plot of {a.label}{_held(a, i, j)}", fig.get_figwidth() - 0.2, 7),
+                 fontsize=7)
     return fig
 
