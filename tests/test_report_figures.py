@@ -55,10 +55,11 @@ def drawn_texts(fig: Figure) -> list[Text]:
     return [t for t in others + drawn if t.get_text().strip()]
 
 
-def text_problems(fig: Figure) -> list[tuple[str, ...]]:
-    """Texts of ``fig`` that overlap one another or leave the figure."""
-    boxes = [(t.get_text(), t.get_window_extent()) for t in drawn_texts(fig)]
-    edge = fig.bbox.padded(0.5)
+def text_problems(fig: Figure, gap: float = 1.0) -> list[tuple[str, ...]]:
+    """Texts of ``fig`` that leave the figure or come closer than ``gap`` points to another."""
+    boxes = [(t.get_text(), t.get_window_extent().padded(gap / 2 * fig.dpi / 72))
+             for t in drawn_texts(fig)]
+    edge = fig.bbox.padded(gap / 2 * fig.dpi / 72)
     out: list[tuple[str, ...]] = [("outside", s) for s, b in boxes
                                   if not (edge.contains(b.x0, b.y0) and edge.contains(b.x1, b.y1))]
     return out + [("overlap", s, t) for (s, p), (t, q) in itertools.combinations(boxes, 2)
@@ -271,3 +272,23 @@ def test_a_study_of_success_rate_shows_one_per_point_figure_and_says_so(tmp_path
     assert "success_rate (the analysed response) of every agent on `test`" in md
     assert {p.stem for p in (folder / "report" / "figures").glob("*.png")} >= {"success"}
     assert not list((folder / "report" / "figures").glob("*success_rate*"))
+
+
+@pytest.mark.parametrize("episodes", [1, 5])
+def test_trajectory_panels_titles_fit_however_many_episodes(episodes):
+    """Each panel's title lists every drawn episode's outcome: wrapped to its panel."""
+    from agent.config import TrainConfig
+    from doe.report.figures import scenario_figure, trajectory_panels, trajectory_scenarios
+    from sim import load_scenario
+    from sim.episode import Episode
+
+    def still(scenario: str, steps: int = 150) -> Episode:  # the robot and the obstacles stay put
+        moving = len(load_scenario(scenario).moving.radii)
+        return Episode(np.zeros((steps + 1, 3)), np.ones((steps + 1, moving, 2)),
+                       np.zeros((steps + 1, 8)), np.zeros(steps), np.zeros((steps, 5)),
+                       "timeout", 0.0)
+
+    rollouts = {s: [still(s)] * episodes for s in trajectory_scenarios(TrainConfig())}
+    title = "p002-r1: a = (0.01, 20, 0.01, 1, 0.1), seed 972891866"
+    assert text_problems(trajectory_panels(rollouts, title)) == []
+    assert text_problems(scenario_figure("E2-4", rollouts["E2-4"], title)) == []

@@ -168,7 +168,7 @@ def learning_curves(logs: Sequence[tuple[Job, pd.DataFrame]], column: str,
             elif k + cols >= n:  # nothing below it: its column's env-step labels
                 ax.xaxis.set_tick_params(labelbottom=True)
         last = max(float(log.env_steps.max()) for _, log in logs)
-        axes[0].set_xlim(0, 1.04 * last)
+        axes[0].set_xlim(-0.07 * last, 1.07 * last)  # end labels clear of the next panel's
         if panel < 0.7:  # a narrow panel: its first and last step alone
             axes[0].set_xticks([0, last])
         else:
@@ -217,7 +217,7 @@ def points_figure(points: Sequence[DesignPoint], values: pd.DataFrame, factors: 
     intervals = bool(values[["low", "high"]].notna().any().any())
     with styled():
         main = 1.9 if width == "two" else 1.7
-        levels = 0.13 * k + 0.05
+        levels = 0.15 * k + 0.05  # rows clear of each other at 7 pt
         fig = Figure(figsize=size(width, main + levels + 1.0), layout="constrained")
         ax, grid = fig.subplots(2, 1, sharex=True, height_ratios=[main, levels])
         for (_, row), color in zip(() if baselines is None else baselines.iterrows(),
@@ -289,9 +289,11 @@ def trajectory_scenarios(config: TrainConfig) -> list[str]:
     return [config.scenario.eval, *others]
 
 
-def draw_episodes(ax: Axes, scenario: str, episodes: Sequence[Episode]) -> None:
+def draw_episodes(ax: Axes, scenario: str, episodes: Sequence[Episode],
+                  width: float | None = None, fontsize: float = 8) -> None:
     """A scenario with the robot's paths, the moving obstacles' tracks in the first episode and
-    the obstacles where that episode ended."""
+    the obstacles where that episode ended; its title (each episode's outcome) wrapped to
+    ``width`` inches where given."""
     sc = load_scenario(scenario)
     first = episodes[0]
     render.draw(ax, sc, first.obstacle_positions[-1], [e.poses[:, :2] for e in episodes])
@@ -299,15 +301,16 @@ def draw_episodes(ax: Axes, scenario: str, episodes: Sequence[Episode]) -> None:
         track = first.obstacle_positions[:, m]
         ax.plot(track[:, 0], track[:, 1], color=render.MOVING, lw=1, alpha=0.8, zorder=3)
     outcomes = ", ".join(f"{e.outcome} ({len(e.rewards)} steps)" for e in episodes)
-    ax.set_title(f"{Path(scenario).stem}: {outcomes}")
+    title = f"{Path(scenario).stem}: {outcomes}"
+    ax.set_title(title if width is None else wrap(title, width, fontsize), fontsize=fontsize)
 
 
 def scenario_figure(scenario: str, episodes: Sequence[Episode], title: str) -> Figure:
     """One scenario at the width of a two-column figure: its own page of the report."""
     with styled():
         fig = Figure(figsize=size("two", 4.6), layout="constrained")
-        draw_episodes(fig.add_subplot(), scenario, episodes)
-        fig.suptitle(title)
+        draw_episodes(fig.add_subplot(), scenario, episodes, WIDTHS["two"] - 0.5)
+        fig.suptitle(wrap(title, WIDTHS["two"] - 0.1, 9))
     return fig
 
 
@@ -319,13 +322,13 @@ def trajectory_panels(rollouts: dict[str, list[Episode]], title: str) -> Figure:
         fig = Figure(figsize=size("two", 0.3 + 1.65 * rows), layout="constrained")
         axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
         for ax, (scenario, episodes) in zip(axes, rollouts.items()):
-            draw_episodes(ax, scenario, episodes)
+            draw_episodes(ax, scenario, episodes, WIDTHS["two"] / cols - 0.15, 7)
             ax.tick_params(labelsize=6)
             ax.set_xlabel(ax.get_xlabel(), fontsize=6)
             ax.set_ylabel(ax.get_ylabel(), fontsize=6)
         for ax in axes[len(rollouts):]:
             ax.set_visible(False)
-        fig.suptitle(title)
+        fig.suptitle(wrap(title, WIDTHS["two"] - 0.1, 9))
     return fig
 
 
