@@ -270,6 +270,8 @@ def test_a_study_of_success_rate_shows_one_per_point_figure_and_says_so(tmp_path
     md = (folder / "report" / "report.md").read_text()
     assert "- Analysed response: success_rate (goal: maximize)." in md
     assert "success_rate (the analysed response) of every agent on `test`" in md
+    assert "coded levels of the factors (+ high, \u2212 low) " in md  # no centre, no axial point
+    assert "(C: the centre points" not in md
     assert {p.stem for p in (folder / "report" / "figures").glob("*.png")} >= {"success"}
     assert not list((folder / "report" / "figures").glob("*success_rate*"))
 

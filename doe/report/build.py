@@ -58,6 +58,7 @@ from doe.report.figures import (
     SUCCESS,
     TRAJECTORIES,
     TRAJECTORY_CSV,
+    DesignPoint,
     design_points,
     learning_curves,
     points_figure,
@@ -249,19 +250,28 @@ def _results(spec: StudySpec, folder: StudyFolder, results: pd.DataFrame, stagin
                     "; the oracle knows the map and the obstacles' motion, an upper bound).")]
     blocks += _point_figures(spec, results, table.frame, response, staging)
     logs = training_logs(spec, folder)
+    centre = any(p.label == CENTRE for p in design_points([j for j, _ in logs], spec.factors))
     for column, (stem, label) in CURVES.items() if logs else ():
         save_figure(learning_curves(logs, column, spec.factors), staging / "figures" / stem)
         blocks.append(Image(f"figures/{stem}.png", f"Learning curves, one panel per design "
                             f"point on shared axes: the rolling {label} of the training episodes "
                             "on the training scenario, one line per run; each panel is titled "
-                            f"with the design point ({CENTRE}: the centre points, together) and "
-                            f"the coded levels of {', '.join(spec.factor_names)} (+ high, "
-                            "\u2212 low, 0 centre)", VECTOR))
+                            "with the design point"
+                            + (f" ({CENTRE}: the centre points, together)" if centre else "")
+                            + f" and the coded levels of {', '.join(spec.factor_names)} (+ high, "
+                            "\u2212 low" + (", 0 centre)" if centre else ")"), VECTOR))
     return blocks
 
 
-LEVELS = ("below, each point's coded levels of the factors (+ high, \u2212 low, a dot the "
-          "centre; thick: an axial point beyond the cube)")
+def _levels_text(points: list[DesignPoint]) -> str:
+    """How the per-point figures show the points' coded levels."""
+    coded = [abs(c) for p in points for c in p.coded]
+    marks = ["+ high", "\u2212 low"]
+    if any(c < 1e-9 for c in coded):
+        marks.append("a dot the centre")
+    if any(c > 1 + 1e-6 for c in coded):
+        marks.append("thick: an axial point beyond the cube")
+    return f"below, each point's coded levels of the factors ({', '.join(marks)})"
 
 
 def _point_figures(spec: StudySpec, results: pd.DataFrame, table: pd.DataFrame, response: str,
@@ -287,7 +297,7 @@ def _point_figures(spec: StudySpec, results: pd.DataFrame, table: pd.DataFrame, 
             caption = (f"success_rate{analysed} of every agent on `{eval_scenario}` at its design "
                        "point with its Wilson 95% interval (the replicates side by side, their "
                        "mean a black bar), and of each baseline on the same protocol (dashed, "
-                       f"its interval shaded); {LEVELS}")
+                       f"its interval shaded); {_levels_text(points)}")
         else:
             baselines = None
             probe = (count_prefix(column) or "").removesuffix("_")
@@ -298,7 +308,8 @@ def _point_figures(spec: StudySpec, results: pd.DataFrame, table: pd.DataFrame, 
                        + (f" (probe `{probe}`: {', '.join(config.scenarios)}, "
                           f"{config.episodes} episodes each), with the Wilson 95% interval of "
                           "its episodes" if config is not None and is_rate(column) else "")
-                       + f" (the replicates side by side, their mean a black bar); {LEVELS}; "
+                       + " (the replicates side by side, their mean a black bar); "
+                       f"{_levels_text(points)}; "
                        "no baseline was evaluated on it")
         unit = " (%)" if is_rate(column) else ""
         title = (f"{column}{analysed} {where}: {n} agents at {len(points)} design points"
