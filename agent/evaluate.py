@@ -39,8 +39,9 @@ ProgressFn = Callable[[str, int, int], None]
 """``(phase, done, total)``: called as long work advances (phase ``"train"`` or ``"evaluate"``)."""
 
 SPL_CELL = 0.02  # m, grid of the shortest paths that SPL divides by
-METRICS = ("time_to_goal", "spl", "min_clearance", "smoothness")
+METRICS = ("time_to_goal", "spl", "barn_score", "min_clearance", "smoothness")
 """Navigation metrics per episode (episodes.csv) and their means per repeat (eval.csv)."""
+SCORES = ("spl", "barn_score")  # metrics whose mean per repeat keeps the metric's name
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
@@ -135,6 +136,17 @@ def spl(success: np.ndarray, shortest: np.ndarray, driven: np.ndarray) -> np.nda
     return np.where(success, ratio, 0.0)
 
 
+def barn_score(success: np.ndarray, shortest: np.ndarray, seconds: np.ndarray,
+               v_max: float) -> np.ndarray:  # fmt: skip
+    """The navigation score of the BARN challenge per episode (Xiao et al. 2022, at most 0.5):
+    ``S * t_opt / clip(t, 2 t_opt, 8 t_opt)`` with ``t_opt`` the shortest path at full speed and
+    ``t`` the time the robot took."""
+    t_opt = np.asarray(shortest, np.float64) / v_max
+    t = np.clip(np.asarray(seconds, np.float64), 2 * t_opt, 8 * t_opt)
+    ratio = np.divide(t_opt, t, out=np.ones_like(t), where=t > 0)
+    return np.where(success, ratio, 0.0)
+
+
 def clearance(env: WorldsEnv) -> np.ndarray:
     """(N,) distance from each robot's disc to the nearest wall, obstacle or moving disc (m)."""
     pose, radius = env.robot_pose, env.config.robot.radius
@@ -153,9 +165,9 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
 
     Returns per world ``outcome`` (index into OUTCOMES), ``steps`` and ``path_length``; in a
     ``sim`` env also ``time_to_goal`` (s; NaN unless a success), ``shortest`` (the shortest path
-    from the start, robot disc inflated, m), ``spl``, ``min_clearance`` (m, over the poses before
-    the last step; 0 at a collision) and ``smoothness`` (mean |change of angular rate| per step,
-    rad/s, from rest).
+    from the start, robot disc inflated, m), ``spl``, ``barn_score``, ``min_clearance`` (m, over
+    the poses before the last step; 0 at a collision), ``smoothness`` (mean |change of angular
+    rate| per step, rad/s, from rest) and ``pair`` (the scenario's start-goal pair of the world).
 
     Where the env and the policy can (``keep``), the worlds that have ended are dropped once they
     are :data:`COMPACT_SHARE` of those stepped: the results are the same, bit for bit.
@@ -172,7 +184,7 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
         turn_rate = env.step_table[:, 1]
         last_turn, turn_change = np.zeros(num_envs), np.zeros(num_envs)
         min_clear = clearance(env)
-        start, goals = env.robot_pose, env.goals.copy()
+        start, goals, pair = env.robot_pose, env.goals.copy(), env.pair.copy()
     for _ in range(max_steps + 1):
         actions = policy(obs, env)
         if world:
@@ -210,6 +222,8 @@ def run_episodes(policy: Policy, env: Any, num_envs: int, max_steps: int) -> dic
             "time_to_goal": np.where(success, steps * cfg.dt, np.nan),
             "shortest": shortest,
             "spl": spl(success, shortest, path),
+            "barn_score": barn_score(success, shortest, steps * cfg.dt, cfg.robot.v_max),
+            "pair": pair,
             "min_clearance": np.where(outcome == 1, 0.0, min_clear),
             "smoothness": turn_change / np.maximum(steps, 1),
         }
@@ -271,7 +285,7 @@ def evaluate(
                 "success_rate": 100.0 * counts[0] / n,
                 "wilson_low": 100.0 * low,
                 "wilson_high": 100.0 * high,
-                **{f"mean_{k}" if k != "spl" else k: _mean(v) for k, v in metrics.items()},
+                **{k if k in SCORES else f"mean_{k}": _mean(v) for k, v in metrics.items()},
             }
         )
         episodes.append(
@@ -279,6 +293,7 @@ def evaluate(
                 {
                     "repeat": r,
                     "episode": np.arange(n),
+                    "pair": res.get("pair", np.zeros(n, np.int64)),
                     "outcome": np.asarray(OUTCOMES)[res["outcome"]],
                     "steps": res["steps"],
                     "path_length": res["path_length"],
@@ -289,6 +304,24 @@ def evaluate(
         if progress:
             progress("evaluate", r + 1, repeats)
     return EvalResult(pd.DataFrame(rows), pd.concat(episodes, ignore_index=True))
+
+
+def suite_summary(results: dict[str, EvalResult]) -> pd.DataFrame:
+    """One row per scenario of a suite and a last row ``pooled`` (every episode of every
+    scenario): episodes, successes, collisions, timeouts, success_rate (%) with its Wilson 95 %
+    interval, and the mean SPL and BARN score of the episodes."""
+    rows = []
+    for name, res in [*results.items(), ("pooled", None)]:
+        reps = pd.concat([r.repeats for r in results.values()]) if res is None else res.repeats
+        eps = pd.concat([r.episodes for r in results.values()]) if res is None else res.episodes
+        n, k = int(reps.episodes.sum()), int(reps.successes.sum())
+        low, high = wilson_interval(k, n)
+        rows.append({"scenario": name, "episodes": n, "successes": k,
+                     "collisions": int(reps.collisions.sum()), "timeouts": int(reps.timeouts.sum()),
+                     "success_rate": 100.0 * k / n, "wilson_low": 100.0 * low,
+                     "wilson_high": 100.0 * high, "spl": _mean(eps.spl.to_numpy()),
+                     "barn_score": _mean(eps.barn_score.to_numpy())})  # fmt: skip
+    return pd.DataFrame(rows)
 
 
 def probe_config(config: TrainConfig, probe: ProbeConfig) -> TrainConfig:

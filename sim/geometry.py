@@ -131,7 +131,9 @@ def point_clearance(
         u = min(max((qx * ex + qy * ey) / (length2 if length2 > 0 else 1.0), 0.0), 1.0)
         d = min(d, np.hypot(qx - u * ex, qy - u * ey))
     for c in range(len(circles)):
-        d = min(d, max(np.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2], 0.0))
+        cx, cy, reach = x - circles[c, 0], y - circles[c, 1], d + circles[c, 2]
+        if cx * cx + cy * cy < reach * reach:  # nearer than the nearest so far
+            d = max(np.sqrt(cx * cx + cy * cy) - circles[c, 2], 0.0)
     if grid_field.shape[0] and d > 0.0:
         d = min(d, grid_clearance(x, y, grid_field, grid_params))
     for p in range(len(polygon_edges) - 1):

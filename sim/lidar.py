@@ -104,7 +104,7 @@ def _run(origins, angles, paired, geometry, centers, radii, range_max) -> np.nda
         _circles(fwd, bwd, cx, cy, dx, dy, np.asarray(radii, dtype=F32))
     if grid is not None and grid[0].shape[0]:
         ox64, oy64 = np.ascontiguousarray(origins64[:, 0]), np.ascontiguousarray(origins64[:, 1])
-        _grid(fwd, bwd, paired, ox64, oy64, dx, dy, grid[0], grid[1])
+        _grid(fwd, bwd, paired, ox64, oy64, dx, dy, grid[0], grid[1], _tile_order(ox64, oy64))
     np.maximum(out, 0, out=out)
     return out.T
 
@@ -197,14 +197,23 @@ def _static_circles(fwd, bwd, ox, oy, dx, dy, circles) -> None:  # pragma: no co
                 bwd[k, j] = u if u < g else g
 
 
+TILE = 2.0  # m: worlds are walked tile by tile of the map (their rays read the same memory)
+
+
+def _tile_order(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The worlds sorted by the ``TILE``-metre square their robot stands in."""
+    return np.lexsort((np.floor(x / TILE), np.floor(y / TILE)))
+
+
 @njit(cache=True, nogil=True)
-def _grid(fwd, bwd, paired, ox, oy, dx, dy, field, params) -> None:  # pragma: no cover - numba
+def _grid(fwd, bwd, paired, ox, oy, dx, dy, field, params, order) -> None:  # pragma: no cover
     """The first occupied cell of the grid along every ray (and its opposite if ``paired``),
     each walk bounded by the nearest hit found so far (float64 origins: maps span tens of
-    metres)."""
-    h, n = dx.shape
-    for k in range(h):
-        for j in range(n):
+    metres). Worlds in ``order``, a world's rays one after another: a big map's field does not
+    fit in the caches, and nearby rays read the same part of it."""
+    h = dx.shape[0]
+    for j in order:
+        for k in range(h):
             ddx, ddy = np.float64(dx[k, j]), np.float64(dy[k, j])
             fwd[k, j] = min(fwd[k, j], grid_ray(ox[j], oy[j], ddx, ddy, fwd[k, j], field, params))
             if paired:

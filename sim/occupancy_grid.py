@@ -4,9 +4,11 @@ The obstacle is the union of the occupied cells, each a square of ``resolution``
 ``(i, j)`` (row ``i`` from the bottom, y up) spans ``x0 + [j, j + 1] res`` by ``y0 + [i, i + 1]
 res``. The grid is held once, whatever the number of worlds that see it.
 
-Two compiled kernels read it, both through one per-cell ``field`` (float32, in cells): -1 in an
-occupied cell, elsewhere a lower bound of the distance from any point of the cell to the nearest
-occupied square (the Euclidean distance transform between cell centres less ``sqrt 2``):
+Two compiled kernels read it, both through one byte per cell, ``field``: 0 in an occupied cell,
+elsewhere 1 + a lower bound, in whole cells, of the distance from any point of the cell to the
+nearest occupied square (the Euclidean distance transform between cell centres less ``sqrt 2``,
+rounded down, at most 254). A byte, not a float, because a walk's lookups miss the caches of a
+big map: at 0.03 m a building floor's field is 1.5 MB, not 6.
 
 - :func:`grid_ray`: the first occupied square a ray enters (a DDA walk from cell to cell that
   jumps ahead by ``field`` where the way is clear), exact to float rounding;
@@ -32,8 +34,9 @@ class OccupancyGrid:
     Attributes:
         occupied: (H, W) bool, row 0 at the bottom (read-only).
         resolution: the cell size (m); origin: ``(x0, y0)`` (m).
-        field: (H, W) float32, -1 in occupied cells, else the lower bound (in cells) of the
-            distance from the cell to the nearest occupied square (the kernels' input).
+        field: (H, W) uint8, 0 in occupied cells, else 1 + the lower bound (whole cells, at
+            most 254) of the distance from the cell to the nearest occupied square (the kernels'
+            input).
     """
 
     def __init__(
@@ -51,11 +54,11 @@ class OccupancyGrid:
         self.resolution = float(resolution)
         self.origin = (float(origin[0]), float(origin[1]))
         if occ.any():
-            centres = ndimage.distance_transform_edt(~occ)
-            field = np.maximum(np.asarray(centres) - SQRT2, 0.0)
+            centres = np.asarray(ndimage.distance_transform_edt(~occ))
+            bound = np.floor(np.maximum(centres - SQRT2, 0.0))
         else:
-            field = np.full(occ.shape, np.inf)
-        self.field = np.where(occ, -1.0, field).astype(np.float32)
+            bound = np.full(occ.shape, 254.0)
+        self.field = np.where(occ, 0, 1 + np.minimum(bound, 254)).astype(np.uint8)
         self.field.flags.writeable = False
 
     @property
@@ -75,7 +78,7 @@ class OccupancyGrid:
         return np.array([*self.origin, self.resolution])
 
 
-EMPTY_FIELD = np.zeros((0, 0), dtype=np.float32)  # the kernels' input when a world has no grid
+EMPTY_FIELD = np.zeros((0, 0), dtype=np.uint8)  # the kernels' input when a world has no grid
 EMPTY_PARAMS = np.array([0.0, 0.0, 1.0])
 
 
@@ -112,10 +115,10 @@ def grid_ray(
     step_j, step_i = (1 if dx > 0 else -1), (1 if dy > 0 else -1)
     while True:
         f = field[i, j]
-        if f < 0:
+        if f == 0:
             return t * res
-        if f >= 1.0:  # nothing occupied within f of this cell: jump
-            t += f
+        if f >= 2:  # nothing occupied within f - 1 cells of this cell: jump
+            t += f - 1
             if t >= t1:
                 return tmax
             i = min(max(int(math.floor(gy + t * dy)), 0), h - 1)
@@ -135,8 +138,8 @@ def grid_ray(
 @njit(cache=True, nogil=True)
 def grid_clearance(x: float, y: float, field: np.ndarray, params: np.ndarray) -> float:
     """Distance from ``(x, y)`` to the nearest occupied square of the grid (0 inside one), exact
-    below :data:`NEAR`; beyond it a lower bound of at least :data:`NEAR` (``inf`` for a grid
-    with nothing occupied or no grid)."""  # pragma: no cover - numba
+    below :data:`NEAR`; beyond it a lower bound of at least :data:`NEAR` (``inf`` without a
+    grid)."""  # pragma: no cover - numba
     h, w = field.shape
     if h == 0:
         return math.inf
@@ -149,7 +152,7 @@ def grid_clearance(x: float, y: float, field: np.ndarray, params: np.ndarray) ->
     oy = max(max(ci - gy, gy - (ci + 1)), 0.0)
     outside = math.hypot(ox, oy)
     near = NEAR / res
-    f = field[ci, cj]
+    f = field[ci, cj] - 1.0  # the lower bound (-1: occupied)
     if f < 0 and outside == 0.0:
         return 0.0
     if f - outside >= near:
@@ -166,7 +169,7 @@ def grid_clearance(x: float, y: float, field: np.ndarray, params: np.ndarray) ->
             edge = i == ci - k or i == ci + k
             j = cj - k
             while j <= cj + k:
-                if 0 <= j < w and field[i, j] < 0:
+                if 0 <= j < w and field[i, j] == 0:
                     ex = max(max(j - gx, gx - (j + 1)), 0.0)
                     ey = max(max(i - gy, gy - (i + 1)), 0.0)
                     best = min(best, math.hypot(ex, ey))

@@ -190,6 +190,22 @@ def test_evaluate_a_trained_policy_on_another_scenario(trained, doe_here, tmp_pa
     assert "lab" in stdout
 
 
+def test_evaluate_on_a_suite_prints_each_world_and_the_pooled_figures(trained, doe_here,
+                                                                       tmp_path):
+    out, _ = trained
+    args = ("--set", "eval.episodes=12", "--set", "eval.repeats=1", "--out", tmp_path / "suite")
+    code, stdout, err = doe_here("evaluate", out, "--scenarios", "lab", "E1-1", *args)
+    assert code == 0, err
+    suite = pd.read_csv(tmp_path / "suite" / "suite.csv")
+    assert suite.scenario.tolist() == ["lab", "E1-1", "pooled"]
+    assert suite.episodes.tolist() == [12, 12, 24]
+    assert suite.successes.iloc[2] == suite.successes.iloc[:2].sum()
+    for world in ("lab", "E1-1"):
+        episodes = pd.read_csv(tmp_path / "suite" / world / "episodes.csv")
+        assert {"pair", "spl", "barn_score"} <= set(episodes.columns)
+    assert "pooled" in stdout and "BARN" in stdout
+
+
 def test_a_policy_whose_network_does_not_fit_its_action_table_is_refused(tmp_path):
     """A 5-output network saved with the 10-action default config cannot be run: exit 2."""
     from agent.config import TrainConfig

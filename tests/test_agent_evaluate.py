@@ -165,3 +165,34 @@ def test_a_policy_that_cannot_follow_is_stepped_over_every_world(monkeypatch):
     rng = np.random.default_rng(1)
     res = run_episodes(lambda obs, env: rng.integers(0, 10, len(obs)), env, 20, 200)
     assert not kept and env.num_envs == 20 and len(set(res["steps"])) > 1
+
+
+def test_the_barn_score_by_hand():
+    """t_opt = 2.2 m / 0.22 m/s = 10 s; the time is clipped to [20, 80] s."""
+    from agent.evaluate import barn_score
+
+    got = barn_score(np.array([True, True, True, True, False]), np.full(5, 2.2),
+                     np.array([15.0, 50.0, 100.0, 20.0, 30.0]), 0.22)
+    np.testing.assert_allclose(got, [0.5, 0.2, 0.125, 0.5, 0.0])
+
+
+def test_episodes_cycle_over_a_scenarios_pairs_and_say_which(tmp_path):
+    import yaml
+
+    from agent.baselines import Oracle
+    from agent.config import TrainConfig
+
+    (tmp_path / "pairs.yaml").write_text(yaml.safe_dump({
+        "arena": {"width": 4.0, "height": 3.0, "origin": [-1.0, 2.0]},
+        "pairs": [{"start": [-0.5, 2.5], "goal": [2.5, 4.5]},
+                  {"start": [2.5, 2.5], "goal": [-0.5, 4.5]},
+                  {"start": [1.0, 3.5, 0.0], "goal": [2.0, 3.5]}],
+        "static": [{"type": "circle", "center": [1.0, 4.2], "radius": 0.3}],
+    }))
+    config = TrainConfig().model_copy(update={"eval": TrainConfig().eval.model_copy(
+        update={"episodes": 9, "repeats": 1})})
+    res = evaluate(Oracle(config.env), config, str(tmp_path / "pairs.yaml"))
+    assert res.episodes.pair.tolist() == [0, 1, 2] * 3
+    assert (res.episodes.outcome == "success").all()
+    short = res.episodes.groupby("pair").spl.mean()
+    assert (short > 0.5).all()

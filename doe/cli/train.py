@@ -136,29 +136,66 @@ def baseline_command(
 
 def evaluate_command(
     run: Path = typer.Argument(..., help="A `doe train` output folder (policy.pt, config.yaml)."),
-    scenario: str | None = typer.Option(None, "--scenario", help="Scenario name or YAML file "
-                                        "(default: the run's scenario.eval)."),
+    suite: list[str] | None = typer.Argument(None, help="Scenarios to evaluate on, one after "
+                                             "another (a suite): names or YAML files."),
+    scenario: list[str] = typer.Option([], "--scenario", help="A scenario name or YAML file "
+                                       "(repeatable; default: the run's scenario.eval)."),
+    scenarios: bool = typer.Option(False, "--scenarios", help="The scenarios of a suite follow: "
+                                   "`--scenarios A.yaml B.yaml ...` (the same as listing them "
+                                   "after RUN)."),
     set_options: list[str] = typer.Option([], "--set", help="Override a config key, e.g. "
                                           "eval.episodes=200 (repeatable)."),
     seed: int | None = typer.Option(None, "--seed", help="Seed of the evaluation repeats "
                                     "(default: the run's seed)."),
-    out: Path | None = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here."),
+    out: Path | None = typer.Option(None, "--out", help="Write eval.csv and episodes.csv here "
+                                    "(a suite: one folder per scenario, and suite.csv)."),
 ) -> None:
-    """Evaluate a trained policy with the protocol on any scenario."""
-    from agent.evaluate import agent_policy, evaluate
+    """Evaluate a trained policy with the protocol on any scenario, or on a suite of them: each
+    world's success, SPL and BARN score, and the pooled figures."""
+    from agent.evaluate import agent_policy, evaluate, suite_summary
     from agent.policy import load_policy
+    from navdoe.atomic import write_with
 
     net, saved = load_policy(run)
     config = resolve_config(saved.model_dump(mode="json"), overrides(set_options, seed),
                             source="--set")
+    worlds = [*scenario, *(suite or [])] or [config.scenario.eval]
+    if scenarios and not suite:
+        raise InputError("--scenarios", None, "scenario names or YAML files after it")
     console = Console()
+    results: dict[str, EvalResult] = {}
     with progress_bar(console) as progress:
         act = agent_policy(net, config)
-        result = evaluate(act, config, scenario, progress=rich_progress(progress))
+        for world in worlds:
+            results[world] = evaluate(act, config, world, progress=rich_progress(progress))
+    if len(results) == 1:
+        (world, result), = results.items()
+        if out:
+            result.write(out)
+        console.print(eval_table(f"{world}: {run}", result))
+        console.print(result.summary())
+        return
+    summary = suite_summary(results)
     if out:
-        result.write(out)
-    console.print(eval_table(f"{scenario or config.scenario.eval}: {run}", result))
-    console.print(result.summary())
+        for world, result in results.items():
+            result.write(out / Path(world).stem)
+        write_with(out / "suite.csv", lambda p: summary.to_csv(p, index=False))
+    console.print(suite_table(f"suite of {len(results)} scenarios: {run}", summary))
+
+
+def suite_table(title: str, summary: Any) -> Table:
+    """A suite's summary (``agent.evaluate.suite_summary``) as a rich table."""
+    table = Table(title=title)
+    for col in ("scenario", "episodes", "success %", "Wilson 95%", "collision %", "timeout %",
+                "SPL", "BARN score"):
+        table.add_column(col, justify="right")
+    for r in summary.itertuples():
+        table.add_row(str(r.scenario), str(r.episodes), f"{r.success_rate:.1f}",
+                      f"{r.wilson_low:.1f}-{r.wilson_high:.1f}",
+                      f"{100 * r.collisions / r.episodes:.1f}",
+                      f"{100 * r.timeouts / r.episodes:.1f}", f"{r.spl:.3f}", f"{r.barn_score:.3f}",
+                      end_section=r.Index == len(summary) - 2)
+    return table
 
 
 def rollout_command(
