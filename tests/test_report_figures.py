@@ -205,6 +205,37 @@ def test_the_analysis_plots_read_cleanly(studies, runs):
         assert "maze_success_rate" in " ".join(t.get_text() for t in drawn_texts(fig)), stem
 
 
+def test_a_crowd_of_significant_effects_is_named_where_there_is_room(studies, tmp_path):
+    """Every one of the 31 effects of the 2^5 design significant, many of them alike: the
+    (half-)normal plot names the largest, no two labels touching, none leaving the axes."""
+    from doe.stats.plots import normal_plot
+    from doe.stats.style import styled
+
+    spec, _ = studies[102]
+    folder = StudyFolder(tmp_path / "crowd")
+    folder.write_plan(spec)
+    coded = spec.runs.set_index("std_order")[[f"{n}_coded" for n in spec.factor_names]]
+    sizes = np.linspace(2, 8, 31)
+    terms = [t for k in range(1, 6) for t in itertools.combinations(range(5), k)]
+
+    def rate(job) -> float:
+        x = coded.loc[job.std_order].to_numpy(float)
+        noise = (job.replicate - 2) * 0.5
+        return round(50 + sum(b * np.prod(x[list(t)]) for b, t in zip(sizes, terms)) / 4 + noise)
+
+    handmade_results(spec, folder, rate)
+    a = analyze(load_dataset(folder.results_file, spec), analysis_options(spec))
+    assert (a.term_effects().p_value < 0.05).sum() >= 25
+    for half in (False, True):
+        with styled():
+            fig = normal_plot(a, half)
+        named = [t for t in fig.axes[0].texts]
+        assert 5 <= len(named) < 31 and text_problems(fig) == []  # not every one: no room
+        frame = fig.axes[0].get_window_extent()
+        assert all(frame.contains(*t.get_window_extent().min)
+                   and frame.contains(*t.get_window_extent().max) for t in named)
+
+
 def test_wrap_breaks_a_line_at_spaces_to_fit_its_width():
     text = "Rolling training success (%) of 102 runs at 33 design points, one line per replicate"
     lines = wrap(text, 3.4, 9).split("\n")

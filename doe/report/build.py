@@ -87,9 +87,10 @@ from navdoe.errors import InputError
 
 PLOTS = {  # captions of the two-level analysis plots, in PLOT_NAMES' order ({response}: its name)
     "pareto": "Pareto chart of the effects on {response} with the critical line",
-    "normal": "Normal probability plot of the effects on {response} (significant ones labelled)",
+    "normal": "Normal probability plot of the effects on {response} (significant ones labelled "
+              "where there is room beside them; the Pareto chart names every term)",
     "half_normal": "Half-normal probability plot of the effects on {response} (significant ones "
-                   "labelled)",
+                   "labelled where there is room beside them; the Pareto chart names every term)",
     "main_effects": "Main effects plot (mean {response} at each level)",
     "interactions": "Interaction plot matrix (mean {response} at each pair of levels)",
     "residuals": "Residual plots of {response}: normal probability, versus fits, histogram, "

@@ -3,7 +3,8 @@ half-normal, Pareto), residuals, main effects and interactions.
 
 Effects are standardized (t = effect / se) when the model has error degrees of freedom, with the
 critical t as the reference; for an unreplicated design they are the raw effects judged against
-Lenth's margin of error (ME, and the simultaneous SME). Significant terms are labelled.
+Lenth's margin of error (ME, and the simultaneous SME). Significant terms are labelled where
+there is room beside their points (the largest first; the Pareto chart names every term).
 A constant response (every agent at 0 %, say) has no effects to plot: ``draw_plots`` then draws
 nothing and ``constant_response`` says why, for the report to print instead.
 Figures use matplotlib's object API (no pyplot state), so they are safe in any process.
@@ -16,8 +17,10 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
+from matplotlib.transforms import Bbox
 from scipy import stats
 
 from doe.stats.analysis import Analysis
@@ -79,7 +82,8 @@ def _judged(a: Analysis) -> tuple[np.ndarray, list[str], np.ndarray, str, list[t
 
 
 def normal_plot(a: Analysis, half: bool = False) -> Figure:
-    """(Half-)normal probability plot of the effects, significant ones labelled."""
+    """(Half-)normal probability plot of the effects, significant ones labelled where there is
+    room beside them (``_name_points``: the largest first)."""
     values, names, sig, xlabel, refs = _judged(a)
     fig = Figure(figsize=size("one", 2.9), layout="constrained")
     ax = fig.add_subplot()
@@ -89,14 +93,11 @@ def normal_plot(a: Analysis, half: bool = False) -> Figure:
     p = (np.arange(1, m + 1) - 0.5) / m
     blom = (np.arange(1, m + 1) - 0.375) / (m + 0.25)
     z = stats.norm.ppf(0.5 + p / 2) if half else stats.norm.ppf(blom)
-    middle = (x.min() + x.max()) / 2 if m else 0.0
+    marks = []
     for rank, i in enumerate(order):
         ax.plot(x[i], z[rank], "s" if sig[i] else "o", color=SIGNIFICANT if sig[i] else OTHER)
-        if sig[i]:  # labelled towards the middle, so that no label leaves the axes
-            right = x[i] > middle
-            ax.annotate(names[i], (x[i], z[rank]), xytext=(-5 if right else 5, 0),
-                        textcoords="offset points", va="center", ha="right" if right else "left",
-                        color=SIGNIFICANT)
+        if sig[i]:
+            marks.append((abs(x[i]), names[i], x[i], z[rank]))
     if m:
         slope = a.lenth.pse if (a.fit.df_resid == 0 and a.lenth is not None) else 1.0
         zz = np.linspace(0 if half else z.min(), z.max(), 2)
@@ -111,7 +112,48 @@ def normal_plot(a: Analysis, half: bool = False) -> Figure:
     ax.set_ylabel("Half-normal score" if half else "Normal score")
     kind = "Half-normal" if half else "Normal"
     ax.set_title(f"{kind} plot of the effects (alpha = {a.options.alpha})")
+    _name_points(fig, ax, [(n, u, v) for _, n, u, v in sorted(marks, reverse=True)],
+                 np.column_stack([x[order], z]))
     return fig
+
+
+SHIFTS = (0, 3, -3, 6, -6)  # points up (+) or down from a mark: still beside it
+
+
+def _name_points(fig: Figure, ax: Axes, marks: list[tuple[str, float, float]],
+                 points: np.ndarray) -> None:
+    """Name each mark (name, x, y; the most important first) where its label fits inside the
+    axes clear of the labels placed before, the legend and every point: right of its point, else
+    left, nudged up or down by up to ``SHIFTS``; a mark with no room beside it stays unnamed (the
+    Pareto chart names every term)."""
+    if not marks:
+        return
+    fig.draw_without_rendering()  # the layout settled: display coordinates are final
+    scale = fig.dpi / 72
+    frame = ax.get_window_extent()
+    legend = ax.get_legend()
+    half = 2.5 * scale  # a marker's half width
+    taken = [Bbox.from_extents(px - half, py - half, px + half, py + half)
+             for px, py in ax.transData.transform(points)]
+    if legend is not None:
+        taken.append(legend.get_window_extent())
+    for name, x, y in marks:
+        probe = ax.annotate(name, (x, y), xytext=(5, 0), textcoords="offset points",
+                            va="center")
+        box = probe.get_window_extent()
+        probe.remove()
+        px, py = ax.transData.transform((x, y))
+        for dy, right in itertools.product(SHIFTS, (True, False)):
+            x0 = px + 5 * scale if right else px - 5 * scale - box.width
+            here = Bbox.from_bounds(x0, py + dy * scale - box.height / 2, box.width, box.height)
+            inside = frame.x0 <= here.x0 and here.x1 <= frame.x1 and frame.y0 <= here.y0 \
+                and here.y1 <= frame.y1
+            if inside and not any(here.overlaps(t) for t in taken):
+                ax.annotate(name, (x, y), xytext=(5 if right else -5, dy),
+                            textcoords="offset points", va="center",
+                            ha="left" if right else "right", color=SIGNIFICANT)
+                taken.append(here.padded(1.5 * scale))
+                break
 
 
 def pareto_chart(a: Analysis) -> Figure:
