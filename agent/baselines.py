@@ -137,9 +137,8 @@ class Oracle(Stateless):
             np.stack([worlds.predict_obstacles((k + 1) * cfg.dt)[0] for k in range(steps)], axis=1)
         )
         pose = np.ascontiguousarray(worlds.robot_pose, np.float64)
-        bounds, boxes, segments, polygon_edges, circles, grid_field, grid_params = (
-            sc.geometry.arrays()
-        )
+        (bounds, boxes, segments, polygon_edges, circles, circle_index, circle_cells, grid_field,
+         grid_params) = sc.geometry.arrays()  # fmt: skip
         out = np.empty(len(pose), dtype=np.intp)
         for pair in np.unique(worlds.pair):
             rows = np.flatnonzero(worlds.pair == pair)
@@ -150,7 +149,7 @@ class Oracle(Stateless):
                 future[rows], (sc.moving.radii + cfg.robot.radius + self.margin) ** 2,
                 np.asarray(sc.goals[pair], float), cfg.goal_radius,
                 cfg.robot.radius + self.wall_margin, bounds, boxes, segments, polygon_edges,
-                circles, grid_field, grid_params, field,
+                circles, circle_index, circle_cells, grid_field, grid_params, field,
                 grid.cost_to_go.reshape(grid.graph.shape), np.array([x0, y0, grid.graph.cell]),
                 mine,
             )  # fmt: skip
@@ -179,6 +178,8 @@ def _plan(
     segments: np.ndarray,
     polygon_edges: np.ndarray,
     circles: np.ndarray,
+    circle_index: np.ndarray,
+    circle_cells: np.ndarray,
     grid_field: np.ndarray,
     grid_params: np.ndarray,
     field: np.ndarray,
@@ -261,7 +262,8 @@ def _plan(
                     hit = True
                 else:
                     gap = point_clearance(x, y, bounds, boxes, segments, polygon_edges, circles,
-                                          grid_field, grid_params)  # fmt: skip
+                                          circle_index, circle_cells, grid_field, grid_params,
+                                          wall_radius)  # fmt: skip
                     hit = gap < wall_radius
                 for u in range(n_near):
                     if hit:

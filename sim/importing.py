@@ -125,9 +125,13 @@ def from_world(
     points += [p for x, y, r in shapes.cylinders for p in ((x - r, y - r), (x + r, y + r))]
     lo = np.min(points, axis=0) - margin
     hi = np.max(points, axis=0) + margin
-    x0, y0, x1, y1 = (math.floor(lo[0] * 1000) / 1000, math.floor(lo[1] * 1000) / 1000,
-                      math.ceil(hi[0] * 1000) / 1000, math.ceil(hi[1] * 1000) / 1000)  # fmt: skip
+    # to the millimetre, a millimetre wider each side: the shapes' rounded coordinates stay inside
+    x0, y0, x1, y1 = (math.floor(lo[0] * 1000) / 1000 - 0.001,
+                      math.floor(lo[1] * 1000) / 1000 - 0.001,
+                      math.ceil(hi[0] * 1000) / 1000 + 0.001,
+                      math.ceil(hi[1] * 1000) / 1000 + 0.001)  # fmt: skip
     width, height = _round(x1 - x0), _round(y1 - y0)
+    x0, y0 = _round(x0), _round(y0)
     data = {"arena": {"width": width, "height": height, "origin": [x0, y0]}, "static": static}
     geometry = StaticGeometry((x0, y0, x0 + width, y0 + height), boxes, polygons, (),
                               shapes.cylinders)  # fmt: skip

@@ -6,7 +6,7 @@ How it is fast:
   kernel whose innermost loop runs over the worlds of one beam, along contiguous memory, so LLVM
   vectorises it; every ray keeps its nearest hit in place, with no intermediate arrays.
 - An occupancy grid (a map read from a file) is walked ray by ray, cast last so that each walk
-  stops at the nearest hit of the other shapes (``sim.occupancy_grid.grid_ray``).
+  stops at the nearest hit of the other shapes (:func:`grid_rays`).
 - A LiDAR with an even number of beams has beam ``k + n/2`` opposite beam ``k``: one pass over
   the *lines* through the sensor gives both rays, from the same products (:func:`scan`).
 - All arithmetic is float32: ranges are good to about 1e-5 m.
@@ -19,10 +19,10 @@ from numba import njit
 from numba.extending import register_jitable
 
 from sim.geometry import StaticGeometry
-from sim.occupancy_grid import grid_ray
 
 F32 = np.float32
 _ZERO, _ONE = F32(0.0), F32(1.0)
+CROSS = 1e-9  # cells a grid walk steps past a cell boundary (a hit reads that much farther)
 
 
 def beam_angles(n_beams: int) -> np.ndarray:
@@ -104,7 +104,7 @@ def _run(origins, angles, paired, geometry, centers, radii, range_max) -> np.nda
         _circles(fwd, bwd, cx, cy, dx, dy, np.asarray(radii, dtype=F32))
     if grid is not None and grid[0].shape[0]:
         ox64, oy64 = np.ascontiguousarray(origins64[:, 0]), np.ascontiguousarray(origins64[:, 1])
-        _grid(fwd, bwd, paired, ox64, oy64, dx, dy, grid[0], grid[1], _tile_order(ox64, oy64))
+        _grid(fwd, bwd, paired, ox64, oy64, dx, dy, grid[0], grid[1])
     np.maximum(out, 0, out=out)
     return out.T
 
@@ -197,29 +197,116 @@ def _static_circles(fwd, bwd, ox, oy, dx, dy, circles) -> None:  # pragma: no co
                 bwd[k, j] = u if u < g else g
 
 
-TILE = 2.0  # m: worlds are walked tile by tile of the map (their rays read the same memory)
-
-
-def _tile_order(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The worlds sorted by the ``TILE``-metre square their robot stands in."""
-    return np.lexsort((np.floor(x / TILE), np.floor(y / TILE)))
+GRID_BATCH = 8  # worlds whose rays walk the grid together (x1.15 over one world's)
 
 
 @njit(cache=True, nogil=True)
-def _grid(fwd, bwd, paired, ox, oy, dx, dy, field, params, order) -> None:  # pragma: no cover
+def _grid(fwd, bwd, paired, ox, oy, dx, dy, field, params) -> None:  # pragma: no cover - numba
     """The first occupied cell of the grid along every ray (and its opposite if ``paired``),
     each walk bounded by the nearest hit found so far (float64 origins: maps span tens of
-    metres). Worlds in ``order``, a world's rays one after another: a big map's field does not
-    fit in the caches, and nearby rays read the same part of it."""
-    h = dx.shape[0]
-    for j in order:
-        for k in range(h):
-            ddx, ddy = np.float64(dx[k, j]), np.float64(dy[k, j])
-            fwd[k, j] = min(fwd[k, j], grid_ray(ox[j], oy[j], ddx, ddy, fwd[k, j], field, params))
-            if paired:
-                bwd[k, j] = min(
-                    bwd[k, j], grid_ray(ox[j], oy[j], -ddx, -ddy, bwd[k, j], field, params)
-                )
+    metres); the rays of ``GRID_BATCH`` worlds walked together (:func:`grid_rays`)."""
+    h, n = dx.shape
+    per = 2 * h if paired else h
+    rays = per * GRID_BATCH
+    gx, gy, ddx, ddy = np.empty(rays), np.empty(rays), np.empty(rays), np.empty(rays)
+    dist = np.empty(rays)
+    scratch, live = np.empty((6, rays)), np.empty(rays, dtype=np.int64)
+    x0, y0, res = params[0], params[1], params[2]
+    for first in range(0, n, GRID_BATCH):
+        last = min(n, first + GRID_BATCH)
+        r = 0
+        for j in range(first, last):
+            for k in range(h):
+                gx[r], gy[r] = (ox[j] - x0) / res, (oy[j] - y0) / res
+                ddx[r], ddy[r], dist[r] = dx[k, j], dy[k, j], fwd[k, j]
+                r += 1
+                if paired:
+                    gx[r], gy[r] = gx[r - 1], gy[r - 1]
+                    ddx[r], ddy[r], dist[r] = -dx[k, j], -dy[k, j], bwd[k, j]
+                    r += 1
+        grid_rays(gx[:r], gy[:r], ddx[:r], ddy[:r], dist[:r], field, res, scratch, live)
+        r = 0
+        for j in range(first, last):
+            for k in range(h):
+                fwd[k, j] = dist[r]
+                r += 1
+                if paired:
+                    bwd[k, j] = dist[r]
+                    r += 1
+
+
+@njit(cache=True, nogil=True)
+def grid_rays(
+    gx: np.ndarray,
+    gy: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    out: np.ndarray,
+    field: np.ndarray,
+    res: float,
+    scratch: np.ndarray,
+    live: np.ndarray,
+) -> None:  # pragma: no cover - numba
+    """For rays from ``(gx[r], gy[r])`` (in cells of the grid, from its lower-left corner) along
+    the unit directions ``(dx[r], dy[r])``: ``out[r]`` (m) becomes the distance to the first
+    occupied square of the grid (``field`` of ``sim.occupancy_grid.OccupancyGrid``, cells of
+    ``res`` m) where that is below ``out[r]`` (0 from inside an occupied square).
+
+    Each step looks up the cell the ray has reached: occupied, a hit; else the ray jumps by the
+    cell's bound where that is at least half a cell, or crosses into the next cell. The rays
+    are walked in lockstep, one step of each in turn, and a step has no branch but its ends: the
+    lookups do not wait for one another, and nothing is mispredicted (x1.6 against a walk of one
+    ray at a time with a branch per case). ``scratch`` (6, R) float64 and ``live`` (R,) int64
+    are work space for R >= len(dx) rays.
+    """
+    h, w = field.shape
+    ts, ends, ix, iy = scratch[0], scratch[1], scratch[2], scratch[3]
+    bx, by = scratch[4], scratch[5]
+    m = 0
+    for r in range(len(dx)):
+        # where the ray is on the grid: the slab method against [0, w] x [0, h]
+        t0, t1 = 0.0, out[r] / res
+        ok = True
+        ix[r] = 1.0 / dx[r] if dx[r] != 0.0 else 1e300
+        iy[r] = 1.0 / dy[r] if dy[r] != 0.0 else 1e300
+        # the boundary ahead on each axis; along an axis the ray does not move, one never met
+        bx[r], by[r] = (1.0 if dx[r] >= 0 else 0.0), (1.0 if dy[r] >= 0 else 0.0)
+        if dx[r] != 0.0:
+            a, b = -gx[r] * ix[r], (w - gx[r]) * ix[r]
+            t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+        elif not 0.0 <= gx[r] <= w:
+            ok = False
+        if dy[r] != 0.0:
+            a, b = -gy[r] * iy[r], (h - gy[r]) * iy[r]
+            t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+        elif not 0.0 <= gy[r] <= h:
+            ok = False
+        if ok and t0 <= t1:
+            ts[r], ends[r] = t0, t1
+            live[m] = r
+            m += 1
+    while m:
+        k = 0
+        for q in range(m):
+            r = live[q]
+            t = ts[r]
+            # int() truncates where floor() rounds down: the same cell once clamped to the grid
+            i = min(max(int(gy[r] + t * dy[r]), 0), h - 1)
+            j = min(max(int(gx[r] + t * dx[r]), 0), w - 1)
+            f = field[i, j]
+            if f == 0:
+                out[r] = t * res
+                continue
+            # the next cell boundary, a hair beyond so that the lookup lands in the next cell
+            cross = min((j + bx[r] - gx[r]) * ix[r], (i + by[r] - gy[r]) * iy[r]) + CROSS
+            step = max(cross, t + CROSS)
+            t = step + (t + 0.5 * (f - 1) - step) * np.float64(f >= 2)  # a jump, or the step
+            if t >= ends[r]:
+                continue
+            ts[r] = t
+            live[k] = r
+            k += 1
+        m = k
 
 
 @njit(cache=True, nogil=True)

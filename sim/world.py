@@ -402,7 +402,8 @@ class Worlds:
 
     def _collides(self, x: np.ndarray, y: np.ndarray, pos: np.ndarray) -> np.ndarray:
         """Whether the robot discs at ``(x, y)`` overlap a wall, a static or a moving obstacle."""
-        hit = self.scenario.geometry.clearance(x, y) < self.config.robot.radius
+        radius = self.config.robot.radius
+        hit = self.scenario.geometry.clearance(x, y, cap=radius) < radius
         if pos.shape[1]:
             hit |= (self._moving_gap2(x, y, pos, 0.0) < 0).any(axis=0)
         return hit
@@ -444,7 +445,7 @@ class Worlds:
                     if cfg.random_start
                     else np.minimum(r + margin, self._start_clearance[pair])
                 )
-                ok &= sc.geometry.clearance(px, py) >= need
+                ok &= sc.geometry.clearance(px, py, cap=float(np.max(need))) >= need
                 ok &= sc.is_reachable(px, py, pair)
             if cfg.random_start:
                 goal = self.goals[w]

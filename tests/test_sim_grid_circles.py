@@ -201,3 +201,23 @@ def test_pairs_are_validated_each_and_worlds_cycle_over_them():
     assert err.value.key == "pairs[3].start"
     with pytest.raises(InputError, match="either start and goal, or pairs"):
         parse_scenario({**data, "start": [1.0, 1.0]}, "pairs.yaml")
+
+
+def test_many_circles_are_looked_up_by_cell_exactly_below_near():
+    """300 circles: the indexed clearance equals the brute-force one below NEAR and is a lower
+    bound of at least NEAR beyond."""
+    from sim.geometry import INDEXED_CIRCLES
+
+    rng = np.random.default_rng(5)
+    circles = np.column_stack([rng.uniform(0, 4.5, 300), rng.uniform(0, 14, 300),
+                               rng.uniform(0.04, 0.1, 300)])  # fmt: skip
+    assert len(circles) > INDEXED_CIRCLES
+    geo = StaticGeometry((-0.5, -0.5, 5.0, 14.5), circles=circles)
+    x, y = rng.uniform(-0.5, 5.0, 5000), rng.uniform(-0.5, 14.5, 5000)
+    got = geo.clearance(x, y)
+    d = np.hypot(x[:, None] - circles[None, :, 0], y[:, None] - circles[None, :, 1])
+    want = np.minimum(np.maximum(d - circles[None, :, 2], 0).min(axis=1),
+                      np.minimum.reduce([x + 0.5, y + 0.5, 5.0 - x, 14.5 - y]))  # fmt: skip
+    exact = want < NEAR
+    np.testing.assert_allclose(got[exact], want[exact], atol=1e-12)
+    assert ((got[~exact] >= NEAR - 1e-12) & (got[~exact] <= want[~exact] + 1e-12)).all()
