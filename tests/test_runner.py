@@ -100,7 +100,8 @@ def test_run_writes_plan_jobs_results_and_analysis(study, reference):
     assert list(table.columns) == [
         "std_order", "run_order", "a2", "a3", "a5", "seed", "repeat", "episodes", "successes",
         "collisions", "timeouts", "success_rate", "wilson_low", "wilson_high",
-        "mean_time_to_goal", "spl", "mean_min_clearance", "mean_smoothness", "mean_steps",
+        "mean_time_to_goal", "spl", "barn_score", "mean_min_clearance", "mean_smoothness",
+        "mean_steps",
         "mean_path_length", "train_success_rate"]
     spec = StudySpec.load(study)
     jobs = study_jobs(spec)
