@@ -153,12 +153,14 @@ def _boxes(fwd, bwd, ox, oy, ix, iy, boxes) -> None:  # pragma: no cover - numba
                 bwd[k, j] = -back if near <= back and -back < g else g
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _segments(fwd, bwd, ox, oy, dx, dy, segments) -> None:  # pragma: no cover - numba
     """Ray-segment intersections: ``o + t d = p + u e``, a hit for ``0 <= u <= 1`` and ``t >= 0``.
 
     Along ``-d``, ``u`` is the same and ``t`` changes sign. A ray parallel to the segment
-    (``denom`` 0) gives infinite or NaN ``t`` and ``u``, which no test passes.
+    (``denom`` 0) gives infinite or NaN ``t`` and ``u``, which no test passes (numpy's error
+    model: numba's default would raise ZeroDivisionError, as a ray along a turned box's edge
+    did in a Gazebo warehouse).
     """
     h, n = dx.shape
     for s in range(segments.shape[0]):

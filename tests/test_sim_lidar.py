@@ -134,3 +134,13 @@ def test_origin_inside_a_shape_reads_zero():
     geometry = StaticGeometry((0.0, 0.0, 4.0, 4.0), boxes=[(1.0, 1.0, 2.0, 2.0)])
     r = lidar.scan(np.array([[1.5, 1.5]]), np.array([0.0]), 8, geometry, range_max=3.5)
     assert (r == 0).all()
+
+
+def test_a_ray_parallel_to_a_wall_passes_it_without_error():
+    """A ray parallel to a thin wall (the denominator exactly 0) misses it; one across it hits
+    it (numba's default error model raised ZeroDivisionError here)."""
+    geo = StaticGeometry((0, 0, 5, 3), walls=[np.array([[1.0, 1.0], [2.0, 1.0]])])
+    origins = np.array([[0.5, 0.5], [1.5, 0.5]])
+    angles = np.array([[0.0], [np.pi / 2]])
+    got = lidar.cast(origins, angles, geo, range_max=3.5)
+    np.testing.assert_allclose(got[:, 0], [3.5, 0.5], atol=1e-6)
