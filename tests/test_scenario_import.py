@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from doe_cli import run
 from PIL import Image
@@ -145,3 +146,26 @@ def test_bad_starts_goals_and_worlds_are_refused(tmp_path):
     _refused(tmp_path, TB3, "--pairs", 3, "--min-distance", 40, words="pairs")
     _refused(tmp_path, TB3, words="--start")
     _refused(tmp_path, tmp_path / "nothing.txt", "--pairs", 1, words="map_server")
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "worlds"
+
+
+@pytest.mark.parametrize("world", ["pillar_field", "warehouse", "office"])
+def test_the_example_worlds_import_to_their_committed_scenarios(tmp_path, world):
+    """examples/worlds/ is what `doe scenario import` makes of its .world files (the same pairs
+    from the same seed), and the study that probes them names files that load."""
+    out = tmp_path / f"{world}.yaml"
+    code, text = run("scenario", "import", EXAMPLES / f"{world}.world", "--pairs", 20, "--out", out)
+    assert code == 0, text
+    assert out.read_text() == (EXAMPLES / f"{world}.yaml").read_text()
+
+
+def test_the_own_world_study_probes_scenarios_that_load(monkeypatch):
+    from doe.design.spec import StudySpec
+
+    root = EXAMPLES.parents[1]
+    monkeypatch.chdir(root)
+    spec = StudySpec.load(root / "studies" / "own-world.yaml")
+    for name in spec.base["probes"]["world"]["scenarios"]:
+        assert load_scenario(name).pair_count == 20
