@@ -151,7 +151,7 @@ def test_bad_starts_goals_and_worlds_are_refused(tmp_path):
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "worlds"
 
 
-@pytest.mark.parametrize("world", ["pillar_field", "warehouse", "office"])
+@pytest.mark.parametrize("world", ["pillar_field", "pillar_forest", "warehouse", "office"])
 def test_the_example_worlds_import_to_their_committed_scenarios(tmp_path, world):
     """examples/worlds/ is what `doe scenario import` makes of its .world files (the same pairs
     from the same seed), and the study that probes them names files that load."""

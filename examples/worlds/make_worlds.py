@@ -6,6 +6,8 @@ Three static worlds of boxes and cylinders, walled, for a TurtleBot3 Burger (0.1
 
 - ``pillar_field.world``: a 5 x 5 m room with 24 pillars (radius 0.08-0.15 m, at least 0.45 m
   apart between surfaces), placed at random from seed 7, in the manner of the BARN worlds;
+- ``pillar_forest.world``: a 6 x 6 m room with 40 pillars at least 0.35 m apart (seed 8): gaps
+  that leave the 0.21 m robot 7 cm a side;
 - ``warehouse.world``: a 7 x 5 m hall with two rows of shelves, crates turned by 20-45 degrees
   and a line of support columns;
 - ``office.world``: a 6 x 5 m floor split into three rooms by 0.1 m walls with 0.9 m doors,
@@ -60,16 +62,26 @@ def world(name: str, models: list[str]) -> str:
         models) + "</world></sdf>\n"
 
 
-def pillar_field() -> str:
-    rng = np.random.default_rng(7)
+def pillars(name: str, size: float, count: int, gap: float, seed: int) -> str:
+    """A ``size`` x ``size`` m room with ``count`` pillars (radius 0.08-0.15 m) at least ``gap``
+    apart between surfaces, 0.5 m from the walls, placed at random from ``seed``."""
+    rng = np.random.default_rng(seed)
     placed: list[tuple[float, float, float]] = []
-    while len(placed) < 24:
+    while len(placed) < count:
         r = float(rng.uniform(0.08, 0.15))
-        x, y = rng.uniform(0.5 + r, 4.5 - r, 2)
-        if all(math.hypot(x - a, y - b) > r + c + 0.45 for a, b, c in placed):
+        x, y = rng.uniform(0.5 + r, size - 0.5 - r, 2)
+        if all(math.hypot(x - a, y - b) > r + c + gap for a, b, c in placed):
             placed.append((float(x), float(y), r))
-    return world("pillar_field", walls(5.0, 5.0)
+    return world(name, walls(size, size)
                  + [cylinder(f"pillar_{i}", *p) for i, p in enumerate(placed)])  # fmt: skip
+
+
+def pillar_field() -> str:
+    return pillars("pillar_field", 5.0, 24, 0.45, 7)
+
+
+def pillar_forest() -> str:
+    return pillars("pillar_forest", 6.0, 40, 0.35, 8)
 
 
 def warehouse() -> str:
@@ -99,6 +111,6 @@ def office() -> str:
 
 
 if __name__ == "__main__":
-    for make in (pillar_field, warehouse, office):
+    for make in (pillar_field, pillar_forest, warehouse, office):
         (HERE / f"{make.__name__}.world").write_text(make())
         print(f"wrote {HERE / make.__name__}.world")
