@@ -40,14 +40,17 @@ def test_paper_1seed_is_the_original_full_factorial():
     assert "train" not in spec.base and "dqn" not in spec.base  # budgets stay at the defaults
 
 
-def test_first_study_is_a_small_fraction_at_the_paper_levels():
+def test_first_study_is_a_replicated_small_fraction_at_the_paper_levels():
+    """Two seeds per point: the error term that finds a3 (one seed left Lenth's method with
+    nothing at this budget)."""
     spec = StudySpec.load(STUDIES / "first.yaml")
     assert {n: (f.low, f.high) for n, f in spec.factors.items()} == PAPER_LEVELS
     design = spec.two_level_design
-    assert design.kind == "fractional" and design.resolution == 3 and spec.trainings == 8
+    assert design.kind == "fractional" and design.resolution == 3
+    assert spec.design.replicates == 2 and spec.trainings == 16
     cfg = spec.base_config
     assert cfg.train.total_steps == 150_000 and (cfg.eval.repeats, cfg.eval.episodes) == (2, 200)
-    assert spec.run.pack == 4 and cfg.scenario.eval == "test"
+    assert spec.run.pack == 8 and cfg.scenario.eval == "test"
 
 
 def test_the_default_study_replicates_the_original_in_blocks():
