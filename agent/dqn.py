@@ -112,8 +112,9 @@ class PackedDQN:
         return self.online(torch.from_numpy(obs)).argmax(dim=-1).numpy()
 
     @torch.no_grad()
-    def update(self, batch: dict[str, np.ndarray]) -> np.ndarray:
-        """One gradient step per agent on its batch (arrays ``(A, B, ...)``); losses ``(A,)``."""
+    def update(self, batch: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """One gradient step per agent on its batch (arrays ``(A, B, ...)``); per agent ``(A,)``
+        its TD loss and the mean Q of the batch's taken actions (before the step)."""
         cfg = self.cfg
         obs = torch.from_numpy(batch["obs"])
         next_obs = torch.from_numpy(batch["next_obs"])
@@ -141,7 +142,7 @@ class PackedDQN:
         self.updates += 1
         if self.updates % cfg.target_every == 0:
             self._update_target()
-        return losses.numpy()
+        return losses.numpy(), q.mean(dim=1).numpy()
 
     @torch.no_grad()
     def _clip_gradients(self) -> None:

@@ -16,7 +16,8 @@ PROBES_FILE = "probes.csv"  # the probes' evaluations (agent.evaluate.evaluate_p
 COUNT_COLUMNS = ("episodes", "successes", "collisions", "timeouts")  # eval.csv's, probes.csv's
 # The checkpoints' format (agent.checkpoint) is in their names, checkpoints/step-<env
 # steps>.f<format>.pt: a navdoe that writes another format starts afresh, not misreading them.
-CHECKPOINT_FORMAT = 2  # 2: arrays stored as tensors, the packed head's 16 columns
+CHECKPOINT_FORMAT = 3  # 2: arrays stored as tensors, the packed head's 16 columns; 3: the log
+# keeps episode lengths and mean Q
 CHECKPOINT_NAME = re.compile(rf"step-(\d+)\.f{CHECKPOINT_FORMAT}\.pt")
 
 

@@ -9,6 +9,9 @@ writes into its folder::
     train_log.csv  learning_curve.png  policy.pt  config.yaml  eval.csv  episodes.csv
     probes.csv   (with ``probes`` in the config: agent.evaluate.evaluate_probes)
     checkpoints/step-<n>.f<format>.pt   (while training; removed once policy.pt is written)
+
+and, given a TensorBoard folder per agent, the log's rows as TensorBoard scalars there too
+(``agent.tensorboard``).
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from agent.network import QNetwork
 from agent.policy import save_policy
 from agent.replay import ReplayBuffer
 from agent.seeding import Stream, agent_rng, derive_seed
+from agent.tensorboard import ScalarLog
 from agent.training_log import TrainingLog, plot_learning_curve, write_log
 from navdoe.atomic import write_with
 from navdoe.errors import InputError
@@ -219,19 +223,23 @@ def train_many(
     resume: bool = False,
     progress: ProgressFn | None = None,
     make_env: EnvFactory = batched_env,
+    tensorboard: Sequence[Path] | None = None,
 ) -> list[TrainResult]:
     """Train and evaluate a pack of agents that share their ``dqn`` and ``train`` settings.
 
     With ``resume``, continue from the newest checkpoint every agent holds (or, if every agent
     already finished, only evaluate again); without it, start afresh. The results are
-    bit-identical to an uninterrupted run, and to training each agent alone.
+    bit-identical to an uninterrupted run, and to training each agent alone. ``tensorboard``:
+    a folder per agent for its training scalars.
     """
     torch.set_num_threads(1)
     dirs = [Path(d) for d in out_dirs]
     _check_pack(configs, dirs)
+    if tensorboard is not None and len(tensorboard) != len(dirs):
+        raise ValueError("train_many needs one tensorboard folder per config")
     agents = [_Agent(c, d, make_env) for c, d in zip(configs, dirs)]
     if not (resume and all(_finished(a) for a in agents)):
-        _train_pack(agents, _PackWorlds(agents, make_env), resume, progress)
+        _train_pack(agents, _PackWorlds(agents, make_env), resume, progress, tensorboard)
     results = []
     for a in agents:
         net = QNetwork.from_state_dict(torch.load(a.out_dir / POLICY_FILE, weights_only=True))
@@ -255,9 +263,11 @@ def train(
     resume: bool = False,
     progress: ProgressFn | None = None,
     make_env: EnvFactory = batched_env,
+    tensorboard: Path | None = None,
 ) -> TrainResult:
     """Train one agent on ``config.scenario.train`` and evaluate it on ``config.scenario.eval``."""
-    return train_many([config], [out_dir], resume, progress, make_env)[0]
+    return train_many([config], [out_dir], resume, progress, make_env,
+                      None if tensorboard is None else [tensorboard])[0]
 
 
 def _start(
@@ -315,7 +325,11 @@ def _next_multiple(step: int, every: int) -> int:
 
 
 def _train_pack(
-    agents: list[_Agent], worlds: _PackWorlds, resume: bool, progress: ProgressFn | None
+    agents: list[_Agent],
+    worlds: _PackWorlds,
+    resume: bool,
+    progress: ProgressFn | None,
+    tensorboard: Sequence[Path] | None,
 ) -> None:
     """The training loop of a pack; leaves policy.pt, config.yaml, log and curve per agent."""
     cfg, budget = agents[0].config.dqn, agents[0].config.train
@@ -329,6 +343,7 @@ def _train_pack(
     )
     replay = ReplayBuffer(len(agents), cfg.buffer_size, obs_dim)
     step, wall_before, obs = _start(agents, worlds, learner, replay, resume)
+    scalars = [ScalarLog(d, step) for d in tensorboard] if tensorboard is not None else []
 
     total = budget.total_steps
 
@@ -356,15 +371,18 @@ def _train_pack(
         step += budget.num_envs
         due = (step - cfg.learning_starts) // cfg.train_every if step > cfg.learning_starts else 0
         while learner.updates < due:
-            losses = learner.update(replay.sample([a.rng for a in agents], cfg.batch_size))
-            for a, loss in zip(agents, losses):
-                a.log.record_loss(float(loss))
+            losses, mean_q = learner.update(replay.sample([a.rng for a in agents],
+                                                          cfg.batch_size))
+            for a, loss, q in zip(agents, losses, mean_q):
+                a.log.record_update(float(loss), float(q))
         wall = wall_before + time.perf_counter() - t0
         if step >= next_log or step >= total:
             next_log = _next_multiple(step, budget.log_every)
-            for a in agents:
-                a.log.add_row(step, epsilon(step), wall)
+            for i, a in enumerate(agents):
+                row = a.log.add_row(step, epsilon(step), wall)
                 write_log(a.log.frame(), a.out_dir / LOG_FILE)
+                if scalars:
+                    scalars[i].add_row(row)
         if next_checkpoint <= step < total:
             next_checkpoint = _next_multiple(step, budget.checkpoint_every)
             _checkpoint(agents, obs, learner, replay, step, wall)
@@ -378,3 +396,5 @@ def _train_pack(
         save_policy(a.out_dir, learner.online.agent_state_dict(i), a.config)
     for a in agents:
         ckpt.remove_checkpoints(a.out_dir)
+    for log in scalars:
+        log.close()

@@ -3,6 +3,7 @@ and its learning-curve picture."""
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -20,8 +21,10 @@ COLUMNS = (
     "collision_rate",
     "timeout_rate",
     "mean_return",
+    "mean_length",
     *PART_COLUMNS,
     "loss",
+    "mean_q",
     "epsilon",
     "wall_time",
 )
@@ -30,19 +33,23 @@ COLUMNS = (
 class TrainingLog:
     """Statistics of one agent's training, summarised into a row every ``log_every`` env steps.
 
-    Rates (%) and ``mean_return`` (unscaled, undiscounted) are over the last ``window`` ended
-    episodes; the weighted reward parts are per-step means, and ``loss`` the mean TD loss, over
+    Rates (%), ``mean_return`` (unscaled, undiscounted) and ``mean_length`` (steps) are over the
+    last ``window`` ended episodes; the weighted reward parts are per-step means, ``loss`` the
+    mean TD loss and ``mean_q`` the mean Q of the updates' taken actions (scaled reward), over
     the steps since the previous row.
     """
 
     def __init__(self, num_envs: int, window: int) -> None:
         self.episode_return = np.zeros(num_envs)
+        self.episode_length = np.zeros(num_envs, dtype=np.int64)
         self.outcomes: deque[int] = deque(maxlen=window)
         self.returns: deque[float] = deque(maxlen=window)
+        self.lengths: deque[int] = deque(maxlen=window)
         self.episodes = 0
         self.part_sums = np.zeros(len(PART_COLUMNS))
         self.steps = 0
         self.loss_sum = 0.0
+        self.q_sum = 0.0
         self.updates = 0
         self.rows: list[dict[str, float]] = []
 
@@ -53,14 +60,19 @@ class TrainingLog:
         self.part_sums += weighted_parts.sum(axis=0)
         self.steps += len(reward)
         self.episode_return += reward
+        self.episode_length += 1
         if ended.any():
             self.outcomes.extend(outcome[ended].tolist())
             self.returns.extend(self.episode_return[ended].tolist())
+            self.lengths.extend(self.episode_length[ended].tolist())
             self.episodes += int(ended.sum())
             self.episode_return[ended] = 0.0
+            self.episode_length[ended] = 0
 
-    def record_loss(self, loss: float) -> None:
+    def record_update(self, loss: float, mean_q: float) -> None:
+        """Add one gradient step's TD loss and mean Q."""
         self.loss_sum += loss
+        self.q_sum += mean_q
         self.updates += 1
 
     def add_row(self, env_steps: int, epsilon: float, wall_time: float) -> dict[str, float]:
@@ -79,8 +91,10 @@ class TrainingLog:
             "collision_rate": rates[1],
             "timeout_rate": rates[2],
             "mean_return": float(np.mean(self.returns)) if self.returns else np.nan,
+            "mean_length": float(np.mean(self.lengths)) if self.lengths else np.nan,
             **dict(zip(PART_COLUMNS, parts.tolist())),
             "loss": self.loss_sum / self.updates if self.updates else np.nan,
+            "mean_q": self.q_sum / self.updates if self.updates else np.nan,
             "epsilon": epsilon,
             "wall_time": wall_time,
         }
@@ -88,6 +102,7 @@ class TrainingLog:
         self.part_sums[:] = 0.0
         self.steps = 0
         self.loss_sum = 0.0
+        self.q_sum = 0.0
         self.updates = 0
         return row
 
@@ -97,28 +112,49 @@ class TrainingLog:
     def state(self) -> dict[str, Any]:
         return {
             "episode_return": self.episode_return.copy(),
+            "episode_length": self.episode_length.copy(),
             "outcomes": list(self.outcomes),
             "returns": list(self.returns),
+            "lengths": list(self.lengths),
             "episodes": self.episodes,
             "part_sums": self.part_sums.copy(),
             "steps": self.steps,
             "loss_sum": self.loss_sum,
+            "q_sum": self.q_sum,
             "updates": self.updates,
             "rows": [dict(r) for r in self.rows],
         }
 
     def load_state(self, state: dict[str, Any]) -> None:
         self.episode_return = state["episode_return"].copy()
+        self.episode_length = state["episode_length"].copy()
         self.outcomes = deque(state["outcomes"], maxlen=self.outcomes.maxlen)
         self.returns = deque(state["returns"], maxlen=self.returns.maxlen)
+        self.lengths = deque(state["lengths"], maxlen=self.lengths.maxlen)
         self.episodes = state["episodes"]
         self.part_sums = state["part_sums"].copy()
-        self.steps, self.loss_sum, self.updates = (
+        self.steps, self.loss_sum, self.q_sum, self.updates = (
             state["steps"],
             state["loss_sum"],
+            state["q_sum"],
             state["updates"],
         )
         self.rows = [dict(r) for r in state["rows"]]
+
+
+def learning_speed(log: pd.DataFrame, threshold: float) -> tuple[float, float]:
+    """How fast an agent learned, from its training log: the area under its rolling training
+    success curve as a share of the budget (%: each row's rate held over the steps since the
+    previous row, a rate before the first ended episode counted 0), and the env steps at which
+    the rate first reached ``threshold`` % (the budget, the log's last step, if never: censored
+    there)."""
+    steps = log["env_steps"].to_numpy(float)
+    rate = np.nan_to_num(log["success_rate"].to_numpy(float), nan=0.0)
+    if not len(steps):
+        return math.nan, math.nan
+    area = float(np.sum(rate * np.diff(steps, prepend=0.0)) / steps[-1])
+    reached = np.flatnonzero(rate >= threshold)
+    return area, float(steps[reached[0]] if len(reached) else steps[-1])
 
 
 def write_log(log: pd.DataFrame, path: str | Path) -> None:

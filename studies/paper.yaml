@@ -39,6 +39,12 @@ analysis:
   responses:   # the composite desirability (Derringer-Suich): d = 0 at 50 %, 1 at 100 %
     - {name: maze_success_rate, goal: maximize, lower: 50, upper: 100}
     - {name: success_rate, goal: maximize, lower: 50, upper: 100}
+    # learn or collapse: the share of a point's agents that learned (final rolling training
+    # success >= analysis.learned_threshold, 50 %), a binomial response of learned agents out
+    # of agents; and how fast, the area under the training success curve (0.2-69 % in the
+    # fresh-clone study of 2026-12-25, commit 85426f1)
+    - {name: learned_success_rate, goal: maximize, lower: 50, upper: 100}
+    - {name: train_success_auc, goal: maximize, lower: 10, upper: 60}
 run:
   pack: 17   # agents trained together in one process: faster per agent, same results; 102 jobs
              # in 6 packs, 3 per worker on 2 cores (x1.10 per agent over packs of 8: BENCHMARKS.md)

@@ -70,7 +70,7 @@ def test_packed_update_matches_torch_reference_per_agent():
         refs.append((net, copy.deepcopy(net), torch.optim.Adam(net.parameters(), lr=1e-2)))
     for it in range(3):
         batch = _batch(2, 16, 4, it)
-        losses = learner.update(batch)
+        losses, mean_q = learner.update(batch)
         for i, (net, tgt, opt) in enumerate(refs):
             b = {k: torch.from_numpy(v[i]) for k, v in batch.items()}
             with torch.no_grad():
@@ -79,6 +79,7 @@ def test_packed_update_matches_torch_reference_per_agent():
                     -1, best
                 ).squeeze(-1)
             q = net(b["obs"]).gather(-1, b["action"].unsqueeze(-1)).squeeze(-1)
+            assert mean_q[i] == pytest.approx(q.mean().item(), rel=1e-5)
             loss = F.smooth_l1_loss(q, y)
             opt.zero_grad()
             loss.backward()

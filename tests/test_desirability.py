@@ -205,6 +205,13 @@ def test_confirm_desirability_trains_at_the_optimum_and_judges_every_response(tm
     assert code == 0, text
     report = (folder.path / "report" / "report.md").read_text()
     assert "composite desirability's optimum: mean_min_clearance" in report
+    # the other response's own analysis: clearance = 0.2 - 0.05 x (coded a2), effect -0.1
+    assert "### 4.1 The other responses of the composite desirability" in report
+    line = next(ln for ln in report.splitlines() if ln.startswith("**mean_min_clearance**"))
+    effect = float(line.split("a2 (")[1].split(")")[0])
+    assert effect == pytest.approx(-0.1, abs=0.005)  # the agent noise moves it a little
+    effects = pd.read_csv(folder.path / "report" / "tables" / "mean_min_clearance_effects.csv")
+    assert "a2" in set(effects.term)
     code, text = run("confirm", folder.path, "--seeds", "2")  # without: its table goes
     assert code == 0, text
     assert not (folder.path / "confirm_desirability.csv").exists()

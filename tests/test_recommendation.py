@@ -67,12 +67,19 @@ def test_rate_intervals_stay_inside_0_100_and_are_the_quasi_binomial_glm():
     assert ols[0] < 0  # what an untransformed interval would have said
 
 
-def test_a_glm_that_separates_falls_back_to_empirical_logits_and_stays_bounded():
+def test_a_glm_that_separates_is_fitted_by_firth_and_stays_bounded():
     table = rates_table(lambda a, b, c: 0 if a < 0 else 60, seed=1)
     table.loc[table.A < 0, ["successes", "success_rate"]] = 0
-    p = analysis_of(table, goal="minimize").predictions[0]
-    assert "empirical" in p.method or "logit(success_rate)" in p.method
-    assert p.link == "logit" and 0 < p.pi[0] <= p.pi[1] < 100
+    a = analysis_of(table, goal="minimize")
+    p = a.predictions[0]
+    assert p.terms == "A" and "Firth's penalised likelihood" in p.method
+    # the final model (A alone) is saturated in A's two cells: Firth's fitted rate of a cell is
+    # its successes + 1/2 over its episodes + 1
+    low = table[table.A < 0]
+    assert p.fit == pytest.approx(100 * 0.5 / (low.episodes.sum() + 1), rel=1e-6)
+    assert p.link == "logit" and 0 < p.ci[0] < p.fit < p.ci[1] < 100
+    assert 0 <= p.pi[0] <= p.pi[1] < 100  # a new agent may well fail every episode there
+    assert any("Firth's penalised likelihood" in note for note in a.notes)
 
 
 def test_a_constant_response_predicts_nothing():
@@ -107,3 +114,21 @@ def test_doe_analyze_goal_flag(tmp_path):
     assert prediction.method.str.contains("binomial GLM").all()
     assert (prediction[["ci_low", "pi_low"]] > 0).all(axis=None)
     assert (prediction[["ci_high", "pi_high"]] < 100).all(axis=None)
+
+
+def test_the_share_of_agents_that_learned_is_a_binomial_response():
+    # 2^2, three agents per point: every agent learns at A = +1, one in three at (-1, -1), none
+    # at (-1, +1). Each agent is one trial, so the point is a binomial count of 3; the model
+    # with A, B and A:B is saturated in the four points: Firth's fitted share of a point is
+    # (learned + 1/2) / (3 + 1)
+    learned = {(-1, -1): [1, 0, 0], (1, -1): [1, 1, 1], (-1, 1): [0, 0, 0], (1, 1): [1, 1, 1]}
+    rows = [{"std_order": k, "seed": 10 * k + i, "A": a, "B": b, "learned_successes": y,
+             "learned_episodes": 1, "learned_success_rate": 100.0 * y}
+            for k, ((a, b), ys) in enumerate(learned.items(), start=1) for i, y in enumerate(ys)]
+    a = analyze(from_table(pd.DataFrame(rows), "t.csv", ["A", "B"], "learned_success_rate"),
+                AnalysisSpec(goal="minimize", alpha=0.5))
+    assert a.glm is not None and a.glm_summary["method"] == "Firth's penalised likelihood"
+    p = a.predictions[0]
+    assert p.terms == "A + B + A:B" and "Firth" in p.method
+    assert p.fit == pytest.approx(100 * 0.5 / 4, rel=1e-6)  # (-1, +1): none of 3 learned
+    assert 0 < p.ci[0] < p.fit < p.ci[1] < 100

@@ -102,7 +102,8 @@ def test_run_writes_plan_jobs_results_and_analysis(study, reference):
         "collisions", "timeouts", "success_rate", "wilson_low", "wilson_high",
         "mean_time_to_goal", "spl", "barn_score", "mean_min_clearance", "mean_smoothness",
         "mean_steps",
-        "mean_path_length", "train_success_rate"]
+        "mean_path_length", "train_success_rate", "train_success_auc", "train_steps_to_learn",
+        "learned_successes", "learned_episodes", "learned_success_rate"]
     spec = StudySpec.load(study)
     jobs = study_jobs(spec)
     assert list(table.run_order) == [j.run_order for j in jobs for _ in range(2)]
@@ -119,6 +120,11 @@ def test_run_writes_plan_jobs_results_and_analysis(study, reference):
         assert list(rows.successes) == list(evaluation.successes)
         assert set(rows.seed) == {job.seed}
         assert (folder / "job.log").read_text().count("done in") == 1
+        log = pd.read_csv(folder / "train_log.csv")
+        learned = int(log.success_rate.iloc[-1] >= 50)  # analysis.learned_threshold's default
+        assert (rows.learned_successes == learned).all() and (rows.learned_episodes == 1).all()
+        assert (rows.learned_success_rate == 100 * learned).all()
+        assert (rows.train_success_auc == rows.train_success_auc.iloc[0]).all()
     assert (reference / "analysis" / "effects.csv").is_file()
     assert (reference / "study.yaml").read_text() == study.read_text()
 
@@ -321,7 +327,7 @@ def test_status_shows_every_state(study, reference, tmp_path, monkeypatch):
     lines = {line.split()[1]: line for line in out.splitlines() if line.startswith("│ p0")}
     assert "failed" in lines["p001-r1"] and "FloatingPointError: NaN" in lines["p001-r1"]
     assert "pending" in lines["p002-r1"] and "resumes at step 800" in lines["p002-r1"]
-    assert "running" in lines["p003-r1"]
+    assert "running" in lines["p003-r1"] and "training 1,600/4,000" in lines["p003-r1"]
     assert "done" in lines["p004-r1"]
     assert "1 done, 1 running, 1 pending, 1 failed" in out and "`doe run` is running it" in out
 

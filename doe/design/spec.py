@@ -164,6 +164,9 @@ class AnalysisSpec(StrictModel):
                                 "response, for the power `doe plan` prints")
     target_effect: float | None = Field(None, gt=0, description="an effect `doe plan` sizes the "
                                         "replicates for (80% power at alpha)")
+    learned_threshold: float = Field(50.0, ge=0, le=100, description="the rolling training "
+                                     "success (%) at which an agent counts as learned: "
+                                     "results.csv's learned_* and train_steps_to_learn")
     responses: list[Response] | None = Field(None, min_length=1, description="several "
                                              "responses, each analysed, and their composite "
                                              "desirability (doe.design.responses)")
@@ -175,6 +178,8 @@ class RunSpec(StrictModel):
     pack: PositiveInt = Field(1, description="agents trained together in one process: "
                               "consecutive jobs in standard order that share their dqn, train "
                               "and env settings")
+    tensorboard: bool = Field(False, description="keep TensorBoard runs of the jobs in "
+                              "<folder>/tensorboard/ (the tensorboard extra)")
 
 
 class StudySpec(StrictModel):

@@ -28,6 +28,7 @@ import itertools
 import math
 import shutil
 import time
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -76,7 +77,13 @@ from doe.report.tables import (
 )
 from doe.run.folder import ANALYSIS_DIR, CONFIRM_FILE, REPORT_DIR, StudyFolder
 from doe.run.jobs import study_jobs
-from doe.run.study import analysis_model, ensure_analysis, study_response, training_logs
+from doe.run.study import (
+    RESPONSES_DIR,
+    analysis_model,
+    ensure_analysis,
+    study_response,
+    training_logs,
+)
 from doe.stats.dataset import DEFAULT_RESPONSE, count_prefix, is_rate, load_dataset
 from doe.stats.plots import constant_response
 from doe.stats.quadratic import OPTIMUM, STATIONARY, nature
@@ -130,7 +137,8 @@ def write_report(spec: StudySpec, folder: StudyFolder, policy: Path | None = Non
     shutil.rmtree(staging, ignore_errors=True)
     try:
         blocks = _study(spec, folder) + _results(spec, folder, results, staging, progress)
-        blocks += _analysis(spec, folder, staging, analysed) + _recommendation(folder)
+        blocks += _analysis(spec, folder, staging, analysed) + _other_responses(spec, folder)
+        blocks += _recommendation(folder)
         blocks += _confirmation(spec, folder)
         if policy is not None:
             trajectory_figures(policy, staging / "figures" / "trajectories", episodes, gif,
@@ -458,6 +466,32 @@ def _analysis(spec: StudySpec, folder: StudyFolder, staging: Path, analysed: boo
                 write_with(staging / "figures" / src.name, partial(shutil.copyfile, src))
         formats = tuple(f for f in VECTOR if (folder.analysis_dir / f"{stem}.{f}").is_file())
         blocks.append(Image(f"figures/{stem}.png", caption, formats))
+    return blocks
+
+
+def _other_responses(spec: StudySpec, folder: StudyFolder) -> list[Block]:
+    """The responses of ``analysis.responses`` besides the analysed one (their analyses in
+    analysis/responses/<name>/): each one's active terms and its binomial GLM (a rate) or its
+    effects, and its model summary."""
+    main = study_response(spec, folder)
+    names = [r.name for r in spec.analysis.responses or () if r.name != main]
+    if not names:
+        return []
+    blocks: list[Block] = [Heading("4.1 The other responses of the composite desirability", 3)]
+    for name in names:
+        here = folder.analysis_dir / RESPONSES_DIR / name
+        if not (here / "effects.csv").is_file():
+            continue
+        effects = pd.read_csv(here / "effects.csv")
+        terms = effects[effects.effect.notna() & (effects.p_value < spec.analysis.alpha)]
+        active = ", ".join(f"{t.term} ({t.effect:+.3g})" for t in terms.itertuples()) or "none"
+        blocks.append(Text(f"**{name}**: active terms at alpha {spec.analysis.alpha:g} (effect "
+                           f"in its units): {active}."))
+        for table in ("glm", "model_summary") if (here / "glm.csv").is_file() else (
+                "effects", "model_summary"):
+            frame = pd.read_csv(here / f"{table}.csv")
+            blocks.append(TableBlock(replace(analysis_table(table, frame, response=name),
+                                             name=f"{name}_{table}")))
     return blocks
 
 

@@ -316,9 +316,10 @@ ANALYSIS_TABLES: dict[str, tuple[str, dict[str, str]]] = {
     "variance": ("Variance components of {response}",
                  {"component": "Component", "df": "DF", "variance": "Variance",
                   "std_dev": "Std dev", "mean_square": "Mean square"}),
-    "glm": ("Binomial GLM (logit link) of the successes behind {response}",
+    "glm": ("Binomial GLM (logit link) of the successes behind {response} (by Firth's "
+            "penalised likelihood where maximum likelihood separates: see the notes)",
             {"term": "Term", "coef": "Coef", "odds_ratio": "Odds ratio", "se_coef": "SE Coef",
-             "z_value": "Z", "p_value": "P"}),
+             "z_value": "Z", "p_value": "P", "ci_low": "95% CI low", "ci_high": "95% CI high"}),
     "recommended": ("Recommended settings: the factors of the final model of {response} at its "
                     "best corner (per the analysis goal), the others at mid-range; beside them the "
                     "best observed design point and its observed mean",

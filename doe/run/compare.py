@@ -28,7 +28,8 @@ confidence interval (``doe.stats.verdict.mean_interval``: for a success rate on 
 logit scale, inside 0-100 %), and the route in words: ``screen 8 + axial 6 (2 center) over a2,a3``,
 ``tpe 14 trials``) and ``compare/compare.png`` (and .pdf, .svg) plots the confirmed
 response against trainings spent, beside the optimizers' best observed value so far and the end
-of the DoE route's screen.
+of the DoE route's screen. Each optimizer's row (with its agents' values) is also kept in its
+Optuna study as the user attribute ``confirmation``, which optuna-dashboard shows.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ from doe.run.jobs import JobFolder, State
 from doe.run.lock import study_lock
 from doe.run.route import ROUTE_DIR, doe_route
 from doe.run.trainer import Trainer, study_trainer
-from doe.run.tune import tune
+from doe.run.tune import record_confirmation, tune
 from doe.run.worker import Task, pool_outcomes
 from doe.stats.dataset import is_rate
 from doe.stats.style import save_figure, size, styled
@@ -111,7 +112,7 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
     if trials is not None and trials < 1:
         raise InputError("--trials", None, f"a positive number (got {trials})")
     console = console or Console()
-    trainer = study_trainer(spec)
+    trainer = study_trainer(spec, study_folder=folder.path)
     here = folder.path / COMPARE_DIR
     doe = doe_route(spec, folder, route, pool, console, StudyFolder(here / ROUTE_DIR))
     console.print(f"[bold]DoE route[/]: {doe.stages} = {doe.trainings} trainings", highlight=False)
@@ -147,6 +148,9 @@ def compare(spec: StudySpec, folder: StudyFolder, trials: int | None, agents: in
     methods = [replace(m, confirmed=[_value(JobFolder(Path(t.folder)), trainer, response)
                                      for t in tasks[first[tuple(m.settings.items())]]])
                for m in methods]
+    for m in methods:
+        if m.name in OPTIMIZERS:
+            record_confirmation(folder, m.name, {**m.row(response), "values": m.confirmed})
     table = pd.DataFrame([m.row(response) for m in methods])
     path = here / COMPARE_FILE
     write_with(path, lambda p: table.to_csv(p, index=False))

@@ -215,7 +215,7 @@ def confirm(spec: StudySpec, folder: StudyFolder, agents: int = 3,
         raise InputError("--seeds", None, f"a positive number of agents (got {agents})")
     console = console or Console()
     folder.read_results()  # before the lock creates anything
-    trainer = study_trainer(spec)
+    trainer = study_trainer(spec, study_folder=folder.path)
     with study_lock(folder.path) as started:
         ensure_analysis(spec, folder)
         response = study_response(spec, folder)

@@ -7,6 +7,7 @@ whatever process (loky worker, Dask worker on another host) runs a job.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 from rich.console import Group, RenderableType
 from rich.progress import (
@@ -22,6 +23,7 @@ from rich.table import Table
 from doe.run.jobs import JobFolder, JobStatus, State
 
 PHASES = {"train": "training", "evaluate": "evaluating", "waiting": "waiting for a previous run"}
+STATE_ORDER = (State.DONE, State.RUNNING, State.PENDING, State.FAILED)
 
 
 def format_seconds(seconds: float) -> str:
@@ -32,6 +34,27 @@ def format_seconds(seconds: float) -> str:
     if s < 3600:
         return f"{s // 60} min {s % 60:02d} s"
     return f"{s // 3600} h {s % 3600 // 60:02d} min"
+
+
+def seconds_done(cost: tuple[float, float], progress: Mapping[str, Any] | None) -> float:
+    """The estimated seconds of a job's (training, evaluation) ``cost`` that its progress.json
+    ``progress`` says are done."""
+    if progress is None:
+        return 0.0
+    train_cost, eval_cost = cost
+    share = progress["done"] / max(1, progress["total"])
+    return {"train": train_cost * share,
+            "evaluate": train_cost + eval_cost * share}.get(progress["phase"], 0.0)
+
+
+def seconds_left(rows: Sequence[tuple[JobStatus, JobFolder, tuple[float, float]]],
+                 workers: int) -> float:
+    """The estimated seconds until the running and pending jobs of ``rows`` (status, folder,
+    estimated cost) are done on ``workers`` workers: their work left shared among the workers,
+    or the longest job's if that is longer."""
+    left = [sum(cost) - seconds_done(cost, folder.progress() if s.state is State.RUNNING else None)
+            for s, folder, cost in rows if s.state in (State.RUNNING, State.PENDING)]
+    return max(sum(left) / max(1, workers), max(left, default=0.0))
 
 
 class StudyProgress:
@@ -58,16 +81,13 @@ class StudyProgress:
         for col in ("job", "phase", "progress", "train success"):
             running.add_column(col, justify="left" if col in ("job", "phase") else "right")
         for job_id, folder in self.folders.items():
-            train_cost, eval_cost = self.costs[job_id]
             if job_id in self.finished:
-                completed += train_cost + eval_cost
+                completed += sum(self.costs[job_id])
                 continue
             p = folder.progress()
             if p is None or p.get("time", 0) < self.started:
                 continue  # queued
-            share = p["done"] / max(1, p["total"])
-            completed += {"train": train_cost * share,
-                          "evaluate": train_cost + eval_cost * share}.get(p["phase"], 0.0)
+            completed += seconds_done(self.costs[job_id], p)
             rate = folder.train_success_rate()
             running.add_row(job_id, PHASES.get(p["phase"], p["phase"]),
                             f"{p['done']:,}/{p['total']:,}", "" if rate is None else f"{rate:.1f}%")
@@ -76,13 +96,24 @@ class StudyProgress:
         return Group(self.bar, running) if running.row_count else self.bar
 
 
+def job_progress(status: JobStatus, folder: JobFolder) -> str:
+    """A running job's phase and steps: ``training 45,000/150,000``; empty for the others."""
+    p = folder.progress() if status.state is State.RUNNING else None
+    if p is None:
+        return ""
+    return f"{PHASES.get(p['phase'], p['phase'])} {p['done']:,}/{p['total']:,}"
+
+
 def status_table(title: str, rows: Sequence[tuple[JobStatus, JobFolder, Mapping[str, float]]]
                  ) -> Table:
-    """`doe status`: per job its factor levels, state, evaluation and training success, time."""
+    """`doe status`: per job its factor levels, state (with a running job's progress),
+    evaluation and training success, time."""
     table = Table(title=title, title_justify="left")
     levels = list(rows[0][2]) if rows else []
-    for col in ("job", *levels, "state", "success %", "train success %", "time", "note"):
-        table.add_column(col, justify="left" if col in ("job", "state", "note") else "right")
+    for col in ("job", *levels, "state", "progress", "success %", "train success %", "time",
+                "note"):
+        table.add_column(col, justify="left" if col in ("job", "state", "progress", "note")
+                         else "right")
     colors = {State.DONE: "green", State.FAILED: "red", State.RUNNING: "yellow",
               State.PENDING: "dim"}
     for status, folder, job_levels in rows:
@@ -95,6 +126,7 @@ def status_table(title: str, rows: Sequence[tuple[JobStatus, JobFolder, Mapping[
         train = None if status.changed else folder.train_success_rate()
         table.add_row(status.job_id, *(f"{v:g}" for v in job_levels.values()),
                       f"[{colors[status.state]}]{status.state.value}[/]",
+                      job_progress(status, folder),
                       "" if success is None else f"{success:.1f}",
                       "" if train is None else f"{train:.1f}",
                       "" if status.wall_time is None else format_seconds(status.wall_time), note)

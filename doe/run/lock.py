@@ -35,8 +35,9 @@ def _try_lock(fh: IO[Any], mode: int, wait: float) -> bool:
 
 
 @contextmanager
-def study_lock(folder: Path) -> Iterator[float]:
-    """Hold the study's lock (yielding the time it was taken), or refuse with an InputError."""
+def study_lock(folder: Path, workers: int | None = None) -> Iterator[float]:
+    """Hold the study's lock (yielding the time it was taken), or refuse with an InputError.
+    The lock file names the holder: pid, host, start time and its pool's ``workers``."""
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / LOCK_FILE, "a+", encoding="utf-8") as fh:
         # a brief wait lets a `doe status` that peeks at the lock finish
@@ -49,7 +50,8 @@ def study_lock(folder: Path) -> Iterator[float]:
         started = time.time()
         fh.seek(0)
         fh.truncate()
-        fh.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": started}))
+        fh.write(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": started,
+                             "workers": workers}))
         fh.flush()
         try:
             yield started
@@ -58,7 +60,8 @@ def study_lock(folder: Path) -> Iterator[float]:
 
 
 def lock_holder(folder: Path) -> dict[str, Any] | None:
-    """Who runs the study (pid, host, started), or None when no `doe run` holds its lock."""
+    """Who runs the study (pid, host, started, workers), or None when no `doe run` holds its
+    lock."""
     path = folder / LOCK_FILE
     if not path.exists():
         return None

@@ -159,18 +159,19 @@ def collect_results(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer
 
 
 def run_study(spec: StudySpec, folder: StudyFolder, pool: PoolSpec, retry_failed: bool = False,
-              console: Console | None = None) -> RunReport:
+              console: Console | None = None, tensorboard: bool = False) -> RunReport:
     """Plan and run the unfinished jobs of ``spec`` in ``folder``; write results.csv once all are
-    done.
+    done. With ``tensorboard`` (or the spec's ``run.tensorboard``) the jobs trained keep
+    TensorBoard runs in ``<folder>/tensorboard/`` (``doe.run.tensorboard``).
 
     Raises InputError if another `doe run` holds the study (or the pool cannot be reached);
     KeyboardInterrupt stops the pool, leaving every job resumable.
     """
     console = console or Console()
     _check_folder(spec, folder)
-    trainer = study_trainer(spec)
+    trainer = study_trainer(spec, study_folder=folder.path, tensorboard=tensorboard)
     planned = plan_jobs(spec, folder, trainer)
-    with open_pool(pool) as n_jobs, study_lock(folder.path) as started:
+    with open_pool(pool) as n_jobs, study_lock(folder.path, n_jobs) as started:
         folder.write_plan(spec)
         before = job_statuses(planned, None)
         todo = _announce(console, spec, trainer, planned, before, pool, n_jobs, retry_failed)

@@ -6,8 +6,12 @@
     rows = trainer.rows(JobFolder(out_dir))  # the job's rows of results.csv
 
 ``DQNTrainer`` trains packs of agents with ``agent.train.train_many`` and gives a row per
-evaluation repeat (key column ``repeat``), the agent's probes' columns (``<name>_success_rate``,
-...: ``agent.files.probe_figures``) the same on each of its rows. ``FunctionTrainer`` calls the
+evaluation repeat (key column ``repeat``); the agent's own columns are the same on each of its
+rows: its training figures (the final rolling success, ``agent.training_log.learning_speed``'s
+area and steps to ``analysis.learned_threshold``, whether it learned as ``learned_successes`` of
+``learned_episodes`` = 1 with ``learned_success_rate`` 0 or 100, so that a design point's agents
+make a binomial response) and its probes' (``<name>_success_rate``, ...:
+``agent.files.probe_figures``). ``FunctionTrainer`` calls the
 spec's ``trainer: "package.module:function"`` as ``function(config, out_dir, seed)`` once per job
 (packs of one) and gives one row (key column ``replicate``) with a column per returned key; every
 job must return the same keys, each a finite number. Trainers are small picklable values, sent to
@@ -27,11 +31,13 @@ from typing import TYPE_CHECKING, Any, cast
 import pandas as pd
 
 from agent.config import TrainConfig, resolve_config
-from agent.files import PROBES_FILE, probe_figures
+from agent.files import LOG_FILE, PROBES_FILE, probe_figures
+from agent.training_log import learning_speed
 from doe.design.hook import TrainerFunction, load_function
 from doe.design.spec import RESERVED_COLUMNS, StudySpec, set_paths
 from doe.run.estimate import PACK_AGENT_SHARE, PACKED_SECTIONS, training_seconds
 from doe.run.jobs import Job, JobFolder, config_hash, config_json
+from doe.run.tensorboard import TensorBoardRuns
 from navdoe.atomic import write_text
 from navdoe.errors import InputError
 
@@ -47,6 +53,7 @@ class Trainer(ABC):
 
     key_column: str  # the column that tells a job's rows apart, besides std_order and seed
     pack_share: float | None = None  # see doe.run.estimate.pack_seconds; None: one by one
+    tensorboard: TensorBoardRuns | None = None  # where the jobs' TensorBoard runs go, if kept
 
     @abstractmethod
     def config(self, spec: StudySpec, overrides: dict[str, float | int], seed: int
@@ -74,6 +81,18 @@ class Trainer(ABC):
     def rows(self, folder: JobFolder) -> list[dict[str, Any]]:
         """A finished job's results: its key column and response columns, a dict per row."""
 
+    def responses(self, folder: JobFolder) -> dict[str, float]:
+        """A finished job's mean of each numeric response over its rows (NaN ones left out)."""
+        rows = self.rows(folder)
+        out = {}
+        for name in (k for k in rows[0] if k != self.key_column) if rows else ():
+            values = [r.get(name) for r in rows]
+            numbers = [float(v) for v in values
+                       if isinstance(v, int | float) and not isinstance(v, bool)]
+            if len(numbers) == len(values) and math.isfinite(mean := sum(numbers) / len(numbers)):
+                out[name] = mean
+        return out
+
 
 @dataclass(frozen=True)
 class DQNTrainer(Trainer):
@@ -81,6 +100,8 @@ class DQNTrainer(Trainer):
 
     key_column: str = "repeat"
     pack_share: float | None = PACK_AGENT_SHARE
+    tensorboard: TensorBoardRuns | None = None
+    learned_threshold: float = 50.0  # the spec's analysis.learned_threshold
 
     def config(self, spec: StudySpec, overrides: dict[str, float | int], seed: int
                ) -> dict[str, Any]:
@@ -96,8 +117,11 @@ class DQNTrainer(Trainer):
               progress: ProgressFn) -> list[str]:
         from agent.train import train_many  # torch: where a training starts, not for `doe status`
 
-        results = train_many([TrainConfig.model_validate(c) for c in configs], out_dirs,
-                             resume=True, progress=progress)
+        parsed = [TrainConfig.model_validate(c) for c in configs]
+        runs = self.tensorboard
+        results = train_many(parsed, out_dirs, resume=True, progress=progress,
+                             tensorboard=None if runs is None else
+                             [runs.run_dir(d, c.seed) for d, c in zip(out_dirs, parsed)])
         return [f"success {r.evaluation.repeats['success_rate'].mean():.1f}%"
                 + "".join(f", {k} {v:.1f}%" for k, v in probe_figures(r.probes).items()
                           if k.endswith("_success_rate"))
@@ -108,8 +132,12 @@ class DQNTrainer(Trainer):
         per_repeat = pd.read_csv(folder.path / "episodes.csv").groupby("repeat").agg(
             mean_steps=("steps", "mean"), mean_path_length=("path_length", "mean"))
         train_rate = folder.train_success_rate()
+        area, steps = learning_speed(pd.read_csv(folder.path / LOG_FILE), self.learned_threshold)
+        learned = int(train_rate is not None and train_rate >= self.learned_threshold)
         probes = folder.path / PROBES_FILE
-        agent = {"train_success_rate": train_rate,
+        agent = {"train_success_rate": train_rate, "train_success_auc": area,
+                 "train_steps_to_learn": steps, "learned_successes": learned,
+                 "learned_episodes": 1, "learned_success_rate": 100.0 * learned,
                  **(probe_figures(pd.read_csv(probes)) if probes.is_file() else {})}
         records = cast(list[dict[str, Any]], evaluation.to_dict("records"))  # str column names
         return [{**r, **per_repeat.loc[r["repeat"]].to_dict(), **agent} for r in records]
@@ -127,6 +155,7 @@ class FunctionTrainer(Trainer):
     folder: str
     reserved: frozenset[str] = frozenset()  # column names results.csv has already
     key_column: str = "replicate"
+    tensorboard: TensorBoardRuns | None = None  # HParams records only: no training scalars
 
     def function(self) -> TrainerFunction:
         return _load(self.ref, self.folder)
@@ -190,17 +219,28 @@ def check_responses(returned: Any, ref: str, reserved: frozenset[str] = frozense
     return out
 
 
-def study_trainer(spec: StudySpec, check: bool = True) -> Trainer:
+def study_trainer(spec: StudySpec, check: bool = True, study_folder: Path | None = None,
+                  tensorboard: bool = False) -> Trainer:
     """The trainer of ``spec``. With ``check``, a ``trainer:`` function is imported now
     (InputError naming the spec's ``trainer`` key when it does not import, is missing or cannot
-    take the three arguments); without, when a job is trained."""
+    take the three arguments); without, when a job is trained. Given the ``study_folder``, its
+    jobs keep TensorBoard runs there when ``tensorboard`` or the spec's ``run.tensorboard`` asks
+    (InputError when the tensorboard package is missing)."""
+    runs = None
+    if study_folder is not None and (tensorboard or spec.run.tensorboard):
+        from agent.tensorboard import require_tensorboard
+
+        require_tensorboard("--tensorboard" if tensorboard else spec.source,
+                            None if tensorboard else "run.tensorboard")
+        runs = TensorBoardRuns(study_folder.resolve())
     if spec.trainer is None:
-        return DQNTrainer()
+        return DQNTrainer(tensorboard=runs, learned_threshold=spec.analysis.learned_threshold)
     folder = str(spec.trainer_dir)
     try:
         if check:
             _load(spec.trainer, folder)
     except ValueError as err:
         raise InputError(spec.source, "trainer", str(err)) from None
-    return FunctionTrainer(spec.trainer, folder, frozenset(RESERVED_COLUMNS | set(spec.factors)))
+    return FunctionTrainer(spec.trainer, folder, frozenset(RESERVED_COLUMNS | set(spec.factors)),
+                           tensorboard=runs)
 

@@ -18,7 +18,8 @@ every earlier one is told. Trial n's sampler is seeded with ``(StudyStream.TUNIN
 what a trial is asked depends only on the trials before its batch and on the study seed: a
 killed `doe tune` resumes where it stopped (a trial asked but not told is resumed from its job;
 a job that finished is told), and gives the trials an uninterrupted run gives, whatever the
-pool. ``<folder>/tune/<sampler>/trials.csv`` lists them.
+pool. ``<folder>/tune/<sampler>/trials.csv`` lists them. Each trial is told with user
+attributes for optuna-dashboard: its job folder, training seed and mean responses.
 """
 
 from __future__ import annotations
@@ -28,7 +29,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import pandas as pd
 from rich.console import Console
 
@@ -97,7 +97,7 @@ def tune(spec: StudySpec, folder: StudyFolder, sampler: str, trials: int, batch:
         if value < 1:
             raise InputError(flag, None, f"a positive number (got {value})")
     console = console or Console()
-    trainer = study_trainer(spec)
+    trainer = study_trainer(spec, study_folder=folder.path)
     here = tune_dir(folder, sampler)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     with open_pool(pool) as n_jobs, study_lock(here) as started:
@@ -126,9 +126,10 @@ def tune(spec: StudySpec, folder: StudyFolder, sampler: str, trials: int, batch:
                 if p.job_id not in todo:
                     continue
                 if statuses[p.job_id].state is State.DONE:
-                    rows = trainer.rows(p.folder)
-                    response = response or _first_response(rows, trainer)
-                    study.tell(n, float(np.mean([r[response] for r in rows])))
+                    results = trainer.responses(p.folder)
+                    response = response or next(iter(results))
+                    _describe_trial(study, n, p, results)
+                    study.tell(n, results.get(response, float("nan")))
                 else:
                     failed[p.job_id] = statuses[p.job_id].error or "failed"
                     study.tell(n, state=optuna.trial.TrialState.FAIL)
@@ -211,8 +212,28 @@ def _plan_trial(spec: StudySpec, trainer: Trainer, study: optuna.Study, sampler:
     return PlannedJob(job, config, config_hash(config), JobFolder(here / "jobs" / job.job_id))
 
 
-def _first_response(rows: list[dict[str, Any]], trainer: Trainer) -> str:
-    return next(k for k in rows[0] if k != trainer.key_column)
+def _describe_trial(study: optuna.Study, number: int, planned: PlannedJob,
+                    results: dict[str, float]) -> None:
+    """Trial ``number``'s user attributes, which optuna-dashboard shows beside its parameters:
+    its job folder and training seed, and each of the job's responses (means over its rows)."""
+    import optuna
+
+    stored = next(t for t in study.get_trials(deepcopy=False) if t.number == number)
+    trial = optuna.trial.Trial(study, stored._trial_id)
+    trial.set_user_attr("job", str(planned.folder.path))
+    trial.set_user_attr("seed", planned.job.seed)
+    for name, value in results.items():
+        trial.set_user_attr(name, value)
+
+
+def record_confirmation(folder: StudyFolder, sampler: str, confirmation: dict[str, Any]) -> None:
+    """Keep a confirmation of the sampler's best settings (``doe compare``) as the user attribute
+    ``confirmation`` of its Optuna study, for optuna-dashboard."""
+    import optuna
+
+    storage = f"sqlite:///{(folder.path / TUNE_DIR / STORAGE_FILE).resolve()}"
+    optuna.load_study(study_name=sampler, storage=storage).set_user_attr("confirmation",
+                                                                         confirmation)
 
 
 def trials_table(spec: StudySpec, study: optuna.Study, response: str) -> pd.DataFrame:

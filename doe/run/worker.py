@@ -146,6 +146,8 @@ def _train_group(group: list[tuple[Task, JobFolder]], runner_pid: int,
     wall = time.perf_counter() - start
     outcomes = []
     for (task, folder), summary in zip(group, summaries):
+        if trainer.tensorboard is not None:
+            trainer.tensorboard.record(folder.path, task.job, trainer.responses(folder))
         folder.write_done(task.job["config_hash"], wall, ids)
         folder.log(f"done in {wall:.1f} s: {summary}")
         outcomes.append(Outcome(task.job_id, State.DONE, None, summary, wall))

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property, partial
@@ -40,6 +39,7 @@ from scipy import stats
 
 from doe.design.spec import AnalysisSpec as Options  # the spec's section; CLI flags override it
 from doe.design.terms import Term, candidate_terms, term_label
+from doe.stats.binomial import FIRTH, binomial_glm
 from doe.stats.dataset import Dataset, is_rate
 from doe.stats.model import Fit, Frame, block_columns, closure
 from doe.stats.prediction import BEST_OBSERVED, RECOMMENDED, Prediction
@@ -111,7 +111,7 @@ class Analysis:
     predictions: list[Prediction]
     aliased: dict[str, str | None] = field(default_factory=dict)
     glm: pd.DataFrame | None = None
-    glm_summary: dict[str, float] | None = None
+    glm_summary: dict[str, Any] | None = None
     variance: pd.DataFrame | None = None
     notes: list[str] = field(default_factory=list)
 
@@ -309,7 +309,8 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
     bounded for rates.
 
     Rates (success counts known, no transform): the quasi-binomial GLM (logit link) of the final
-    model's terms, or, where the GLM separates, OLS of the empirical logits. A success_rate
+    model's terms (Firth's where maximum likelihood separates; OLS of the empirical logits
+    where neither converges). A success_rate
     without counts: OLS of arcsin(sqrt(p)). Otherwise OLS on the analysed scale.
     """
     terms = " + ".join(term_label(t, final.design.factors) for t in final.terms) or "(constant)"
@@ -322,25 +323,23 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
             unit_var_scale=math.nan, df=final.df_resid, constant=True, **common)
     how, fit = options.transform, final
     if how == "none" and data.successes is not None:
-        glm = _binomial(data, final.X)
+        assert data.trials is not None  # a dataset has trials with its successes
+        glm = binomial_glm(data.successes, data.trials, final.X)
         if glm is not None:
-            assert data.trials is not None  # a dataset has trials with its successes
-            res, dispersion = glm
             episodes = float(np.mean(data.trials))
-            cov = np.asarray(res.cov_params())
-            method = (f"binomial GLM (logit link), dispersion {dispersion:.4g} = max(1, Pearson "
-                      f"chi2 / df), t on {int(res.df_resid)} df; new agents: beta of the model's "
-                      "mean and variance")
+            method = (f"binomial GLM (logit link) by {glm.method}, dispersion "
+                      f"{glm.dispersion:.4g} = max(1, Pearson chi2 / df), t on {glm.df_resid} "
+                      "df; new agents: beta of the model's mean and variance")
 
             def at_glm(point: np.ndarray, name: str) -> Prediction:
                 x = final.rows(point)[0]
-                eta = float(x @ res.params)
+                eta = float(x @ glm.params)
                 mu = 1 / (1 + math.exp(-eta))
                 return Prediction(name, scale=f"logit({data.response})", method=method,
                                   link="logit", fit_scale=eta,
-                                  se_fit_scale=math.sqrt(float(x @ cov @ x)),
-                                  unit_var_scale=dispersion / (episodes * mu * (1 - mu)),
-                                  df=float(res.df_resid), constant=False, new_unit="beta",
+                                  se_fit_scale=math.sqrt(float(x @ glm.cov @ x)),
+                                  unit_var_scale=glm.dispersion / (episodes * mu * (1 - mu)),
+                                  df=float(glm.df_resid), constant=False, new_unit="beta",
                                   **common)
             return at_glm
         how = "logit"
@@ -352,8 +351,7 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
     method = (f"OLS of {how}({data.response}), t on {fit.df_resid} df" if how != "none"
               else f"OLS, t on {fit.df_resid} df")
     if how == "logit" and options.transform == "none":
-        method += (" (empirical logits: the binomial GLM separates, it fits some 0% or 100% "
-                   "rates exactly)")
+        method += " (empirical logits: the binomial GLM did not converge)"
 
     def at_ols(point: np.ndarray, name: str) -> Prediction:
         eta, se = fit.predict(point)
@@ -363,50 +361,33 @@ def bounded_predictor(data: Dataset, final: Fit, options: Options
     return at_ols
 
 
-def _binomial(data: Dataset, X: np.ndarray) -> tuple[Any, float] | None:
-    """Quasi-binomial GLM (logit) of successes out of trials on ``X`` and its dispersion
-    max(1, Pearson chi2 / df) (1 without residual df); None where it separates."""
-    import statsmodels.api as sm
-    from statsmodels.tools.sm_exceptions import PerfectSeparationWarning
-
-    assert data.successes is not None and data.trials is not None  # called with counts only
-    endog = np.column_stack([data.successes, data.trials - data.successes])
-    with warnings.catch_warnings():
-        # statsmodels also flags an exact fit of observed rates as "separation"; judge it here
-        warnings.simplefilter("ignore", PerfectSeparationWarning)
-        warnings.simplefilter("ignore", RuntimeWarning)
-        res = sm.GLM(endog, X, family=sm.families.Binomial()).fit()
-        mu = res.fittedvalues
-        if not res.converged or np.any((mu < 1e-8) | (mu > 1 - 1e-8)):
-            return None
-        df = int(res.df_resid)
-        dispersion = max(1.0, float(res.pearson_chi2) / df) if df > 0 else 1.0
-        # an explicit scale: statsmodels 0.15's scale="X2" divides by the trials of a
-        # two-column binomial endog and comes out m times too small
-        if dispersion != 1.0:
-            res = sm.GLM(endog, X, family=sm.families.Binomial()).fit(scale=dispersion)
-    return res, dispersion
-
-
 def _glm(data: Dataset, fit: Fit, notes: list[str]
-         ) -> tuple[pd.DataFrame | None, dict[str, float] | None]:
-    """Binomial GLM (logit) of successes out of episodes on the columns of ``fit``."""
+         ) -> tuple[pd.DataFrame | None, dict[str, Any] | None]:
+    """Binomial GLM (logit) of successes out of episodes on the columns of ``fit``
+    (doe.stats.binomial: Firth's method where maximum likelihood separates)."""
     if data.successes is None:
         return None, None
-    glm = _binomial(data, fit.X)
+    assert data.trials is not None  # a dataset has trials with its successes
+    glm = binomial_glm(data.successes, data.trials, fit.X)
     if glm is None:
-        notes.append("binomial GLM skipped: the model fits some 0% or 100% success rates "
-                     "exactly (separation), so its coefficients are unbounded")
+        notes.append("binomial GLM skipped: neither maximum likelihood nor Firth's penalised "
+                     "likelihood converged")
         return None, None
-    res, dispersion = glm
-    df = int(res.df_resid)
-    if df == 0:
+    if glm.method == FIRTH:
+        notes.append("binomial GLM by Firth's penalised likelihood (as R's logistf): the model "
+                     "fits some 0% or 100% success rates exactly (separation), where maximum "
+                     "likelihood's coefficients are unbounded; its p-values are penalised "
+                     "likelihood ratio tests and its intervals profile penalised likelihood "
+                     "intervals, both scaled by the dispersion")
+    if glm.df_resid == 0:
         notes.append("binomial GLM has no residual df: its standard errors treat episodes as "
                      "independent trials and ignore training-to-training variation")
-    table = pd.DataFrame({"term": fit.names, "coef": res.params, "odds_ratio": np.exp(res.params),
-                          "se_coef": res.bse, "z_value": res.tvalues, "p_value": res.pvalues})
-    summary = {"deviance": float(res.deviance), "pearson_chi2": float(res.pearson_chi2),
-               "df_resid": df, "dispersion": dispersion}
+    table = pd.DataFrame({"term": fit.names, "coef": glm.params,
+                          "odds_ratio": np.exp(glm.params), "se_coef": glm.bse,
+                          "z_value": glm.z_values, "p_value": glm.p_values,
+                          "ci_low": glm.ci_low, "ci_high": glm.ci_high})
+    summary = {"deviance": glm.deviance, "pearson_chi2": glm.pearson_chi2,
+               "df_resid": glm.df_resid, "dispersion": glm.dispersion, "method": glm.method}
     return table, summary
 
 

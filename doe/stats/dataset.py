@@ -223,19 +223,20 @@ def from_table(
     replicates: list[str] | None = None,
     surface: bool = False,
 ) -> Dataset:
-    """Units = rows of any CSV (or row x replicate column with ``replicates``)."""
+    """Units = rows of any CSV (or row x replicate column with ``replicates``); a success rate
+    with its count columns (``count_columns``) gets its binomial counts."""
     table = table.copy()
     if response and replicates:
         raise InputError("--replicates", None, "either --response or --replicates, not both")
     columns = replicates or [response or DEFAULT_RESPONSE]
-    counts = (not replicates and columns[0] == DEFAULT_RESPONSE
-              and {"successes", "episodes"} <= set(table.columns))
+    pair = None if replicates else count_columns(columns[0])
+    counts = pair if pair is not None and set(pair) <= set(table.columns) else None
     order = ["run_order"] if "run_order" in table.columns else []
     blocks = ["block"] if "block" in table.columns else []
-    numeric = [*factors, *columns, *(["successes", "episodes"] if counts else []), *order, *blocks]
+    numeric = [*factors, *columns, *(counts or ()), *order, *blocks]
     _check_numeric(table, source, numeric)
     if counts:
-        _check_counts(table, source, columns[0])
+        _check_counts(table, source, columns[0], counts)
     coded, levels = _code(table[factors], source, None, surface)
     r = len(columns)
     y = table[columns].to_numpy(float).ravel()  # row-major: row 1's replicates, row 2's, ...
@@ -249,9 +250,9 @@ def from_table(
         response=columns[0] if r == 1 else "response",
         order=(np.repeat(base_order, r) - 1) * r + np.tile(np.arange(1, r + 1), len(table)),
         block=_blocks_or_none(np.repeat(table["block"].to_numpy(), r) if blocks else None),
-        successes=table["successes"].to_numpy(float) if counts else None,
-        trials=table["episodes"].to_numpy(float) if counts else None,
-        percent=columns[0] == DEFAULT_RESPONSE or bool(np.nanmax(y) > 1),
+        successes=table[counts[0]].to_numpy(float) if counts else None,
+        trials=table[counts[1]].to_numpy(float) if counts else None,
+        percent=is_rate(columns[0]) or bool(np.nanmax(y) > 1),
     )
     _check_enough(data, source)
     return data
