@@ -45,7 +45,7 @@ def watch(folder: Path) -> subprocess.Popen:
 
 
 def test_watch_shows_a_running_study_and_exits_when_it_ends_or_on_ctrl_c(tmp_path):
-    study = write_study(tmp_path / "tiny.yaml", **{"base.train.total_steps": 8000})
+    study = write_study(tmp_path / "tiny.yaml", **{"base.train.total_steps": 16000})
     folder = tmp_path / "tiny"
     proc = doe_process("run", study, "--out", folder, "--jobs", "1", "--no-analyze")
     try:
@@ -58,8 +58,10 @@ def test_watch_shows_a_running_study_and_exits_when_it_ends_or_on_ctrl_c(tmp_pat
         assert "`doe run` is running it" in out and "left by the estimate" in out
         assert "1 running, 3 pending" in out and "training " in out
 
-        interrupted = watch(folder)
-        assert interrupted.stdout.readline().startswith(f"Watching {folder} every 0.2 s")
+        # both start while the run goes on: one to the end, one stopped by a Ctrl-C
+        watcher, interrupted = watch(folder), watch(folder)
+        for w in (watcher, interrupted):
+            assert w.stdout.readline().startswith(f"Watching {folder} every 0.2 s")
         time.sleep(1)
         assert interrupted.poll() is None  # still watching
         interrupted.send_signal(signal.SIGINT)
@@ -67,7 +69,6 @@ def test_watch_shows_a_running_study_and_exits_when_it_ends_or_on_ctrl_c(tmp_pat
         assert interrupted.returncode == 0, text
         assert "Traceback" not in text and "running" in text
 
-        watcher = watch(folder)
         text = watcher.communicate(timeout=600)[0]
         assert watcher.returncode == 0, text
         assert proc.wait(timeout=60) == 0

@@ -12,6 +12,7 @@ import typer
 from rich.console import Console
 
 from doe.cli.pool import BACKEND, JOBS, SCHEDULER
+from navdoe.errors import InputError
 
 if TYPE_CHECKING:
     from doe.run.tune import Tuning
@@ -99,6 +100,8 @@ def compare_command(
                                   "screen (the study's design and its recommendation)."),
     seeds: int = typer.Option(3, "--seeds", help="Confirmation agents per method."),
     batch: int = typer.Option(4, "--batch", help="Trials the optimizers ask together."),
+    repeats: int = typer.Option(1, "--repeats", help="Independent comparisons, each with its "
+                                "own study seed, summarized in DIR/compare/summary.csv."),
     jobs: int | None = JOBS,
     backend: str = BACKEND,
     scheduler: str | None = SCHEDULER,
@@ -109,11 +112,24 @@ def compare_command(
     from doe.run.backends import pool_spec
     from doe.run.compare import compare
     from doe.run.folder import StudyFolder
+    from doe.run.repeats import compare_repeats
 
     spec, folder = StudyFolder.open(study)
     folder = StudyFolder(out) if out is not None else folder
     pool = pool_spec(backend, jobs, scheduler)
     console = Console(emoji=False)
+    if repeats < 1:
+        raise InputError("--repeats", None, f"a positive number of comparisons (got {repeats})")
+    if repeats > 1:
+        summary = compare_repeats(spec, folder, repeats, trials, seeds, batch, pool, console,
+                                  doe_route)
+        for row in summary.summary.itertuples(index=False):
+            what = ("confirmed mean over the repeats" if row.row == "method"
+                    else "paired difference of the confirmed means")
+            console.print(f"{row.method:>13}: {what} {row.mean:.4g} (95% CI {row.ci_low:.4g} "
+                          f"to {row.ci_high:.4g}, {row.repeats} repeats)", highlight=False)
+        console.print(f"Wrote {', '.join(str(p) for p in summary.paths)}", highlight=False)
+        return
     result = compare(spec, folder, trials, seeds, batch, pool, console, doe_route)
     for row in result.table.itertuples(index=False):
         console.print(f"{row.method:>6}: {row.trainings} trainings ({row.route}), expected "

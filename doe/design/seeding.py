@@ -14,3 +14,4 @@ class StudyStream(IntEnum):
     CONFIRMATION = 2  # the training seed of confirmation agent k: (CONFIRMATION, k)
     TUNING = 3  # `doe tune`: trial n's training seed (TUNING, n), its sampler's (TUNING, n, 1)
     BASELINES = 4  # the evaluation seed of the study's baselines (DWA, oracle): (BASELINES,)
+    COMPARISON = 5  # `doe compare --repeats`: repeat r's study seed (COMPARISON, r)

@@ -402,6 +402,15 @@ class StudySpec(StrictModel):
         study folder recorded (``doe.run.folder.TRAINER_DIR_FILE``)."""
         return Path(self._trainer_dir or Path(self._source).parent).resolve()
 
+    def with_seed(self, seed: int, note: str) -> StudySpec:
+        """This study with study seed ``seed``: its YAML text's top-level ``seed:`` line
+        replaced (or added) with ``note`` as its comment; the same source and trainer folder."""
+        line = f"seed: {seed}  # {note}"
+        text, found = re.subn(r"(?m)^seed:.*$", line, self.yaml_text(), count=1)
+        spec = StudySpec.from_yaml(text if found else f"{line}\n{text}", self._source)
+        spec._trainer_dir = self._trainer_dir
+        return spec
+
     def set_trainer_dir(self, folder: Path) -> None:
         """Import the ``trainer:`` module from ``folder`` (a study folder's record of it)."""
         self._trainer_dir = str(folder)
