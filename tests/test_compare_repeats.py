@@ -73,12 +73,14 @@ def test_core_seconds_sum_the_jobs_of_each_method(tmp_path):
     from doe.run.repeats import core_seconds
 
     folder = StudyFolder(tmp_path / "r1")
-    def job(path, seconds):
+
+    def job(path, seconds, pack=1):  # a pack's jobs each record the pack's wall time
         path.mkdir(parents=True)
-        write_json(path / "state.json", {"state": "done", "wall_time": seconds})
+        write_json(path / "state.json", {"state": "done", "wall_time": seconds,
+                                         "pack": [f"j{i}" for i in range(pack)]})
 
     job(folder.path / "jobs" / "p001-r1", 10.0)
-    job(folder.path / "jobs" / "p002-r1", 20.0)
+    job(folder.path / "jobs" / "p002-r1", 40.0, pack=2)  # half of a pack of 40 s: 20
     (folder.path / "compare" / "doe" / "jobs").mkdir(parents=True)
     (folder.path / "compare" / "doe" / "jobs" / "p001-r1").symlink_to(
         folder.path / "jobs" / "p001-r1")  # the screen's job, linked: counted once

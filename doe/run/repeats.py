@@ -94,7 +94,8 @@ def core_seconds(folder: StudyFolder, table: pd.DataFrame, factors: list[str]) -
     """Per method of a comparison's compare.csv ``table``: the core-seconds of its trainings
     (the DoE route's screen and axial jobs, an optimizer's trials; each job folder counted once,
     a linked one where it lives) and of the confirmation agents at its settings (those of the
-    first method with the same settings, which it shares)."""
+    first method with the same settings, which it shares); each job its share of its pack's
+    process."""
     compare_dir = folder.path / COMPARE_DIR
     trainings = {"doe": [folder.path / "jobs", compare_dir / "doe" / "jobs"],
                  **{m: [tune_dir(folder, m) / "jobs"] for m in OPTIMIZERS}}
@@ -106,9 +107,15 @@ def core_seconds(folder: StudyFolder, table: pd.DataFrame, factors: list[str]) -
         jobs = {p.resolve() for d in trainings[method] if d.is_dir() for p in d.iterdir()}
         agents = compare_dir / owner / "confirm"
         jobs |= {p.resolve() for p in agents.iterdir()} if agents.is_dir() else set()
-        out[method] = sum(float((read_json(p / "state.json") or {}).get("wall_time", 0.0))
-                          for p in jobs if p.is_dir())
+        out[method] = sum(_core_seconds(p) for p in jobs if p.is_dir())
     return out
+
+
+def _core_seconds(job: Path) -> float:
+    """A finished job's share of its pack's process: the pack's wall time (state.json's
+    ``wall_time``, one core) over the jobs it trained (``pack``)."""
+    state = read_json(job / "state.json") or {}
+    return float(state.get("wall_time", 0.0)) / max(1, len(state.get("pack", ())))
 
 
 def t_interval(values: np.ndarray, level: float = LEVEL) -> tuple[float, float]:
