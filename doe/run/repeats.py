@@ -18,15 +18,12 @@ success rate's on the logit scale), and the paired differences ``doe - tpe`` and
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from rich.console import Console
-from scipy import stats
 
 from agent.seeding import derive_seed
 from doe.design.seeding import StudyStream
@@ -118,16 +115,6 @@ def _core_seconds(job: Path) -> float:
     return float(state.get("wall_time", 0.0)) / max(1, len(state.get("pack", ())))
 
 
-def t_interval(values: np.ndarray, level: float = LEVEL) -> tuple[float, float]:
-    """The t interval of the mean of ``values`` (NaN, NaN for fewer than 2)."""
-    n = len(values)
-    if n < 2:
-        return math.nan, math.nan
-    half = float(stats.t.ppf((1 + level) / 2, n - 1) * values.std(ddof=1) / math.sqrt(n))
-    mean = float(values.mean())
-    return mean - half, mean + half
-
-
 def summarize(table: pd.DataFrame) -> pd.DataFrame:
     """summary.csv from repeats.csv's ``table``: a row per method (the mean over repeats of its
     confirmed mean, their sd, the interval, trainings and core-seconds per repeat), then the
@@ -145,7 +132,7 @@ def summarize(table: pd.DataFrame) -> pd.DataFrame:
                      "sd": values.std(ddof=1), "ci_low": low, "ci_high": high})
     for other in OPTIMIZERS:
         diff = (by["doe"] - by[other]).to_numpy(float)
-        low, high = t_interval(diff)
+        low, high = mean_interval(list(diff), LEVEL, False)
         rows.append({"row": "difference", "method": f"doe - {other}", "response": response,
                      "repeats": len(diff), "mean": diff.mean(), "sd": diff.std(ddof=1),
                      "ci_low": low, "ci_high": high})

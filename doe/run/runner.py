@@ -44,7 +44,7 @@ from doe.run.jobs import (
     job_status,
     study_jobs,
 )
-from doe.run.lock import job_lock_if_free, lock_holder, study_lock
+from doe.run.lock import job_lock_if_free, study_lock
 from doe.run.trainer import UNKNOWN_COST, Trainer, study_trainer
 from doe.run.worker import Outcome, Task, pool_outcomes
 from navdoe.errors import InputError
@@ -120,15 +120,6 @@ def todo_packs(spec: StudySpec, trainer: Trainer, planned: list[PlannedJob], tod
 def job_statuses(planned: list[PlannedJob], run_started: float | None) -> dict[str, JobStatus]:
     """Each planned job's status, read from its folder."""
     return {p.job_id: job_status(p.folder, p.config_hash, run_started) for p in planned}
-
-
-def study_statuses(spec: StudySpec, folder: StudyFolder
-                   ) -> tuple[list[PlannedJob], dict[str, JobStatus]]:
-    """The plan and every job's status in ``folder``, as `doe status` shows them."""
-    planned = plan_jobs(spec, folder)
-    holder = lock_holder(folder.path)
-    started = None if holder is None else holder.get("started", 0.0)
-    return planned, job_statuses(planned, started)
 
 
 def collect_results(spec: StudySpec, planned: list[PlannedJob], trainer: Trainer

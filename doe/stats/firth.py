@@ -127,12 +127,12 @@ class FirthFit:
 
     @property
     def deviance(self) -> float:
-        """The binomial deviance of the fitted probabilities (unpenalised)."""
-        y, n, p = self.successes, self.trials, self.fitted
-        with np.errstate(divide="ignore", invalid="ignore"):
-            terms = np.where(y > 0, y * np.log(y / (n * p)), 0.0) + np.where(
-                n - y > 0, (n - y) * np.log((n - y) / (n * (1 - p))), 0.0)
-        return float(2 * np.sum(terms))
+        """The binomial deviance of the fitted probabilities (unpenalised; statsmodels')."""
+        import statsmodels.api as sm
+
+        n = self.trials
+        return float(sm.families.Binomial().deviance(self.successes / n, self.fitted,
+                                                     var_weights=n))
 
     def with_scale(self, scale: float) -> FirthFit:
         return FirthFit(self.X, self.successes, self.trials, self.params, self.loglik,
